@@ -1,0 +1,392 @@
+//! The clutch characteristic: from throwout-bearing position to transmissible torque
+//! (paper (7)–(12), (16); MODEL.md §1).
+//!
+//! ```text
+//!   Fn(x, z)  = Fn0(w) − ρB Fto(x, z)                      (10), Fto from the spring, z hysteresis
+//!   x̄        = smallest x with Fn(x, −1) ≤ 0                (kiss point on the closing branch)
+//!   F̃n(x, z) = max(Fn(x, z), 0) for x < x̄, 0 for x ≥ x̄   (11)
+//!   Tf        = faces · µ · Rµ(F̃n) · F̃n                    (12), (16)
+//!   capacity  = faces · µs · Rµ(F̃n) · F̃n                   (static friction, for lock-up)
+//! ```
+//!
+//! The cut-off at the closing-branch kiss point x̄ (the largest of the kiss points, since the
+//! closing branch is the lower one) makes the plate stay lifted where the spring's load falls past
+//! its peak and `Fn0 − ρB Fto` would turn positive again. For states z > −1 the smaller kiss point
+//! of that state is found by the `max(·, 0)` itself wherever the branches rise up to x̄, so (11)
+//! holds exactly for every state on such springs.
+//!
+//! [`Clutch::position_for_torque`] inverts the map on a given hysteresis state, by a safeguarded
+//! secant (Illinois) iteration on [0, x̄] to a relative torque error of 1e-12.
+
+use serde::{Deserialize, Serialize};
+
+use crate::ParamError;
+use crate::belleville::{Spring, SpringModel};
+use crate::friction::{FrictionModel, Pad};
+
+/// Every parameter of the static characteristic.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ClutchParams {
+    /// Pad geometry and first contact.
+    pub pad: Pad,
+    /// Friction model used by the simulation.
+    pub model: FrictionModel,
+    /// Dynamic (slipping) friction coefficient µ \[-\]. Default 0.28 (Table I).
+    pub mu: f64,
+    /// Static friction coefficient µs \[-\]: lock-up capacity and (7). Default 0.28 (Table I, µ = µs).
+    pub mu_s: f64,
+    /// Load-constant lever ratio ρB \[-\] of (10). Default 1.1 (Table I).
+    pub rho_b: f64,
+    /// Pre-charge Fn0 of the new clutch \[N\], (8)/(10). Default 3000 (Table I).
+    pub fn0: f64,
+    /// Belleville spring, hysteresis and wear.
+    pub spring: Spring,
+}
+
+impl Default for ClutchParams {
+    fn default() -> Self {
+        ClutchParams {
+            pad: Pad::default(),
+            model: FrictionModel::PAPER,
+            mu: 0.28,
+            mu_s: 0.28,
+            rho_b: 1.1,
+            fn0: 3000.0,
+            spring: Spring::default(),
+        }
+    }
+}
+
+/// A checked clutch: parameters plus the quantities derived once (pre-charge at the current wear,
+/// kiss point).
+#[derive(Clone, Debug)]
+pub struct Clutch {
+    params: ClutchParams,
+    spring: SpringModel,
+    /// Fn0(w) \[N\].
+    fn0_w: f64,
+    /// Closing-branch kiss point x̄ \[m\].
+    kiss: f64,
+}
+
+/// Scan resolution for the kiss point before bisection.
+const KISS_SCAN: usize = 4000;
+
+impl Clutch {
+    /// Validates the parameters and finds the kiss point. Field names in errors are the
+    /// [`ClutchParams`] field paths (`pad.r0`, `spring.hysteresis.width`, ...).
+    pub fn new(params: ClutchParams) -> Result<Clutch, ParamError> {
+        params.pad.validate().map_err(|e| e.within("pad"))?;
+        for (field, v) in [("mu", params.mu), ("mu_s", params.mu_s)] {
+            if !(v > 0.0 && v < 1.0) {
+                return Err(ParamError::new(field, v, "must lie in (0, 1)"));
+            }
+        }
+        ParamError::positive("rho_b", params.rho_b)?;
+        ParamError::positive("fn0", params.fn0)?;
+        let spring = SpringModel::new(params.spring.clone()).map_err(|e| e.within("spring"))?;
+        let fn0_w = params.fn0 * spring.precharge_ratio();
+        let mut clutch = Clutch { params, spring, fn0_w, kiss: 0.0 };
+        clutch.kiss = clutch.find_kiss()?;
+        Ok(clutch)
+    }
+
+    fn find_kiss(&self) -> Result<f64, ParamError> {
+        let fn_at = |x: f64| self.fn0_w - self.params.rho_b * self.spring.bearing_load(x, -1.0);
+        if fn_at(0.0) <= 0.0 {
+            return Err(ParamError::new(
+                "fn0",
+                self.fn0_w,
+                "the clutch is open at x = 0: rho_b * bearing load at x = 0 is not below fn0",
+            ));
+        }
+        let stroke = self.spring.stroke();
+        let mut lo = 0.0;
+        for i in 1..=KISS_SCAN {
+            let hi = stroke * i as f64 / KISS_SCAN as f64;
+            if fn_at(hi) <= 0.0 {
+                let mut hi = hi;
+                for _ in 0..200 {
+                    let mid = 0.5 * (lo + hi);
+                    if mid <= lo || mid >= hi {
+                        break;
+                    }
+                    if fn_at(mid) <= 0.0 { hi = mid } else { lo = mid }
+                }
+                return Ok(hi);
+            }
+            lo = hi;
+        }
+        Err(ParamError::new(
+            "fn0",
+            self.fn0_w,
+            "the spring never opens the clutch: rho_b * peak bearing load (closing branch) stays below fn0 at this wear",
+        ))
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &ClutchParams {
+        &self.params
+    }
+
+    /// The checked spring.
+    pub fn spring(&self) -> &SpringModel {
+        &self.spring
+    }
+
+    /// Pre-charge at the current wear Fn0(w) \[N\].
+    pub fn precharge(&self) -> f64 {
+        self.fn0_w
+    }
+
+    /// Kiss point x̄ on the closing branch \[m\].
+    pub fn kiss_point(&self) -> f64 {
+        self.kiss
+    }
+
+    /// Bearing load Fto(x, z) \[N\].
+    pub fn bearing_load(&self, x: f64, z: f64) -> f64 {
+        self.spring.bearing_load(x, z)
+    }
+
+    /// Clamp load (10) `Fn0(w) − ρB Fto(x, z)` \[N\], before the cut-off of (11).
+    pub fn clamp_load_raw(&self, x: f64, z: f64) -> f64 {
+        self.fn0_w - self.params.rho_b * self.spring.bearing_load(x, z)
+    }
+
+    /// Effective clamp load F̃n (11) \[N\].
+    pub fn clamp_load(&self, x: f64, z: f64) -> f64 {
+        if x >= self.kiss {
+            return 0.0;
+        }
+        self.clamp_load_raw(x, z).max(0.0)
+    }
+
+    /// Torque (12) with friction coefficient `mu` and friction model `model` \[N m\].
+    pub fn torque_with(&self, model: FrictionModel, mu: f64, x: f64, z: f64) -> f64 {
+        self.params.pad.torque(model, mu, self.clamp_load(x, z))
+    }
+
+    /// Slipping torque Tf(x, z) with the dynamic µ and the clutch's friction model \[N m\].
+    pub fn torque(&self, x: f64, z: f64) -> f64 {
+        self.torque_with(self.params.model, self.params.mu, x, z)
+    }
+
+    /// Static capacity with µs (lock-up holds while |holding torque| ≤ this) \[N m\].
+    pub fn capacity(&self, x: f64, z: f64) -> f64 {
+        self.torque_with(self.params.model, self.params.mu_s, x, z)
+    }
+
+    /// Maximum transmissible torque (7) `faces µs Rm Fn0(w)` \[N m\].
+    pub fn max_torque(&self) -> f64 {
+        self.params.pad.max_torque(self.params.mu_s, self.fn0_w)
+    }
+
+    /// Full-contact position x̂ \[m\] of (20c) on state z: the largest x where F̃n ≥ F̂, or None when
+    /// even x = 0 gives less than F̂.
+    pub fn full_contact_position(&self, z: f64) -> Option<f64> {
+        let f_full = self.params.pad.f_full;
+        (self.clamp_load(0.0, z) >= f_full).then(|| self.solve(|x| self.clamp_load(x, z) - f_full, 1e-12 * f_full))
+    }
+
+    /// Position x \[m\] whose slipping torque on state z equals `torque` \[N m\]: the inverse of
+    /// [`Clutch::torque`], clipped to [0, x̄] (`torque ≤ 0` gives x̄, a torque above Tf(0, z) gives 0).
+    pub fn position_for_torque(&self, torque: f64, z: f64) -> f64 {
+        if torque <= 0.0 {
+            return self.kiss;
+        }
+        let t0 = self.torque(0.0, z);
+        if torque >= t0 {
+            return 0.0;
+        }
+        self.solve(|x| self.torque(x, z) - torque, 1e-12 * torque)
+    }
+
+    /// Root of a function decreasing through zero on [0, x̄], by Illinois iteration.
+    fn solve(&self, f: impl Fn(f64) -> f64, ftol: f64) -> f64 {
+        let (mut a, mut b) = (0.0, self.kiss);
+        let (mut fa, mut fb) = (f(a), f(b));
+        if fa <= 0.0 {
+            return a;
+        }
+        if fb >= 0.0 {
+            return b;
+        }
+        let mut side = 0;
+        for _ in 0..200 {
+            let c = (a * fb - b * fa) / (fb - fa);
+            let c = if c > a && c < b { c } else { 0.5 * (a + b) };
+            let fc = f(c);
+            if fc.abs() <= ftol || (b - a) <= 4.0 * f64::EPSILON * b {
+                return c;
+            }
+            if (fc > 0.0) == (fa > 0.0) {
+                a = c;
+                fa = fc;
+                if side == -1 {
+                    fb *= 0.5;
+                }
+                side = -1;
+            } else {
+                b = c;
+                fb = fc;
+                if side == 1 {
+                    fa *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        0.5 * (a + b)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::belleville::{Bearing, Hysteresis, Interp, Table, Wear};
+    use crate::friction::{ContactEvolution, PressureModel};
+    use approx::assert_relative_eq;
+
+    fn all_models() -> Vec<FrictionModel> {
+        let mut v = vec![
+            FrictionModel { pressure: PressureModel::UniformPressure, contact: ContactEvolution::Classical },
+            FrictionModel { pressure: PressureModel::UniformWear, contact: ContactEvolution::Classical },
+        ];
+        for contact in ContactEvolution::CONTACT {
+            for pressure in [PressureModel::UniformPressure, PressureModel::UniformWear, PressureModel::Parabolic] {
+                v.push(FrictionModel { pressure, contact });
+            }
+        }
+        v
+    }
+
+    fn measured() -> ClutchParams {
+        let mut p = ClutchParams::default();
+        p.spring.bearing = Bearing::Table(Table {
+            x: vec![0.0, 1e-3, 2e-3, 3e-3, 4e-3, 5e-3, 6e-3],
+            closing: vec![0.0, 1300.0, 2300.0, 3000.0, 3300.0, 3100.0, 2500.0],
+            opening: vec![150.0, 1500.0, 2600.0, 3300.0, 3600.0, 3350.0, 2700.0],
+            interp: Interp::MonotoneCubic,
+        });
+        p
+    }
+
+    #[test]
+    fn kiss_point_is_where_the_clamp_load_vanishes() {
+        for p in [ClutchParams::default(), measured()] {
+            let c = Clutch::new(p).unwrap();
+            let k = c.kiss_point();
+            assert!(k > 0.0);
+            assert!(c.clamp_load_raw(k, -1.0).abs() < 1e-9 * c.precharge());
+            assert!(c.clamp_load(k * (1.0 - 1e-6), -1.0) > 0.0);
+            assert_eq!(c.clamp_load(k, -1.0), 0.0);
+            // Beyond the kiss point the plate stays lifted, whatever the spring does.
+            for i in 0..100 {
+                assert_eq!(c.torque(k + i as f64 * 1e-4, -1.0), 0.0);
+            }
+            assert_relative_eq!(c.clamp_load(0.0, -1.0), c.precharge() - 1.1 * c.bearing_load(0.0, -1.0));
+        }
+    }
+
+    #[test]
+    fn torque_is_monotone_in_position_and_below_capacity() {
+        for p in [ClutchParams::default(), measured()] {
+            for model in all_models() {
+                let c = Clutch::new(ClutchParams { model, mu: 0.25, ..p.clone() }).unwrap();
+                let mut prev = f64::INFINITY;
+                for i in 0..=2000 {
+                    let x = c.kiss_point() * 1.2 * i as f64 / 2000.0;
+                    let t = c.torque(x, -1.0);
+                    assert!(t >= 0.0 && t <= prev, "{model:?} x={x}: {t} after {prev}");
+                    assert!(t <= c.capacity(x, -1.0));
+                    prev = t;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn inverse_round_trip_to_1e_9() {
+        for p in [ClutchParams::default(), measured()] {
+            for model in all_models() {
+                let c = Clutch::new(ClutchParams { model, ..p.clone() }).unwrap();
+                for z in [-1.0, 0.0, 0.7] {
+                    let t0 = c.torque(0.0, z);
+                    for i in 1..200 {
+                        let t = t0 * i as f64 / 200.0;
+                        let x = c.position_for_torque(t, z);
+                        assert!((c.torque(x, z) - t).abs() <= 1e-9 * t, "{model:?} z={z} T={t}");
+                    }
+                    // and from position to torque and back where strictly monotone
+                    for i in 1..100 {
+                        let x = c.kiss_point() * i as f64 / 100.0;
+                        let t = c.torque(x, z);
+                        if t > 0.0 {
+                            let x2 = c.position_for_torque(t, z);
+                            assert!((c.torque(x2, z) - t).abs() <= 1e-9 * t);
+                        }
+                    }
+                    assert_eq!(c.position_for_torque(0.0, z), c.kiss_point());
+                    assert_eq!(c.position_for_torque(2.0 * t0, z), 0.0);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn full_contact_load_is_reached_at_the_full_contact_position() {
+        let c = Clutch::new(ClutchParams::default()).unwrap();
+        let xh = c.full_contact_position(-1.0).unwrap();
+        assert!(xh > 0.0 && xh < c.kiss_point());
+        assert_relative_eq!(c.clamp_load(xh, -1.0), c.params().pad.f_full, max_relative = 1e-9);
+        let p = &c.params().pad;
+        assert_relative_eq!(p.inner_radius(ContactEvolution::Linear, c.clamp_load(xh * 0.99, -1.0)), p.r1);
+    }
+
+    #[test]
+    fn closed_clutch_torque_is_the_maximum_transmissible_torque_for_uniform_wear() {
+        let uw = FrictionModel { pressure: PressureModel::UniformWear, contact: ContactEvolution::Classical };
+        let mut p = ClutchParams { model: uw, ..ClutchParams::default() };
+        p.spring.hysteresis = Hysteresis { width: 0.0, ..Hysteresis::default() };
+        let c = Clutch::new(p).unwrap();
+        // The diaphragm bearing load is 0 at x = 0, so F̃n = Fn0 and (12) is (7).
+        assert_relative_eq!(c.capacity(0.0, 0.0), c.max_torque(), max_relative = 1e-14);
+        assert_relative_eq!(c.max_torque(), 2.0 * 0.28 * 0.091 * 3000.0, max_relative = 1e-14);
+    }
+
+    #[test]
+    fn opening_branch_transmits_less_and_kisses_earlier() {
+        let c = Clutch::new(ClutchParams::default()).unwrap();
+        let x = 0.6 * c.kiss_point();
+        assert!(c.torque(x, 1.0) < c.torque(x, 0.0) && c.torque(x, 0.0) < c.torque(x, -1.0));
+        assert!(c.position_for_torque(100.0, 1.0) < c.position_for_torque(100.0, -1.0));
+    }
+
+    #[test]
+    fn wear_moves_the_kiss_point_with_the_precharge() {
+        let at = |w: f64| {
+            let mut p = ClutchParams::default();
+            p.spring.wear = Wear { wear: w, ..Wear::default() };
+            Clutch::new(p).unwrap()
+        };
+        let (new, worn) = (at(0.0), at(0.6e-3));
+        assert!(worn.precharge() > new.precharge());
+        assert!(worn.kiss_point() > new.kiss_point());
+    }
+
+    #[test]
+    fn errors_name_the_field() {
+        let mut p = ClutchParams::default();
+        p.pad.r0 = 0.2;
+        assert_eq!(Clutch::new(p).unwrap_err().field, "pad.r0");
+        let p = ClutchParams { mu: 1.2, ..ClutchParams::default() };
+        assert_eq!(Clutch::new(p).unwrap_err().field, "mu");
+        let p = ClutchParams { fn0: 9000.0, ..ClutchParams::default() };
+        let e = Clutch::new(p).unwrap_err();
+        assert!(e.rule.contains("never opens"), "{e}");
+        let mut p = ClutchParams::default();
+        p.spring.hysteresis.transition = 0.0;
+        assert_eq!(Clutch::new(p).unwrap_err().field, "spring.hysteresis.transition");
+    }
+}

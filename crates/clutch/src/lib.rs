@@ -1,0 +1,58 @@
+//! # clutch — dry-clutch torque transmissibility and vehicle launch
+//!
+//! The model of Taglialatela Scafati, Vasca, Iannelli and Senatore, "Modeling torque
+//! transmissibility for automotive dry clutch engagement" (ACC 2008), as stated in the project's
+//! `MODEL.md`. Physics only: no I/O.
+//!
+//! From the throwout-bearing position x to the torque the clutch transmits:
+//! 1. the Belleville spring gives the bearing load Fto(x, z) with hysteresis state z and wear w
+//!    ([`belleville`]);
+//! 2. the lever ratio turns it into the clamp load Fn = Fn0(w) − ρB Fto (10), cut at the kiss
+//!    point (11) ([`characteristic`]);
+//! 3. a pressure distribution on a contact annulus whose inner radius may follow the load gives the
+//!    friction radius and the torque Tf = faces µ Rµ(F̃n) F̃n (12)–(24) ([`friction`]).
+//!
+//! Units are SI throughout: m, N, N m, rad/s, kg m².
+
+pub mod belleville;
+pub mod characteristic;
+pub mod friction;
+
+pub use belleville::{Bearing, Diaphragm, Hysteresis, Interp, Spring, SpringModel, Table, Wear};
+pub use characteristic::{Clutch, ClutchParams};
+pub use friction::{ContactEvolution, FrictionModel, Pad, PressureModel};
+
+/// A parameter that breaks a rule. `field` is the dotted path of the parameter inside the
+/// parameter struct being checked (`pad.r0`, `spring.hysteresis.width`, ...).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field} = {value}: {rule}")]
+pub struct ParamError {
+    /// Dotted path of the offending field.
+    pub field: String,
+    /// The value found.
+    pub value: f64,
+    /// The rule it breaks.
+    pub rule: String,
+}
+
+impl ParamError {
+    /// A new error for `field`.
+    pub fn new(field: &str, value: f64, rule: &str) -> ParamError {
+        ParamError { field: field.to_string(), value, rule: rule.to_string() }
+    }
+
+    /// Checks `value > 0` and finite.
+    pub fn positive(field: &str, value: f64) -> Result<(), ParamError> {
+        if value > 0.0 && value.is_finite() {
+            Ok(())
+        } else {
+            Err(ParamError::new(field, value, "must be finite and > 0"))
+        }
+    }
+
+    /// Prefixes the field path with the enclosing struct's field.
+    pub fn within(mut self, parent: &str) -> ParamError {
+        self.field = format!("{parent}.{}", self.field);
+        self
+    }
+}
