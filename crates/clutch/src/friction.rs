@@ -170,11 +170,19 @@ impl Pad {
             return Err(ParamError::new("r2", self.r2, "must exceed r1"));
         }
         if !(self.r0 > self.r1 && self.r0 < self.r2) {
-            return Err(ParamError::new("r0", self.r0, "must lie strictly between r1 and r2"));
+            return Err(ParamError::new(
+                "r0",
+                self.r0,
+                "must lie strictly between r1 and r2",
+            ));
         }
         ParamError::positive("f_full", self.f_full)?;
         if !(self.faces >= 1.0) || self.faces.fract() != 0.0 {
-            return Err(ParamError::new("faces", self.faces, "must be a whole number >= 1"));
+            return Err(ParamError::new(
+                "faces",
+                self.faces,
+                "must be a whole number >= 1",
+            ));
         }
         Ok(())
     }
@@ -270,7 +278,10 @@ mod tests {
         let pad = Pad::default();
         let uw = pad.torque(UW, 0.28, 1e-9);
         for contact in ContactEvolution::CONTACT {
-            let m = FrictionModel { pressure: PressureModel::Parabolic, contact };
+            let m = FrictionModel {
+                pressure: PressureModel::Parabolic,
+                contact,
+            };
             let rel = (pad.torque(m, 0.28, 1e-9) - uw) / uw * 100.0;
             assert!((rel - 17.1).abs() < 0.2, "{contact:?}: {rel}");
         }
@@ -288,14 +299,24 @@ mod tests {
             // Composite Simpson on ∫ (R2−ρ)(ρ−a) ρ^j dρ.
             for i in 0..=n {
                 let rho = a + i as f64 * h;
-                let w = if i == 0 || i == n { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 };
+                let w = if i == 0 || i == n {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
                 let s = (r2 - rho) * (rho - a);
                 m1 += w * s * rho;
                 m2 += w * s * rho * rho;
             }
             m1 *= h / 3.0;
             m2 *= h / 3.0;
-            assert_relative_eq!(friction_radius(PressureModel::Parabolic, a, r2), m2 / m1, max_relative = 1e-12);
+            assert_relative_eq!(
+                friction_radius(PressureModel::Parabolic, a, r2),
+                m2 / m1,
+                max_relative = 1e-12
+            );
             let f = 1234.5;
             let k = parabolic_k(f, a, r2);
             assert_relative_eq!(2.0 * std::f64::consts::PI * k * m1, f, max_relative = 1e-12);
@@ -307,8 +328,16 @@ mod tests {
         let pad = Pad::default();
         for contact in ContactEvolution::CONTACT {
             assert_relative_eq!(pad.inner_radius(contact, 0.0), pad.r0, max_relative = 1e-15);
-            assert_relative_eq!(pad.inner_radius(contact, pad.f_full), pad.r1, max_relative = 1e-15);
-            assert_relative_eq!(pad.inner_radius(contact, 5.0 * pad.f_full), pad.r1, max_relative = 1e-15);
+            assert_relative_eq!(
+                pad.inner_radius(contact, pad.f_full),
+                pad.r1,
+                max_relative = 1e-15
+            );
+            assert_relative_eq!(
+                pad.inner_radius(contact, 5.0 * pad.f_full),
+                pad.r1,
+                max_relative = 1e-15
+            );
             // Monotone non-increasing in the load.
             let mut prev = f64::INFINITY;
             for i in 0..=100 {
@@ -319,18 +348,28 @@ mod tests {
         }
         // Convex lies below linear lies below concave inside (0, F̂).
         let f = 0.5 * pad.f_full;
-        assert!(pad.inner_radius(ContactEvolution::Convex, f) < pad.inner_radius(ContactEvolution::Linear, f));
-        assert!(pad.inner_radius(ContactEvolution::Linear, f) < pad.inner_radius(ContactEvolution::Concave, f));
+        assert!(
+            pad.inner_radius(ContactEvolution::Convex, f) < pad.inner_radius(ContactEvolution::Linear, f)
+        );
+        assert!(
+            pad.inner_radius(ContactEvolution::Linear, f) < pad.inner_radius(ContactEvolution::Concave, f)
+        );
     }
 
     /// With ri → R1 the load-dependent models give back (18) and (19).
     #[test]
     fn inner_radius_at_r1_gives_back_classical_models() {
-        let pad = Pad { r0: 0.074, ..Pad::default() };
+        let pad = Pad {
+            r0: 0.074,
+            ..Pad::default()
+        };
         for pressure in [PressureModel::UniformPressure, PressureModel::UniformWear] {
             for contact in ContactEvolution::CONTACT {
                 let m = FrictionModel { pressure, contact };
-                let c = FrictionModel { pressure, contact: ContactEvolution::Classical };
+                let c = FrictionModel {
+                    pressure,
+                    contact: ContactEvolution::Classical,
+                };
                 assert_eq!(pad.friction_radius(m, 700.0), pad.friction_radius(c, 700.0));
             }
         }
@@ -339,7 +378,11 @@ mod tests {
 
     #[test]
     fn all_models_tend_to_r2_on_the_outer_rim() {
-        for p in [PressureModel::UniformPressure, PressureModel::UniformWear, PressureModel::Parabolic] {
+        for p in [
+            PressureModel::UniformPressure,
+            PressureModel::UniformWear,
+            PressureModel::Parabolic,
+        ] {
             assert_relative_eq!(friction_radius(p, 0.108, 0.108), 0.108, max_relative = 1e-15);
         }
     }
@@ -355,14 +398,45 @@ mod tests {
 
     #[test]
     fn validation_names_the_broken_rule() {
-        let bad = Pad { r0: 0.11, ..Pad::default() };
+        let bad = Pad {
+            r0: 0.11,
+            ..Pad::default()
+        };
         let e = bad.validate().unwrap_err();
         assert_eq!(e.field, "r0");
         assert!(e.to_string().contains("strictly between r1 and r2"), "{e}");
-        assert!(Pad { r0: 0.108, ..Pad::default() }.validate().is_err());
-        assert!(Pad { r0: 0.074, ..Pad::default() }.validate().is_err());
-        assert!(Pad { faces: 0.0, ..Pad::default() }.validate().is_err());
-        assert!(Pad { f_full: f64::NAN, ..Pad::default() }.validate().is_err());
+        assert!(
+            Pad {
+                r0: 0.108,
+                ..Pad::default()
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            Pad {
+                r0: 0.074,
+                ..Pad::default()
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            Pad {
+                faces: 0.0,
+                ..Pad::default()
+            }
+            .validate()
+            .is_err()
+        );
+        assert!(
+            Pad {
+                f_full: f64::NAN,
+                ..Pad::default()
+            }
+            .validate()
+            .is_err()
+        );
         assert!(Pad::default().validate().is_ok());
     }
 }

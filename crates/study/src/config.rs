@@ -1,0 +1,310 @@
+//! Study files: loading, the `paper` preset, CSV tables, and errors that point at the file, line,
+//! column and key.
+//!
+//! A study file is TOML. It is parsed twice: once into a span-carrying tree (for locating keys),
+//! once into a `toml::Table`, which is pre-processed (a Belleville table given as a CSV path is
+//! read in) and then deserialized with `serde_path_to_error`, so every type error or unknown key
+//! comes back with the dotted path of the key, which the span tree turns into a line and column.
+//! Rules checked after deserialization (physical ranges) report their key the same way.
+
+use std::fmt;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+use toml::de::{DeTable, DeValue};
+
+/// An error in a study file: where, which key, which rule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FileError {
+    /// The file as given on the command line.
+    pub file: String,
+    /// 1-based line and column of the key (or of the nearest enclosing table that exists).
+    pub line: usize,
+    /// 1-based column.
+    pub col: usize,
+    /// Dotted key path, empty for syntax errors.
+    pub key: String,
+    /// The rule broken.
+    pub rule: String,
+}
+
+impl fmt::Display for FileError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "{}:{}:{}: {}", self.file, self.line, self.col, self.rule)
+        } else {
+            write!(
+                f,
+                "{}:{}:{}: `{}`: {}",
+                self.file, self.line, self.col, self.key, self.rule
+            )
+        }
+    }
+}
+
+impl std::error::Error for FileError {}
+
+/// A study file's text, kept for locating keys in error messages.
+pub struct Source {
+    /// Path as given.
+    pub path: PathBuf,
+    /// File contents.
+    pub text: String,
+}
+
+impl Source {
+    /// Reads a file.
+    pub fn read(path: &Path) -> anyhow::Result<Source> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow::anyhow!("{}: cannot read the study file: {e}", path.display()))?;
+        Ok(Source {
+            path: path.to_path_buf(),
+            text,
+        })
+    }
+
+    /// Folder relative paths in the file are resolved against.
+    pub fn dir(&self) -> PathBuf {
+        self.path.parent().map(Path::to_path_buf).unwrap_or_default()
+    }
+
+    fn line_col(&self, offset: usize) -> (usize, usize) {
+        let before = &self.text[..offset.min(self.text.len())];
+        let line = before.matches('\n').count() + 1;
+        let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        (line, col)
+    }
+
+    /// An error at a byte offset.
+    pub fn error_at(&self, offset: usize, key: &str, rule: impl Into<String>) -> FileError {
+        let (line, col) = self.line_col(offset);
+        FileError {
+            file: self.path.display().to_string(),
+            line,
+            col,
+            key: key.to_string(),
+            rule: rule.into(),
+        }
+    }
+
+    /// An error on a key path (`clutch.pad.r0`, `uncertain.0.dist`); located at the key if the file
+    /// has it, else at the nearest enclosing table that it has (the key then takes its default).
+    pub fn error(&self, key: &str, rule: impl Into<String>) -> FileError {
+        let mut rule = rule.into();
+        let (offset, found) = self.locate(key);
+        if !found && !key.is_empty() {
+            rule.push_str(" (the key is not in the file: this is its default or preset value)");
+        }
+        self.error_at(offset, key, rule)
+    }
+
+    /// Byte offset of a key path, and whether the whole path was found.
+    fn locate(&self, key: &str) -> (usize, bool) {
+        let Ok(root) = DeTable::parse(&self.text) else {
+            return (0, false);
+        };
+        let mut offset = 0;
+        let mut value: Option<&DeValue> = None;
+        let mut table = Some(root.get_ref());
+        for seg in key.split('.').filter(|s| !s.is_empty()) {
+            let next = if let Some(t) = table {
+                t.iter()
+                    .find(|(k, _)| k.get_ref().as_ref() == seg)
+                    .map(|(k, v)| (k.span(), v))
+            } else if let (Some(DeValue::Array(a)), Ok(i)) = (value, seg.parse::<usize>()) {
+                a.get(i).map(|v| (v.span(), v))
+            } else {
+                None
+            };
+            let Some((span, v)) = next else {
+                return (offset, false);
+            };
+            offset = span_start(&span);
+            value = Some(v.get_ref());
+            table = match v.get_ref() {
+                DeValue::Table(t) => Some(t),
+                _ => None,
+            };
+        }
+        (offset, true)
+    }
+
+    /// Parses the file into a `toml::Table`, with syntax errors located.
+    pub fn table(&self) -> Result<toml::Table, FileError> {
+        self.text.parse::<toml::Table>().map_err(|e| {
+            let offset = e.span().map_or(0, |s| s.start);
+            self.error_at(offset, "", format!("TOML syntax error: {}", e.message().trim()))
+        })
+    }
+
+    /// Deserializes a value taken from this file at `prefix`, turning serde errors into located
+    /// errors naming the key.
+    pub fn deserialize<T: DeserializeOwned>(&self, prefix: &str, value: toml::Value) -> Result<T, FileError> {
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let mut path = join(prefix, &e.path().to_string());
+            let msg = e.inner().message().trim().to_string();
+            if let Some(field) = msg
+                .strip_prefix("unknown field `")
+                .and_then(|r| r.split('`').next())
+            {
+                path = join(&path, field);
+            }
+            self.error(&path, msg)
+        })
+    }
+}
+
+fn span_start(span: &Range<usize>) -> usize {
+    span.start
+}
+
+/// `a.b` from `a` and `b`, dropping serde_path_to_error's `.` for the root.
+pub fn join(prefix: &str, rest: &str) -> String {
+    let rest = if rest == "." { "" } else { rest };
+    match (prefix.is_empty(), rest.is_empty()) {
+        (true, _) => rest.to_string(),
+        (_, true) => prefix.to_string(),
+        _ => format!("{prefix}.{rest}"),
+    }
+}
+
+/// Reads a Belleville table given as `csv = "path"` into the inline form the model takes
+/// (`x` in m, `closing` and `opening` in N). The CSV has a header with the columns `x_mm` (or
+/// `x_m`), `closing_n`, `opening_n`, in any order; `#` starts a comment line.
+pub fn inline_csv_table(src: &Source, key: &str, table: &mut toml::Table) -> Result<(), FileError> {
+    let Some(csv) = table.remove("csv") else {
+        return Ok(());
+    };
+    let csv_key = join(key, "csv");
+    let Some(rel) = csv.as_str() else {
+        return Err(src.error(&csv_key, "must be a string: the path of a CSV file"));
+    };
+    for k in ["x", "closing", "opening"] {
+        if table.contains_key(k) {
+            return Err(src.error(
+                &join(key, k),
+                "give the table either inline or as `csv`, not both",
+            ));
+        }
+    }
+    let path = src.dir().join(rel);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| src.error(&csv_key, format!("cannot read {}: {e}", path.display())))?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let Some((_, header)) = lines.next() else {
+        return Err(src.error(&csv_key, format!("{} is empty", path.display())));
+    };
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let col = |n: &str| names.iter().position(|h| *h == n);
+    let (xi, scale) = match (col("x_mm"), col("x_m")) {
+        (Some(i), None) => (i, 1e-3),
+        (None, Some(i)) => (i, 1.0),
+        _ => {
+            return Err(src.error(
+                &csv_key,
+                format!(
+                    "{}: the header needs exactly one of the columns x_mm, x_m",
+                    path.display()
+                ),
+            ));
+        }
+    };
+    let (Some(ci), Some(oi)) = (col("closing_n"), col("opening_n")) else {
+        return Err(src.error(
+            &csv_key,
+            format!(
+                "{}: the header needs the columns closing_n and opening_n",
+                path.display()
+            ),
+        ));
+    };
+    let (mut x, mut c, mut o) = (Vec::new(), Vec::new(), Vec::new());
+    for (n, line) in lines {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let get = |i: usize| -> Result<f64, FileError> {
+            cells
+                .get(i)
+                .and_then(|s| s.parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    src.error(
+                        &csv_key,
+                        format!(
+                            "{}:{}: column {} is not a finite number",
+                            path.display(),
+                            n + 1,
+                            i + 1
+                        ),
+                    )
+                })
+        };
+        x.push(toml::Value::Float(get(xi)? * scale));
+        c.push(toml::Value::Float(get(ci)?));
+        o.push(toml::Value::Float(get(oi)?));
+    }
+    table.insert("x".into(), toml::Value::Array(x));
+    table.insert("closing".into(), toml::Value::Array(c));
+    table.insert("opening".into(), toml::Value::Array(o));
+    Ok(())
+}
+
+/// Takes a sub-table out of `root` (empty if absent), checking it is a table.
+pub fn take_table(src: &Source, root: &mut toml::Table, key: &str) -> Result<toml::Table, FileError> {
+    match root.remove(key) {
+        None => Ok(toml::Table::new()),
+        Some(toml::Value::Table(t)) => Ok(t),
+        Some(_) => Err(src.error(key, "must be a table")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn src(text: &str) -> Source {
+        Source {
+            path: "s.toml".into(),
+            text: text.into(),
+        }
+    }
+
+    #[test]
+    fn locates_nested_keys_and_array_items() {
+        let s = src(
+            "name = \"a\"\n\n[clutch.pad]\nr0 = 0.2\n[[gate]]\nmetric = \"x\"\n[[gate]]\nmetric = \"y\"\n",
+        );
+        let e = s.error("clutch.pad.r0", "bad");
+        assert_eq!((e.line, e.col), (4, 1));
+        assert_eq!(e.to_string(), "s.toml:4:1: `clutch.pad.r0`: bad");
+        let e = s.error("gate.1.metric", "bad");
+        assert_eq!(e.line, 8);
+        // A key left to its default is reported at its table.
+        let e = s.error("clutch.pad.r1", "bad");
+        assert_eq!(e.line, 3);
+        assert!(e.rule.contains("default"));
+    }
+
+    #[test]
+    fn syntax_errors_have_a_position() {
+        let s = src("name = \"a\"\nx = = 3\n");
+        let e = s.table().unwrap_err();
+        assert_eq!(e.line, 2);
+        assert!(e.rule.starts_with("TOML syntax error"), "{}", e.rule);
+    }
+
+    #[test]
+    fn unknown_keys_are_named_with_their_path() {
+        let s = src("[pad]\nr9 = 1.0\n");
+        let t = s.table().unwrap();
+        let e = s
+            .deserialize::<clutch::ClutchParams>("", toml::Value::Table(t))
+            .unwrap_err();
+        assert_eq!(e.key, "pad.r9");
+        assert_eq!(e.line, 2);
+        assert!(e.rule.contains("unknown field"), "{}", e.rule);
+    }
+}

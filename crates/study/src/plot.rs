@@ -1,0 +1,220 @@
+//! SVG charts (plotters, SVG backend, no system fonts). Charts render into a `String`, so tests can
+//! look at what is drawn, and files are written atomically by [`crate::output`].
+//!
+//! One colour means one thing across every chart: see [`Palette`].
+
+use plotters::prelude::*;
+
+/// Colours with a fixed meaning.
+pub struct Palette;
+
+impl Palette {
+    /// Uniform-pressure model; engine speed; opening branch.
+    pub const RED: RGBColor = RGBColor(0xd6, 0x27, 0x28);
+    /// Uniform-wear model; the nominal case; clutch speed.
+    pub const BLACK: RGBColor = RGBColor(0x22, 0x22, 0x22);
+    /// Linear inner-radius evolution; closing branch; first perturbation.
+    pub const BLUE: RGBColor = RGBColor(0x1f, 0x77, 0xb4);
+    /// Convex evolution; second perturbation.
+    pub const ORANGE: RGBColor = RGBColor(0xff, 0x7f, 0x0e);
+    /// Concave evolution; third perturbation.
+    pub const GREEN: RGBColor = RGBColor(0x2c, 0xa0, 0x2c);
+    /// Fourth perturbation.
+    pub const PURPLE: RGBColor = RGBColor(0x94, 0x67, 0xbd);
+    /// First-contact radius cases (Fig. 10), first of three.
+    pub const BROWN: RGBColor = RGBColor(0x8c, 0x56, 0x4b);
+    /// First-contact radius cases, second.
+    pub const PINK: RGBColor = RGBColor(0xe3, 0x77, 0xc2);
+    /// First-contact radius cases, third.
+    pub const OLIVE: RGBColor = RGBColor(0xbc, 0xbd, 0x22);
+    /// References and limits.
+    pub const GREY: RGBColor = RGBColor(0x88, 0x88, 0x88);
+    /// The cycle used for a list of cases.
+    pub const CYCLE: [RGBColor; 6] = [
+        Self::BLACK,
+        Self::BLUE,
+        Self::ORANGE,
+        Self::GREEN,
+        Self::PURPLE,
+        Self::RED,
+    ];
+}
+
+/// One polyline.
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// Colour.
+    pub color: RGBColor,
+    /// Points (x, y).
+    pub points: Vec<(f64, f64)>,
+    /// Dashed line (references).
+    pub dashed: bool,
+}
+
+impl Series {
+    /// A solid series.
+    pub fn new(label: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            label: label.into(),
+            color,
+            points,
+            dashed: false,
+        }
+    }
+
+    /// A dashed series.
+    pub fn dashed(label: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Series {
+        Series {
+            label: label.into(),
+            color,
+            points,
+            dashed: true,
+        }
+    }
+}
+
+/// A line chart.
+pub struct LineChart {
+    /// Title.
+    pub title: String,
+    /// X axis label, with unit.
+    pub x_label: String,
+    /// Y axis label, with unit.
+    pub y_label: String,
+    /// The series.
+    pub series: Vec<Series>,
+    /// Where the legend goes.
+    pub legend: SeriesLabelPosition,
+}
+
+/// Chart size in px.
+pub const SIZE: (u32, u32) = (800, 500);
+
+fn bounds(series: &[Series]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
+    let (mut x0, mut x1, mut y0, mut y1) =
+        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for (x, y) in series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+    {
+        x0 = x0.min(*x);
+        x1 = x1.max(*x);
+        y0 = y0.min(*y);
+        y1 = y1.max(*y);
+    }
+    if !x0.is_finite() {
+        return (0.0..1.0, 0.0..1.0);
+    }
+    let pad = |a: f64, b: f64, frac: f64| {
+        let d = if b > a {
+            (b - a) * frac
+        } else {
+            a.abs().max(1.0) * 0.05
+        };
+        (a - d, b + d)
+    };
+    let (x0, x1) = if x1 > x0 { (x0, x1) } else { pad(x0, x1, 0.0) };
+    let (y0, y1) = pad(y0, y1, 0.05);
+    (x0..x1, y0..y1)
+}
+
+impl LineChart {
+    /// A chart with the legend at the upper right.
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> LineChart {
+        LineChart {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series: Vec::new(),
+            legend: SeriesLabelPosition::UpperRight,
+        }
+    }
+
+    /// Adds a series.
+    pub fn with(mut self, s: Series) -> LineChart {
+        self.series.push(s);
+        self
+    }
+
+    /// Renders to an SVG string.
+    pub fn render(&self) -> anyhow::Result<String> {
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
+            root.fill(&WHITE)?;
+            let (xr, yr) = bounds(&self.series);
+            let mut chart = ChartBuilder::on(&root)
+                .caption(&self.title, ("sans-serif", 22))
+                .margin(15)
+                .x_label_area_size(45)
+                .y_label_area_size(70)
+                .build_cartesian_2d(xr, yr)?;
+            chart
+                .configure_mesh()
+                .x_desc(&self.x_label)
+                .y_desc(&self.y_label)
+                .label_style(("sans-serif", 14))
+                .axis_desc_style(("sans-serif", 16))
+                .light_line_style(RGBColor(0xee, 0xee, 0xee))
+                .draw()?;
+            for s in &self.series {
+                let style = ShapeStyle::from(&s.color).stroke_width(2);
+                let pts = s
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|(x, y)| x.is_finite() && y.is_finite());
+                let color = s.color;
+                if s.dashed {
+                    chart.draw_series(DashedLineSeries::new(pts, 6, 4, style))?
+                } else {
+                    chart.draw_series(LineSeries::new(pts, style))?
+                }
+                .label(s.label.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            }
+            if self.series.len() > 1 {
+                chart
+                    .configure_series_labels()
+                    .position(self.legend.clone())
+                    .label_font(("sans-serif", 14))
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(RGBColor(0xbb, 0xbb, 0xbb))
+                    .draw()?;
+            }
+            root.present()?;
+        }
+        Ok(svg)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chart_has_title_labels_series_and_legend() {
+        let c = LineChart::new("Torque", "x [mm]", "T [N m]")
+            .with(Series::new(
+                "uniform wear",
+                Palette::BLACK,
+                vec![(0.0, 1.0), (1.0, 2.0)],
+            ))
+            .with(Series::dashed(
+                "reference",
+                Palette::GREY,
+                vec![(0.0, 0.5), (1.0, 0.7)],
+            ));
+        let svg = c.render().unwrap();
+        for text in ["Torque", "x [mm]", "T [N m]", "uniform wear", "reference"] {
+            assert!(svg.contains(text), "{text} missing");
+        }
+        assert!(svg.contains("#222222") && svg.contains("#888888"));
+    }
+}

@@ -1,0 +1,443 @@
+//! Statistics of one metric column and across columns.
+//!
+//! Definitions:
+//! * Mean and sample standard deviation (divisor `n - 1`, two-pass), summed in
+//!   index order so results are bit-for-bit deterministic.
+//! * Quantiles: Hyndman & Fan (1996) type 7, the default of R and numpy:
+//!   for sorted `x_0..x_{n-1}`, `h = (n - 1) p`, `Q(p) = x_⌊h⌋ + (h - ⌊h⌋)(x_⌊h⌋+1 - x_⌊h⌋)`.
+//! * Distribution-free quantile confidence interval from order statistics:
+//!   for a continuous distribution the number `B` of observations below the
+//!   true `p`-quantile is Binomial(n, p), so `P(x_(l) <= ξ_p <= x_(u)) >=
+//!   P(l <= B <= u - 1)` (1-based order statistics). Equal tails: `l` largest
+//!   with `P(B <= l - 1) <= α/2`, `u` smallest with `P(B >= u) <= α/2`,
+//!   `α = 1 - conf` (Hahn & Meeker, *Statistical Intervals*, 1991, §5.2).
+//! * Clopper & Pearson (1934) exact binomial interval via Beta quantiles:
+//!   lower `Beta(k, n-k+1)^{-1}(α/2)`, upper `Beta(k+1, n-k)^{-1}(1-α/2)`.
+//! * Spearman's ρ: Pearson correlation of average ranks (ties get the mean of
+//!   the ranks they span).
+//! * Standardized regression coefficients (SRC, Saltelli et al., *Sensitivity
+//!   Analysis in Practice*, 2004): least-squares coefficients of standardized
+//!   `y` on standardized inputs, `SRC_j = b_j sd(x_j) / sd(y)`; with
+//!   independent inputs and a linear model `Σ SRC_j² = R²`.
+
+use nalgebra::{DMatrix, DVector};
+use statrs::distribution::{Beta, Binomial, ContinuousCDF, DiscreteCDF};
+
+/// Summary statistics of one column of finite values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// Number of values.
+    pub n: usize,
+    /// Arithmetic mean.
+    pub mean: f64,
+    /// Sample standard deviation (divisor `n - 1`); `NaN` when `n == 1`.
+    pub std: f64,
+    /// Smallest value.
+    pub min: f64,
+    /// Largest value.
+    pub max: f64,
+    /// 5 % quantile (type 7).
+    pub p05: f64,
+    /// Median (type 7).
+    pub p50: f64,
+    /// 95 % quantile (type 7).
+    pub p95: f64,
+    /// 99 % quantile (type 7).
+    pub p99: f64,
+}
+
+/// Summary of `values`, which must all be finite (the caller filters).
+/// `None` when empty. Sums run in index order (deterministic).
+pub fn summarize(values: &[f64]) -> Option<Summary> {
+    let n = values.len();
+    if n == 0 {
+        return None;
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let std = if n > 1 {
+        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let q = |p| quantile_sorted(&sorted, p);
+    Some(Summary {
+        n,
+        mean,
+        std,
+        min: sorted[0],
+        max: sorted[n - 1],
+        p05: q(0.05),
+        p50: q(0.50),
+        p95: q(0.95),
+        p99: q(0.99),
+    })
+}
+
+/// Hyndman–Fan type-7 quantile (linear interpolation between order
+/// statistics, numpy's default) of ascending `sorted`. `p` is clamped to
+/// `[0, 1]`; `NaN` for an empty slice.
+pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
+    let n = sorted.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let h = (n - 1) as f64 * p.clamp(0.0, 1.0);
+    let lo = h.floor() as usize;
+    let hi = (lo + 1).min(n - 1);
+    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+}
+
+/// Distribution-free confidence interval for the `p`-quantile from order
+/// statistics of ascending `sorted`: `(x_(l), x_(u))` with `l, u` from
+/// Binomial(n, p), equal tails, coverage `>= conf` for continuous data.
+/// `None` if `n` is too small for that coverage (or `p`, `conf` not in `(0, 1)`).
+pub fn quantile_ci(sorted: &[f64], p: f64, conf: f64) -> Option<(f64, f64)> {
+    let n = sorted.len() as u64;
+    if n == 0 || !(p > 0.0 && p < 1.0 && conf > 0.0 && conf < 1.0) {
+        return None;
+    }
+    let tail = (1.0 - conf) / 2.0;
+    let b = Binomial::new(p, n).ok()?;
+    // Smallest k in 0..=n with pred(k) true (pred monotone false -> true).
+    let first = |pred: &dyn Fn(u64) -> bool| {
+        let (mut lo, mut hi) = (0u64, n + 1);
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if pred(mid) { hi = mid } else { lo = mid + 1 }
+        }
+        lo
+    };
+    // l - 1 = largest k with P(B <= k) <= tail, i.e. l = first k with cdf(k) > tail.
+    let l = first(&|k| b.cdf(k) > tail);
+    // u - 1 = smallest k with P(B > k) <= tail.
+    let u = first(&|k| b.sf(k) <= tail) + 1;
+    (l >= 1 && u <= n).then(|| (sorted[l as usize - 1], sorted[u as usize - 1]))
+}
+
+/// Clopper–Pearson exact two-sided interval for `k` successes in `n` trials at
+/// confidence `conf`: `(Beta(k, n-k+1)^{-1}(α/2), Beta(k+1, n-k)^{-1}(1-α/2))`,
+/// `α = 1 - conf`, with lower `0` when `k == 0` and upper `1` when `k == n`.
+/// `(0, 1)` when `n == 0`. Panics if `k > n` or `conf` not in `(0, 1)`.
+pub fn clopper_pearson(k: u64, n: u64, conf: f64) -> (f64, f64) {
+    assert!(k <= n, "k = {k} successes exceed n = {n} trials");
+    assert!(conf > 0.0 && conf < 1.0, "confidence must lie in (0, 1)");
+    let alpha = 1.0 - conf;
+    let lower = if k == 0 {
+        0.0
+    } else {
+        beta_quantile(k as f64, (n - k + 1) as f64, alpha / 2.0)
+    };
+    (lower, clopper_pearson_upper(k, n, 1.0 - alpha / 2.0))
+}
+
+/// One-sided Clopper–Pearson upper bound at confidence `conf`:
+/// `Beta(k+1, n-k)^{-1}(conf)`, `1` when `k == n` (including `n == 0`).
+/// For `k == 0` this is `1 - (1 - conf)^(1/n)`. Panics if `k > n` or `conf`
+/// not in `(0, 1)`.
+pub fn clopper_pearson_upper(k: u64, n: u64, conf: f64) -> f64 {
+    assert!(k <= n, "k = {k} successes exceed n = {n} trials");
+    assert!(conf > 0.0 && conf < 1.0, "confidence must lie in (0, 1)");
+    if k == n {
+        1.0
+    } else {
+        beta_quantile((k + 1) as f64, (n - k) as f64, conf)
+    }
+}
+
+fn beta_quantile(a: f64, b: f64, p: f64) -> f64 {
+    Beta::new(a, b).expect("positive Beta shapes").inverse_cdf(p)
+}
+
+/// Average ranks (1-based) of `x`; tied values share the mean of their ranks.
+fn ranks(x: &[f64]) -> Vec<f64> {
+    let mut idx: Vec<usize> = (0..x.len()).collect();
+    idx.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+    let mut r = vec![0.0; x.len()];
+    let mut start = 0;
+    while start < idx.len() {
+        let mut end = start + 1;
+        while end < idx.len() && x[idx[end]] == x[idx[start]] {
+            end += 1;
+        }
+        let avg = (start + end + 1) as f64 / 2.0; // mean of ranks start+1 ..= end
+        idx[start..end].iter().for_each(|&i| r[i] = avg);
+        start = end;
+    }
+    r
+}
+
+/// Pearson correlation; `None` if either column has zero variance.
+fn pearson(x: &[f64], y: &[f64]) -> Option<f64> {
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(y) {
+        let (dx, dy) = (a - mx, b - my);
+        sxy += dx * dy;
+        sxx += dx * dx;
+        syy += dy * dy;
+    }
+    (sxx > 0.0 && syy > 0.0).then(|| (sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
+}
+
+/// Spearman rank correlation (Pearson correlation of average ranks, so ties
+/// are handled exactly). `None` when lengths differ, `n < 3`, or either
+/// column is constant.
+pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
+    if x.len() != y.len() || x.len() < 3 {
+        return None;
+    }
+    pearson(&ranks(x), &ranks(y))
+}
+
+/// Centred and scaled copy (sample sd); `None` if the column is constant.
+fn standardize(v: &[f64]) -> Option<Vec<f64>> {
+    let s = summarize(v)?;
+    (s.std > 0.0).then(|| v.iter().map(|x| (x - s.mean) / s.std).collect())
+}
+
+/// Standardized regression coefficients of `y` on the columns `xs` (each of
+/// `y.len()` values): least squares of standardized `y` on standardized
+/// columns (SVD), one coefficient per column, and the model's `R²`.
+/// `None` when a column or `y` is constant, lengths differ, `n <= columns`,
+/// there are no columns, or the design matrix is (numerically) singular.
+pub fn src(xs: &[Vec<f64>], y: &[f64]) -> Option<(Vec<f64>, f64)> {
+    let (n, p) = (y.len(), xs.len());
+    if p == 0 || n <= p || xs.iter().any(|c| c.len() != n) {
+        return None;
+    }
+    let ys = DVector::from_vec(standardize(y)?);
+    let cols = xs.iter().map(|c| standardize(c)).collect::<Option<Vec<_>>>()?;
+    let x = DMatrix::from_fn(n, p, |i, j| cols[j][i]);
+    let svd = x.clone().svd(true, true);
+    let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
+    if smin.is_nan() || smin <= smax * 1e-10 {
+        return None;
+    }
+    let b = svd.solve(&ys, 0.0).ok()?;
+    let resid = &ys - &x * &b;
+    let r2 = 1.0 - resid.norm_squared() / ys.norm_squared();
+    Some((b.iter().copied().collect(), r2))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Normal, StandardNormal};
+
+    fn normals(n: usize, seed: u64) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n).map(|_| rng.sample::<f64, _>(StandardNormal)).collect()
+    }
+
+    fn close(a: f64, b: f64, tol: f64) -> bool {
+        (a - b).abs() <= tol
+    }
+
+    #[test]
+    fn summary_of_standard_normal() {
+        let n = 100_000;
+        let s = summarize(&normals(n, 1)).unwrap();
+        let se = 1.0 / (n as f64).sqrt(); // 0.00316
+        assert_eq!(s.n, n);
+        assert!(close(s.mean, 0.0, 4.0 * se), "mean {}", s.mean);
+        // sd of the sample sd ≈ 1/sqrt(2n).
+        assert!(close(s.std, 1.0, 4.0 * se / 2f64.sqrt()), "std {}", s.std);
+        // sd of the p-quantile ≈ sqrt(p(1-p)/n) / φ(z_p); φ(1.6449) = 0.10314.
+        let q_se = |p: f64, dens: f64| (p * (1.0 - p) / n as f64).sqrt() / dens;
+        assert!(close(s.p50, 0.0, 4.0 * q_se(0.5, 0.398_942)), "p50 {}", s.p50);
+        assert!(
+            close(s.p95, 1.644_854, 4.0 * q_se(0.95, 0.103_136)),
+            "p95 {}",
+            s.p95
+        );
+        assert!(
+            close(s.p05, -1.644_854, 4.0 * q_se(0.05, 0.103_136)),
+            "p05 {}",
+            s.p05
+        );
+        assert!(
+            close(s.p99, 2.326_348, 4.0 * q_se(0.99, 0.026_652)),
+            "p99 {}",
+            s.p99
+        );
+        assert!(s.min < -3.5 && s.max > 3.5);
+    }
+
+    #[test]
+    fn summary_small_and_deterministic() {
+        assert!(summarize(&[]).is_none());
+        let one = summarize(&[3.0]).unwrap();
+        assert_eq!(
+            (one.mean, one.min, one.max, one.p05, one.p99),
+            (3.0, 3.0, 3.0, 3.0, 3.0)
+        );
+        assert!(one.std.is_nan());
+        let s = summarize(&[4.0, 1.0, 3.0, 2.0]).unwrap();
+        assert_eq!((s.mean, s.min, s.max, s.p50), (2.5, 1.0, 4.0, 2.5));
+        assert!(close(s.std, (5.0f64 / 3.0).sqrt(), 1e-15));
+        let v = normals(1000, 9);
+        assert_eq!(summarize(&v), summarize(&v));
+    }
+
+    #[test]
+    fn quantile_type7_hand_examples() {
+        let x = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(quantile_sorted(&x, 0.5), 2.5);
+        assert_eq!(quantile_sorted(&x, 0.0), 1.0);
+        assert_eq!(quantile_sorted(&x, 1.0), 4.0);
+        assert_eq!(quantile_sorted(&x, 0.25), 1.75); // h = 0.75
+        assert!(close(quantile_sorted(&x, 0.9), 3.7, 1e-12)); // h = 2.7
+        // numpy.quantile([10, 20, 30, 40, 50], 0.3) = 22.0; ([1, 3], 0.25) = 1.5
+        assert!(close(
+            quantile_sorted(&[10.0, 20.0, 30.0, 40.0, 50.0], 0.3),
+            22.0,
+            1e-12
+        ));
+        assert_eq!(quantile_sorted(&[1.0, 3.0], 0.25), 1.5);
+        assert_eq!(quantile_sorted(&[7.0], 0.99), 7.0);
+        assert!(quantile_sorted(&[], 0.5).is_nan());
+    }
+
+    #[test]
+    fn quantile_ci_small_cases() {
+        let x: Vec<f64> = (1..=5).map(f64::from).collect();
+        // n = 5, median: P(B <= 0) = 1/32 = 0.03125 > 0.025, so no 95 % CI.
+        assert!(quantile_ci(&x, 0.5, 0.95).is_none());
+        // At 90 %: l = 1, u = 5, coverage 1 - 2/32 = 0.9375.
+        assert_eq!(quantile_ci(&x, 0.5, 0.90), Some((1.0, 5.0)));
+        // n = 100 median 95 %: classical order statistics 40 and 61.
+        let y: Vec<f64> = (1..=100).map(f64::from).collect();
+        assert_eq!(quantile_ci(&y, 0.5, 0.95), Some((40.0, 61.0)));
+        // p95 with n = 59 at 95 % needs more data on the upper side.
+        let z: Vec<f64> = (1..=59).map(f64::from).collect();
+        assert!(quantile_ci(&z, 0.95, 0.95).is_none());
+        assert!(quantile_ci(&[], 0.5, 0.9).is_none());
+    }
+
+    #[test]
+    fn quantile_ci_coverage_of_uniform_median() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2024);
+        let (reps, n) = (2000, 200);
+        let mut covered = 0;
+        for _ in 0..reps {
+            let mut v: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
+            v.sort_by(f64::total_cmp);
+            let (lo, hi) = quantile_ci(&v, 0.5, 0.95).unwrap();
+            assert!(lo < hi);
+            covered += usize::from(lo <= 0.5 && 0.5 <= hi);
+        }
+        let rate = covered as f64 / reps as f64;
+        println!("median 95% CI coverage {rate}");
+        assert!(rate >= 0.935, "coverage {rate}");
+        assert!(rate <= 0.985, "coverage {rate} suspiciously conservative");
+    }
+
+    #[test]
+    fn clopper_pearson_known_values() {
+        let (lo, hi) = clopper_pearson(0, 10, 0.95);
+        assert_eq!(lo, 0.0);
+        assert!(close(hi, 0.308_5, 1e-4), "{hi}");
+        assert!(close(hi, 1.0 - 0.025f64.powf(0.1), 1e-9), "{hi}");
+        let (lo, hi) = clopper_pearson(5, 10, 0.95);
+        assert!(close(lo, 0.187_1, 1e-4) && close(hi, 0.812_9, 1e-4), "{lo} {hi}");
+        assert!(close(lo + hi, 1.0, 1e-9));
+        let (lo, hi) = clopper_pearson(10, 10, 0.95);
+        assert!(close(lo, 0.025f64.powf(0.1), 1e-9) && hi == 1.0);
+        assert_eq!(clopper_pearson(0, 0, 0.95), (0.0, 1.0));
+        // R: binom.test(3, 50)$conf.int = 0.01254859 0.16548195
+        let (lo, hi) = clopper_pearson(3, 50, 0.95);
+        assert!(
+            close(lo, 0.012_548_59, 1e-7) && close(hi, 0.165_481_95, 1e-7),
+            "{lo} {hi}"
+        );
+    }
+
+    #[test]
+    fn clopper_pearson_one_sided() {
+        for (n, conf) in [(10u64, 0.95f64), (100, 0.95), (1000, 0.99), (3, 0.5)] {
+            let expect = 1.0 - (1.0 - conf).powf(1.0 / n as f64);
+            let got = clopper_pearson_upper(0, n, conf);
+            assert!(
+                close(got, expect, 1e-10 * expect.max(1e-3)),
+                "n={n}: {got} vs {expect}"
+            );
+        }
+        assert_eq!(clopper_pearson_upper(7, 7, 0.95), 1.0);
+        // One-sided 95 % bound equals the two-sided 90 % upper limit.
+        assert!(close(
+            clopper_pearson_upper(4, 40, 0.95),
+            clopper_pearson(4, 40, 0.90).1,
+            1e-12
+        ));
+        assert!(clopper_pearson_upper(4, 40, 0.99) > clopper_pearson_upper(4, 40, 0.95));
+    }
+
+    #[test]
+    fn spearman_cases() {
+        let x: Vec<f64> = (0..50).map(|i| i as f64 * 0.3 - 2.0).collect();
+        let mono: Vec<f64> = x.iter().map(|v| v.exp() + v.powi(3)).collect();
+        let rev: Vec<f64> = x.iter().map(|v| -v.powi(3)).collect();
+        assert!(close(spearman(&x, &mono).unwrap(), 1.0, 1e-12));
+        assert!(close(spearman(&x, &rev).unwrap(), -1.0, 1e-12));
+        // Ties, by hand: x ranks [1, 2.5, 2.5, 4], y ranks [1, 2, 3, 4]:
+        // deviations (-1.5, 0, 0, 1.5) and (-1.5, -0.5, 0.5, 1.5):
+        // Σdxdy = 4.5, Σdx² = 4.5, Σdy² = 5 → ρ = 4.5 / sqrt(22.5) = 0.948683.
+        let r = spearman(&[1.0, 2.0, 2.0, 3.0], &[10.0, 20.0, 30.0, 40.0]).unwrap();
+        assert!(close(r, 4.5 / 22.5f64.sqrt(), 1e-12), "{r}");
+        // scipy.stats.spearmanr([1,2,3,4,5],[5,6,7,8,7]) = 0.8207826816681233
+        let r = spearman(&[1.0, 2.0, 3.0, 4.0, 5.0], &[5.0, 6.0, 7.0, 8.0, 7.0]).unwrap();
+        assert!(close(r, 0.820_782_681_668_123_3, 1e-12), "{r}");
+        assert_eq!(ranks(&[3.0, 1.0, 3.0, 3.0, 0.0]), [4.0, 2.0, 4.0, 4.0, 1.0]);
+        assert!(spearman(&[1.0, 2.0], &[1.0, 2.0]).is_none());
+        assert!(spearman(&[1.0, 1.0, 1.0], &[1.0, 2.0, 3.0]).is_none());
+        assert!(spearman(&[1.0, 2.0, 3.0], &[1.0, 2.0]).is_none());
+    }
+
+    #[test]
+    fn src_recovers_linear_model() {
+        // y = 2 x1 - x2 + e, x1 ~ N(0, 1), x2 ~ N(0, 3²), e ~ N(0, 0.1²), independent.
+        // sd(y) = sqrt(4 + 9 + 0.01); SRC1 = 2·1/sd(y) = 0.55449, SRC2 = -1·3/sd(y) = -0.83173,
+        // R² = 13 / 13.01 = 0.99923.
+        let mut rng = ChaCha8Rng::seed_from_u64(77);
+        let n = 20_000;
+        let d1 = Normal::new(0.0, 1.0).unwrap();
+        let d2 = Normal::new(0.0, 3.0).unwrap();
+        let de = Normal::new(0.0, 0.1).unwrap();
+        let x1: Vec<f64> = (0..n).map(|_| rng.sample(d1)).collect();
+        let x2: Vec<f64> = (0..n).map(|_| rng.sample(d2)).collect();
+        let y: Vec<f64> = (0..n).map(|i| 2.0 * x1[i] - x2[i] + rng.sample(de)).collect();
+        let sdy = 13.01f64.sqrt();
+        let (b, r2) = src(&[x1.clone(), x2.clone()], &y).unwrap();
+        assert!(close(b[0], 2.0 / sdy, 0.01), "{b:?}");
+        assert!(close(b[1], -3.0 / sdy, 0.01), "{b:?}");
+        assert!(close(r2, 13.0 / 13.01, 2e-4), "{r2}");
+        // Exact identity with the sample moments: SRC_j = b_j · sd(x_j) / sd(y)
+        // where b are the raw OLS slopes; with b ≈ (2, -1) to within noise.
+        let sd = |v: &[f64]| summarize(v).unwrap().std;
+        assert!(close(b[0] * sd(&y) / sd(&x1), 2.0, 0.01));
+        assert!(close(b[1] * sd(&y) / sd(&x2), -1.0, 0.01));
+        // An irrelevant column gets ≈ 0.
+        let x3 = normals(n, 5);
+        let (b3, _) = src(&[x1.clone(), x2.clone(), x3], &y).unwrap();
+        assert!(b3[2].abs() < 0.005, "{b3:?}");
+    }
+
+    #[test]
+    fn src_degenerate_cases() {
+        let x = normals(10, 3);
+        let y: Vec<f64> = x.iter().map(|v| 3.0 * v + 1.0).collect();
+        let (b, r2) = src(std::slice::from_ref(&x), &y).unwrap();
+        assert!(close(b[0], 1.0, 1e-12) && close(r2, 1.0, 1e-12));
+        let twice: Vec<f64> = x.iter().map(|v| 2.0 * v).collect();
+        assert!(src(&[x.clone(), twice], &y).is_none()); // collinear
+        assert!(src(&[x.clone(), vec![1.0; 10]], &y).is_none()); // constant column
+        assert!(src(&[x[..2].to_vec(), x[..2].to_vec()], &y[..2]).is_none()); // n <= p
+        assert!(src(&[], &y).is_none());
+        assert!(src(&[x[..9].to_vec()], &y).is_none()); // length mismatch
+    }
+}
