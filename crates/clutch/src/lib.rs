@@ -16,11 +16,18 @@
 
 pub mod belleville;
 pub mod characteristic;
+pub mod controller;
+pub mod driveline;
 pub mod friction;
+pub mod launch;
+pub mod ode;
 
 pub use belleville::{Bearing, Diaphragm, Hysteresis, Interp, Spring, SpringModel, Table, Wear};
 pub use characteristic::{Clutch, ClutchParams};
+pub use controller::{Controller, Manoeuvre};
+pub use driveline::{Driveline, DrivelineModel};
 pub use friction::{ContactEvolution, FrictionModel, Pad, PressureModel};
+pub use launch::{Launch, Metrics, Mode, Outcome, Sample, Solver, Status};
 
 /// A parameter that breaks a rule. `field` is the dotted path of the parameter inside the
 /// parameter struct being checked (`pad.r0`, `spring.hysteresis.width`, ...).

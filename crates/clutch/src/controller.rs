@@ -1,0 +1,294 @@
+//! The decoupling launch controller (paper §IV.B, refs. [7], [10]; MODEL.md §4) and the manoeuvre.
+//!
+//! Measured: ωe, ωc, x. References ωe_ref(t), ωc_ref(t) follow one smoothstep
+//! `S(u) = 3u² − 2u³`, u = t/T (C¹, zero slope at both ends):
+//!
+//! ```text
+//!   ωe_ref = ωe0 + (ωf − ωe0) S,      ωc_ref = ωc0 + (ωf + δ − ωc0) S
+//! ```
+//!
+//! The slip reference `(ωe0 − ωc0 + δ)(1 − S) − δ` crosses zero at `1 − S = δ/(ωe0 − ωc0 + δ)`,
+//! shortly before T, so that lock-up is reached in finite time; near u = 1, 1 − S ≈ 3(1 − u)², so
+//! its slope there is only `≈ 2 √(3 (ωe0 − ωc0 + δ) δ) / T` — the no-lurch condition ω̇e = ω̇c holds up to
+//! that small term (δ = 10 rpm: about 210 rpm/s against a mean slip rate of 750 rpm/s).
+//!
+//! Slip phase (decoupling):
+//!
+//! ```text
+//!   Tc_ref = Jv ω̇c_ref + TL/(ig id) + PIc(ωc_ref − ωc)     clutch-speed loop
+//!   ΔT     = Je ω̇e_ref + βe ωe     + PIe(ωe_ref − ωe)     engine-speed loop
+//!   Te_ref = T̂f(x) + ΔT                                  decoupling feed-forward
+//!   x_ref  = T̂f⁻¹(Tc_ref)                                nominal inverse, clipped to [x_min, x_max]
+//! ```
+//!
+//! with T̂f the controller's nominal characteristic (nominal parameters, on the hysteresis state ẑ
+//! that the controller estimates from the measured x with the nominal spring's law, or on the
+//! closing branch: [`Controller::hysteresis_observer`]) while the plant has the true one. Both PI loops have back-calculation anti-windup: the integrator
+//! `İ = ki e + (u_sat − u)/Tt` bleeds off what the saturation cuts. The clutch loop saturates where
+//! the inverse does, at [0, T̂f(x_min)]; the engine loop at [te_min, te_max].
+//!
+//! Post-lock phase: the actuator closes fully (x_ref = x_min) and the engine follows the driver's
+//! demand, the engine speed reference, with the locked driveline's feed-forward
+//! `Te_ref = (Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe + PIe(ωe_ref − ωe)`; its integrator is re-set at
+//! lock-up so that Te_ref is continuous (bumpless transfer).
+//!
+//! The actuator is first order, `ẋ = (x_ref − x)/τa`; the engine torque a first-order lag
+//! `Ṫe = (sat(Te_ref) − Te)/τe`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::ParamError;
+
+/// rpm → rad/s.
+pub const RPM: f64 = std::f64::consts::PI / 30.0;
+
+/// Controller gains, actuator and engine.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Controller {
+    /// Clutch-speed loop proportional gain \[N m s/rad\]. Default 40 (MODEL.md §4).
+    pub clutch_kp: f64,
+    /// Clutch-speed loop integral gain \[N m/rad\]. Default 200.
+    pub clutch_ki: f64,
+    /// Engine-speed loop proportional gain \[N m s/rad\]. Default 8.
+    pub engine_kp: f64,
+    /// Engine-speed loop integral gain \[N m/rad\]. Default 60.
+    pub engine_ki: f64,
+    /// Anti-windup tracking time Tt \[s\]. Default 0.05: of the order of the loops' integral times
+    /// kp/ki (0.13–0.2 s) but faster, the usual rule for back-calculation.
+    pub antiwindup_time: f64,
+    /// Actuator time constant τa \[s\]. Default 0.03.
+    pub actuator_tau: f64,
+    /// Actuator lower position limit \[m\] (clutch fully closed). Default 0.
+    pub x_min: f64,
+    /// Actuator upper position limit \[m\] (clutch fully open). Default 3e-3, past the default
+    /// kiss point (1.80 mm) with room for the opening branch and wear.
+    pub x_max: f64,
+    /// Engine torque lag τe \[s\]. Default 0.05.
+    pub engine_tau: f64,
+    /// Lowest engine torque \[N m\]. Default 0.
+    pub te_min: f64,
+    /// Highest engine torque \[N m\]. Default 150.
+    pub te_max: f64,
+    /// Whether T̂f follows the Belleville hysteresis: the controller runs the nominal spring's
+    /// hysteresis law on the measured x (an observer ẑ) and evaluates and inverts T̂f on ẑ. Default
+    /// true: the bearing moves back up after the clutch first saturates closed, which moves the
+    /// plant toward the opening branch, and a closing-branch T̂f then over-estimates the torque by
+    /// up to ρB · 2 band · Fto (about 500 N of clamp load with the defaults). False: T̂f is the
+    /// closing branch throughout.
+    pub hysteresis_observer: bool,
+}
+
+impl Default for Controller {
+    fn default() -> Self {
+        Controller {
+            clutch_kp: 40.0,
+            clutch_ki: 200.0,
+            engine_kp: 8.0,
+            engine_ki: 60.0,
+            antiwindup_time: 0.05,
+            actuator_tau: 0.03,
+            x_min: 0.0,
+            x_max: 3e-3,
+            engine_tau: 0.05,
+            te_min: 0.0,
+            te_max: 150.0,
+            hysteresis_observer: true,
+        }
+    }
+}
+
+impl Controller {
+    /// Checks gains ≥ 0, time constants > 0, ordered limits.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (f, v) in [
+            ("clutch_kp", self.clutch_kp),
+            ("clutch_ki", self.clutch_ki),
+            ("engine_kp", self.engine_kp),
+            ("engine_ki", self.engine_ki),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(ParamError::new(f, v, "must be finite and >= 0"));
+            }
+        }
+        for (f, v) in [
+            ("antiwindup_time", self.antiwindup_time),
+            ("actuator_tau", self.actuator_tau),
+            ("engine_tau", self.engine_tau),
+        ] {
+            ParamError::positive(f, v)?;
+        }
+        if !(self.x_min >= 0.0 && self.x_min.is_finite()) {
+            return Err(ParamError::new("x_min", self.x_min, "must be finite and >= 0"));
+        }
+        if !(self.x_max > self.x_min && self.x_max.is_finite()) {
+            return Err(ParamError::new("x_max", self.x_max, "must be finite and > x_min"));
+        }
+        if !(self.te_min.is_finite() && self.te_min >= 0.0) {
+            return Err(ParamError::new("te_min", self.te_min, "must be finite and >= 0"));
+        }
+        if !(self.te_max > self.te_min && self.te_max.is_finite()) {
+            return Err(ParamError::new(
+                "te_max",
+                self.te_max,
+                "must be finite and > te_min",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The launch manoeuvre: references, horizon and limits.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Manoeuvre {
+    /// Engine speed at t = 0 \[rpm\]. Default 1500.
+    pub engine_start_rpm: f64,
+    /// Clutch speed at t = 0 \[rpm\] (vehicle at standstill). Default 0.
+    pub clutch_start_rpm: f64,
+    /// Common final speed ωf of both references \[rpm\]. Default 1000.
+    pub final_rpm: f64,
+    /// Duration T of the smoothstep \[s\]. Default 2.0.
+    pub duration: f64,
+    /// Slip crossing δ \[rpm\]: the clutch reference ends δ above the engine's so the slip
+    /// reference crosses zero. Default 10 (lock-up reference at 0.953 T).
+    pub lock_margin_rpm: f64,
+    /// Lock-up must happen before this time \[s\], else the status is `no-lock-up`. Default 3.0.
+    pub horizon: f64,
+    /// Settling window after lock-up \[s\]: the post-lock shuffle is captured. Default 1.0.
+    pub settle: f64,
+    /// Engine speed below which the engine stalls \[rpm\]. Default 400.
+    pub stall_rpm: f64,
+    /// Initial bearing position \[m\]; default: the actuator's `x_max` (clutch open).
+    pub x_start: Option<f64>,
+    /// Mode switches (lock-ups, break-aways, slip reversals) allowed per launch before the chatter
+    /// guard ends the run. Default 50.
+    pub max_switches: u32,
+}
+
+impl Default for Manoeuvre {
+    fn default() -> Self {
+        Manoeuvre {
+            engine_start_rpm: 1500.0,
+            clutch_start_rpm: 0.0,
+            final_rpm: 1000.0,
+            duration: 2.0,
+            lock_margin_rpm: 10.0,
+            horizon: 3.0,
+            settle: 1.0,
+            stall_rpm: 400.0,
+            x_start: None,
+            max_switches: 50,
+        }
+    }
+}
+
+impl Manoeuvre {
+    /// Checks speeds, times and limits.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        ParamError::positive("engine_start_rpm", self.engine_start_rpm)?;
+        if !(self.clutch_start_rpm >= 0.0 && self.clutch_start_rpm < self.engine_start_rpm) {
+            return Err(ParamError::new(
+                "clutch_start_rpm",
+                self.clutch_start_rpm,
+                "must lie in [0, engine_start_rpm): a launch starts with the engine faster than the clutch",
+            ));
+        }
+        ParamError::positive("final_rpm", self.final_rpm)?;
+        ParamError::positive("duration", self.duration)?;
+        if !(self.lock_margin_rpm >= 0.0 && self.lock_margin_rpm.is_finite()) {
+            return Err(ParamError::new(
+                "lock_margin_rpm",
+                self.lock_margin_rpm,
+                "must be finite and >= 0",
+            ));
+        }
+        ParamError::positive("horizon", self.horizon)?;
+        if !(self.settle >= 0.0 && self.settle.is_finite()) {
+            return Err(ParamError::new("settle", self.settle, "must be finite and >= 0"));
+        }
+        if !(self.stall_rpm >= 0.0 && self.stall_rpm < self.engine_start_rpm.min(self.final_rpm)) {
+            return Err(ParamError::new(
+                "stall_rpm",
+                self.stall_rpm,
+                "must lie in [0, min(engine_start_rpm, final_rpm))",
+            ));
+        }
+        if let Some(x) = self.x_start
+            && !(x >= 0.0 && x.is_finite())
+        {
+            return Err(ParamError::new("x_start", x, "must be finite and >= 0"));
+        }
+        if self.max_switches == 0 {
+            return Err(ParamError::new("max_switches", 0.0, "must be >= 1"));
+        }
+        Ok(())
+    }
+
+    /// Engine and clutch speed references and their slopes at t: (ωe_ref, ω̇e_ref, ωc_ref, ω̇c_ref),
+    /// rad/s and rad/s².
+    pub fn references(&self, t: f64) -> [f64; 4] {
+        let u = (t / self.duration).clamp(0.0, 1.0);
+        let (s, ds) = if t <= 0.0 || t >= self.duration {
+            (if t <= 0.0 { 0.0 } else { 1.0 }, 0.0)
+        } else {
+            (u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u) / self.duration)
+        };
+        let (we0, wc0, wf) = (
+            self.engine_start_rpm * RPM,
+            self.clutch_start_rpm * RPM,
+            self.final_rpm * RPM,
+        );
+        let wcf = wf + self.lock_margin_rpm * RPM;
+        [
+            we0 + (wf - we0) * s,
+            (wf - we0) * ds,
+            wc0 + (wcf - wc0) * s,
+            (wcf - wc0) * ds,
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn references_are_c1_with_zero_end_slopes_and_cross() {
+        let m = Manoeuvre::default();
+        let r0 = m.references(0.0);
+        assert_relative_eq!(r0[0], 1500.0 * RPM);
+        assert_eq!(r0[1], 0.0);
+        assert_eq!(r0[2], 0.0);
+        assert_eq!(r0[3], 0.0);
+        let r1 = m.references(m.duration);
+        assert_relative_eq!(r1[0], 1000.0 * RPM, max_relative = 1e-15);
+        assert_eq!(r1[1], 0.0);
+        // Slopes are continuous at both ends (C¹) and are the derivative of the value.
+        for &t in &[1e-9, m.duration - 1e-9] {
+            let r = m.references(t);
+            assert!(r[1].abs() < 1e-6 && r[3].abs() < 1e-6);
+        }
+        for i in 1..100 {
+            let t = m.duration * i as f64 / 100.0;
+            let (a, b) = (m.references(t - 1e-6), m.references(t + 1e-6));
+            let r = m.references(t);
+            assert_relative_eq!(r[1], (b[0] - a[0]) / 2e-6, max_relative = 1e-6, epsilon = 1e-6);
+            assert_relative_eq!(r[3], (b[2] - a[2]) / 2e-6, max_relative = 1e-6, epsilon = 1e-6);
+        }
+        // The slip reference crosses zero where 1 − S = δ/(s0 + δ), before T.
+        let s0 = 1500.0;
+        let target = 10.0 / (s0 + 10.0);
+        let mut lo = 0.0;
+        let mut hi = m.duration;
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            let r = m.references(mid);
+            if r[0] - r[2] > 0.0 { lo = mid } else { hi = mid }
+        }
+        let u = lo / m.duration;
+        assert_relative_eq!(1.0 - u * u * (3.0 - 2.0 * u), target, max_relative = 1e-9);
+        assert!(lo > 1.85 && lo < 1.95, "{lo}");
+    }
+}

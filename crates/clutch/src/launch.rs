@@ -1,0 +1,903 @@
+//! One closed-loop vehicle start-up as a hybrid stick/slip simulation (MODEL.md §3–§5).
+//!
+//! # State
+//! One fixed-size state serves both driveline models ([`LaunchState`] names the slots): the six
+//! driveline states of (1), the bearing position x, the hysteresis state z, the engine torque Te,
+//! the two PI integrators, the controller's hysteresis estimate ẑ, and five work integrals (friction loss, engine work, engine friction,
+//! driveshaft damping, road load) used for the friction-energy metric and the energy balance. The
+//! reduced model keeps ωm = ωc, ωw = ωc/(ig id) and zero shaft twists, so the same outputs exist.
+//!
+//! # Modes
+//! Slip forward (ωe > ωc, Tf = +Tf(x, z)), slip backward (Tf = −Tf(x, z)), locked (ωe = ωc). The
+//! friction torque is never smoothed: a mode ends at a located event (a zero crossing found on the
+//! integrator's dense output):
+//! - slipping, the slip speed reaches zero: the clutch locks if the holding torque lies within the
+//!   static capacity faces µs Rµ F̃n; otherwise the slip reverses;
+//! - locked, the holding torque leaves the capacity: the clutch breaks away in its direction.
+//!
+//! Other events: first torque transmission (clamp load turns positive), engine stall, the horizon.
+//! The chatter guard ends the run with status `failed` after `max_switches` mode switches, so
+//! a Zeno sequence cannot hang it.
+//!
+//! # Metrics (MODEL.md §5)
+//! Sampled at every accepted step at three points of the dense output (θ = 1/3, 2/3, 1) and at
+//! every event:
+//! - `slip_time_s`: first torque transmission to the first lock-up; `lock_time_s`: t of lock-up;
+//! - `jerk_peak_m_s3`: max |da/dt| of a = rw ω̇w over the run, from the model: full model
+//!   `Jw ω̈w = ig id dT̃m/dt − TL'(ωw) ω̇w` with dT̃m/dt from the state derivative; reduced model from
+//!   the derivative of (3b), where dTf/dt is the directional derivative of the characteristic along
+//!   (ẋ, ż);
+//! - `lurch_m_s2`: the step of the clutch-side acceleration at lock-up, as vehicle acceleration,
+//!   `rw |ω̇c(t⁺) − ω̇c(t⁻)| / (ig id)`;
+//! - `engine_overshoot_rpm`, `engine_dip_rpm`: max of ωe − ωe_ref and of ωe_ref − ωe during slip
+//!   (0 when never above / below); `min_engine_speed_rpm`: min ωe over the run;
+//! - `driveline_overshoot_pct`: after lock-up, `100 · max(ωc − ωf, 0)/ωf`, ωf the final speed;
+//! - `friction_energy_j`: ∫ |Tf (ωe − ωc)| dt.
+//!
+//! Metrics that do not exist for a run (slip time without lock-up) are NaN.
+
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+use crate::ParamError;
+use crate::characteristic::Clutch;
+use crate::controller::{Controller, Manoeuvre, RPM};
+use crate::driveline::{Driveline, DrivelineModel};
+use crate::ode::{Counters, Dopri5, Options, System};
+
+/// Length of the state vector.
+pub const N: usize = 17;
+
+/// Names of the state slots.
+pub struct LaunchState;
+
+impl LaunchState {
+    /// Engine speed ωe \[rad/s\].
+    pub const WE: usize = 0;
+    /// Clutch disk speed ωc \[rad/s\].
+    pub const WC: usize = 1;
+    /// Damper twist θc − θm \[rad\].
+    pub const TH_CM: usize = 2;
+    /// Mainshaft speed ωm \[rad/s\].
+    pub const WM: usize = 3;
+    /// Driveshaft twist Δθmw \[rad\].
+    pub const TH_MW: usize = 4;
+    /// Wheel speed ωw \[rad/s\].
+    pub const WW: usize = 5;
+    /// Bearing position x \[m\].
+    pub const X: usize = 6;
+    /// Hysteresis state z \[-\].
+    pub const Z: usize = 7;
+    /// Engine torque Te \[N m\].
+    pub const TE: usize = 8;
+    /// Clutch-loop integrator \[N m\].
+    pub const IC: usize = 9;
+    /// Engine-loop integrator \[N m\].
+    pub const IE: usize = 10;
+    /// Friction loss ∫ |Tf (ωe − ωc)| dt \[J\].
+    pub const E_FRIC: usize = 11;
+    /// Engine work ∫ Te ωe dt \[J\].
+    pub const W_ENG: usize = 12;
+    /// Engine friction loss ∫ βe ωe² dt \[J\].
+    pub const W_BE: usize = 13;
+    /// Driveshaft damping loss ∫ βmw (ωm/(ig id) − ωw)² dt \[J\].
+    pub const W_BMW: usize = 14;
+    /// Road-load work ∫ TL ωw dt \[J\].
+    pub const W_LOAD: usize = 15;
+    /// The controller's estimate ẑ of the hysteresis state, from the measured x \[-\].
+    pub const Z_HAT: usize = 16;
+}
+
+use LaunchState as S;
+
+/// Integrator settings of a launch.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Solver {
+    /// Relative tolerance. Default 1e-6: slip time converged to well below 1 ms (see the tests).
+    pub rtol: f64,
+    /// Absolute tolerance (rad/s, rad, m, N m, J alike). Default 1e-8.
+    pub atol: f64,
+    /// Accepted-step budget per launch. Default 200000.
+    pub max_steps: u64,
+    /// Event location tolerance in time \[s\]. Default 1e-10.
+    pub event_tol: f64,
+}
+
+impl Default for Solver {
+    fn default() -> Self {
+        Solver {
+            rtol: 1e-6,
+            atol: 1e-8,
+            max_steps: 200_000,
+            event_tol: 1e-10,
+        }
+    }
+}
+
+impl Solver {
+    /// Checks tolerances in (0, 1) and a positive budget.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (f, v) in [("rtol", self.rtol), ("atol", self.atol)] {
+            if !(v > 0.0 && v < 1.0) {
+                return Err(ParamError::new(f, v, "must lie in (0, 1)"));
+            }
+        }
+        if self.max_steps == 0 {
+            return Err(ParamError::new("max_steps", 0.0, "must be >= 1"));
+        }
+        ParamError::positive("event_tol", self.event_tol)
+    }
+}
+
+/// Everything a launch needs: the plant, the controller's nominal model, the manoeuvre.
+#[derive(Clone, Debug)]
+pub struct Launch {
+    /// The true clutch.
+    pub plant: Clutch,
+    /// The true driveline.
+    pub driveline: Driveline,
+    /// The controller's nominal characteristic T̂f.
+    pub nominal: Clutch,
+    /// The controller's nominal driveline (Je, Jv, βe, TL, ratios of the feed-forward).
+    pub nominal_driveline: Driveline,
+    /// Gains and actuators.
+    pub controller: Controller,
+    /// References and limits.
+    pub manoeuvre: Manoeuvre,
+    /// Integrator settings.
+    pub solver: Solver,
+}
+
+/// Clutch mode of the hybrid system.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// ωe > ωc.
+    SlipForward,
+    /// ωe < ωc.
+    SlipBackward,
+    /// ωe = ωc.
+    Locked,
+}
+
+impl Mode {
+    /// Integer code for CSV output: 1 forward, −1 backward, 0 locked.
+    pub fn code(self) -> i8 {
+        match self {
+            Mode::SlipForward => 1,
+            Mode::SlipBackward => -1,
+            Mode::Locked => 0,
+        }
+    }
+}
+
+/// How a launch ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Status {
+    /// Locked up within the horizon, settling window done.
+    Locked,
+    /// No lock-up before the horizon.
+    NoLockUp,
+    /// Engine speed fell below the stall speed.
+    Stalled,
+    /// The simulation failed (integration error, chatter guard); see the reason.
+    Failed,
+}
+
+impl Status {
+    /// Name used in every output.
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Locked => "locked",
+            Status::NoLockUp => "no-lock-up",
+            Status::Stalled => "stalled",
+            Status::Failed => "failed",
+        }
+    }
+}
+
+/// The metrics of one start-up (MODEL.md §5). NaN where undefined.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Metrics {
+    /// First torque transmission to lock-up \[s\].
+    pub slip_time_s: f64,
+    /// Lock-up time from the manoeuvre start \[s\].
+    pub lock_time_s: f64,
+    /// Peak |vehicle jerk| \[m/s³\].
+    pub jerk_peak_m_s3: f64,
+    /// Vehicle-equivalent acceleration step at lock-up \[m/s²\].
+    pub lurch_m_s2: f64,
+    /// Max engine speed above its reference during slip \[rpm\].
+    pub engine_overshoot_rpm: f64,
+    /// Max engine speed below its reference during slip \[rpm\].
+    pub engine_dip_rpm: f64,
+    /// Minimum engine speed \[rpm\].
+    pub min_engine_speed_rpm: f64,
+    /// Post-lock driveline speed overshoot \[%\].
+    pub driveline_overshoot_pct: f64,
+    /// Friction energy dissipated \[J\].
+    pub friction_energy_j: f64,
+}
+
+impl Metrics {
+    /// Metric names, in output order.
+    pub const NAMES: [&'static str; 9] = [
+        "slip_time_s",
+        "lock_time_s",
+        "jerk_peak_m_s3",
+        "lurch_m_s2",
+        "engine_overshoot_rpm",
+        "engine_dip_rpm",
+        "min_engine_speed_rpm",
+        "driveline_overshoot_pct",
+        "friction_energy_j",
+    ];
+
+    /// Values in the order of [`Metrics::NAMES`].
+    pub fn values(&self) -> [f64; 9] {
+        [
+            self.slip_time_s,
+            self.lock_time_s,
+            self.jerk_peak_m_s3,
+            self.lurch_m_s2,
+            self.engine_overshoot_rpm,
+            self.engine_dip_rpm,
+            self.min_engine_speed_rpm,
+            self.driveline_overshoot_pct,
+            self.friction_energy_j,
+        ]
+    }
+}
+
+/// One point of a trajectory.
+#[derive(Clone, Copy, Debug)]
+pub struct Sample {
+    /// Time \[s\].
+    pub t: f64,
+    /// State.
+    pub y: SVector<f64, N>,
+    /// Mode.
+    pub mode: Mode,
+    /// Transmitted clutch torque (signed while slipping; the holding torque while locked) \[N m\].
+    pub tf: f64,
+    /// Engine torque reference after saturation \[N m\].
+    pub te_ref: f64,
+    /// Bearing position reference \[m\].
+    pub x_ref: f64,
+    /// Engine and clutch speed references \[rad/s\].
+    pub we_ref: f64,
+    /// Clutch speed reference \[rad/s\].
+    pub wc_ref: f64,
+    /// Vehicle acceleration rw ω̇w \[m/s²\].
+    pub accel: f64,
+    /// Vehicle jerk \[m/s³\].
+    pub jerk: f64,
+}
+
+/// The result of one launch.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// How it ended.
+    pub status: Status,
+    /// Why, for anything but `locked`.
+    pub reason: String,
+    /// Metrics.
+    pub metrics: Metrics,
+    /// Integrator counters.
+    pub counters: Counters,
+    /// Final time \[s\].
+    pub t_end: f64,
+    /// Final state.
+    pub y_end: SVector<f64, N>,
+}
+
+/// Controller phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    Slip,
+    PostLock,
+}
+
+/// The right-hand side in one mode and phase.
+struct Rhs<'a> {
+    l: &'a Launch,
+    mode: Mode,
+    phase: Phase,
+}
+
+/// Everything the right-hand side computes besides the derivative.
+#[derive(Clone, Copy, Default)]
+struct Aux {
+    tf: f64,
+    capacity: f64,
+    hold: f64,
+    te_ref: f64,
+    x_ref: f64,
+    we_ref: f64,
+    wc_ref: f64,
+}
+
+impl Rhs<'_> {
+    /// Holding torque needed to keep the clutch locked \[N m\].
+    fn holding(&self, y: &SVector<f64, N>, te: f64) -> f64 {
+        let d = &self.l.driveline;
+        let w = y[S::WE];
+        match d.model {
+            DrivelineModel::Full => (d.jc * (te - d.beta_e * w) + d.je * d.kds * y[S::TH_CM]) / (d.je + d.jc),
+            DrivelineModel::Reduced => {
+                let jv = d.jv();
+                (jv * (te - d.beta_e * w) + d.je * d.road_load(y[S::WW]) / d.ratio()) / (d.je + jv)
+            }
+        }
+    }
+
+    fn eval(&self, t: f64, y: &SVector<f64, N>, dy: &mut SVector<f64, N>) -> Aux {
+        let l = self.l;
+        let (d, c, m) = (&l.driveline, &l.controller, &l.manoeuvre);
+        let nd = &l.nominal_driveline;
+        let (we, wc, x, z, te) = (y[S::WE], y[S::WC], y[S::X], y[S::Z], y[S::TE]);
+        let [we_ref, dwe_ref, wc_ref, dwc_ref] = m.references(t);
+        let sat_te = |u: f64| u.clamp(c.te_min, c.te_max);
+
+        // Controller.
+        let (x_ref, te_ref_raw, dic, die);
+        let ee = we_ref - we;
+        match self.phase {
+            Phase::Slip => {
+                let ec = wc_ref - wc;
+                let uc = nd.jv() * dwc_ref + nd.tl / nd.ratio() + c.clutch_kp * ec + y[S::IC];
+                let zh = y[S::Z_HAT];
+                let uc_sat = uc.clamp(0.0, l.nominal.torque(c.x_min, zh));
+                dic = c.clutch_ki * ec + (uc_sat - uc) / c.antiwindup_time;
+                x_ref = l.nominal.position_for_torque(uc_sat, zh).clamp(c.x_min, c.x_max);
+                let delta = nd.je * dwe_ref + nd.beta_e * we + c.engine_kp * ee + y[S::IE];
+                te_ref_raw = l.nominal.torque(x, zh) + delta;
+            }
+            Phase::PostLock => {
+                dic = 0.0;
+                x_ref = c.x_min;
+                te_ref_raw = self.post_lock_feedforward(t, we) + c.engine_kp * ee + y[S::IE];
+            }
+        }
+        let te_ref = sat_te(te_ref_raw);
+        die = c.engine_ki * ee + (te_ref - te_ref_raw) / c.antiwindup_time;
+        let dx = (x_ref - x) / c.actuator_tau;
+
+        // Plant.
+        let tf_mag = l.plant.torque(x, z);
+        let capacity = l.plant.capacity(x, z);
+        let (g, ww) = (d.ratio(), y[S::WW]);
+        let tl = d.road_load(ww);
+        let hold = self.holding(y, te);
+        let tf = match self.mode {
+            Mode::SlipForward => tf_mag,
+            Mode::SlipBackward => -tf_mag,
+            Mode::Locked => hold,
+        };
+        match d.model {
+            DrivelineModel::Full => {
+                let tds = d.kds * y[S::TH_CM];
+                let v = y[S::WM] / g - ww;
+                let tm = (d.kmw * y[S::TH_MW] + d.beta_mw * v) / g;
+                if self.mode == Mode::Locked {
+                    let a = (te - d.beta_e * we - tds) / (d.je + d.jc);
+                    dy[S::WE] = a;
+                    dy[S::WC] = a;
+                } else {
+                    dy[S::WE] = (te - d.beta_e * we - tf) / d.je;
+                    dy[S::WC] = (tf - tds) / d.jc;
+                }
+                dy[S::TH_CM] = wc - y[S::WM];
+                dy[S::WM] = (tds - tm) / d.jeq;
+                dy[S::TH_MW] = v;
+                dy[S::WW] = (g * tm - tl) / d.jw;
+                dy[S::W_BMW] = d.beta_mw * v * v;
+            }
+            DrivelineModel::Reduced => {
+                if self.mode == Mode::Locked {
+                    let a = (te - d.beta_e * we - tl / g) / (d.je + d.jv());
+                    dy[S::WE] = a;
+                    dy[S::WC] = a;
+                } else {
+                    dy[S::WE] = (te - d.beta_e * we - tf) / d.je;
+                    dy[S::WC] = (tf - tl / g) / d.jv();
+                }
+                dy[S::TH_CM] = 0.0;
+                dy[S::WM] = dy[S::WC];
+                dy[S::TH_MW] = 0.0;
+                dy[S::WW] = dy[S::WC] / g;
+                dy[S::W_BMW] = 0.0;
+            }
+        }
+        dy[S::X] = dx;
+        dy[S::Z] = l.plant.params().spring.hysteresis.rate(z, dx);
+        dy[S::Z_HAT] = if c.hysteresis_observer {
+            l.nominal.params().spring.hysteresis.rate(y[S::Z_HAT], dx)
+        } else {
+            0.0
+        };
+        dy[S::TE] = (te_ref - te) / c.engine_tau;
+        dy[S::IC] = dic;
+        dy[S::IE] = die;
+        dy[S::E_FRIC] = if self.mode == Mode::Locked {
+            0.0
+        } else {
+            tf_mag * (we - wc).abs()
+        };
+        dy[S::W_ENG] = te * we;
+        dy[S::W_BE] = d.beta_e * we * we;
+        dy[S::W_LOAD] = tl * ww;
+        Aux {
+            tf,
+            capacity,
+            hold,
+            te_ref,
+            x_ref,
+            we_ref,
+            wc_ref,
+        }
+    }
+
+    /// The post-lock engine feed-forward `(Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe` (nominal model).
+    fn post_lock_feedforward(&self, t: f64, we: f64) -> f64 {
+        let nd = &self.l.nominal_driveline;
+        let dwe_ref = self.l.manoeuvre.references(t)[1];
+        (nd.je + nd.jv()) * dwe_ref + nd.tl / nd.ratio() + nd.beta_e * we
+    }
+
+    /// Vehicle acceleration and jerk from the state and its derivative.
+    fn accel_jerk(&self, y: &SVector<f64, N>, dy: &SVector<f64, N>) -> (f64, f64) {
+        let d = &self.l.driveline;
+        let g = d.ratio();
+        let dtl = d.road_load_slope(y[S::WW]) * dy[S::WW];
+        let ddww = match d.model {
+            DrivelineModel::Full => {
+                let dtm = (d.kmw * dy[S::TH_MW] + d.beta_mw * (dy[S::WM] / g - dy[S::WW])) / g;
+                (g * dtm - dtl) / d.jw
+            }
+            DrivelineModel::Reduced => {
+                let ddwc = if self.mode == Mode::Locked {
+                    (dy[S::TE] - d.beta_e * dy[S::WE] - dtl / g) / (d.je + d.jv())
+                } else {
+                    // Directional derivative of Tf along (ẋ, ż), central difference over 1 µs.
+                    let h = 1e-6;
+                    let p = &self.l.plant;
+                    let (x, z) = (y[S::X], y[S::Z]);
+                    let tf = |s: f64| p.torque(x + s * dy[S::X], (z + s * dy[S::Z]).clamp(-1.0, 1.0));
+                    let sign = if self.mode == Mode::SlipForward { 1.0 } else { -1.0 };
+                    let dtf = sign * (tf(h) - tf(-h)) / (2.0 * h);
+                    (dtf - dtl / g) / d.jv()
+                };
+                ddwc / g
+            }
+        };
+        (d.wheel_radius * dy[S::WW], d.wheel_radius * ddww)
+    }
+}
+
+impl System<N> for Rhs<'_> {
+    fn rhs(&self, t: f64, y: &SVector<f64, N>, dy: &mut SVector<f64, N>) {
+        self.eval(t, y, dy);
+    }
+}
+
+impl Launch {
+    /// Checks the parts that the clutches do not check themselves.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.driveline.validate().map_err(|e| e.within("driveline"))?;
+        self.nominal_driveline
+            .validate()
+            .map_err(|e| e.within("driveline"))?;
+        self.controller.validate().map_err(|e| e.within("controller"))?;
+        self.manoeuvre.validate().map_err(|e| e.within("manoeuvre"))?;
+        self.solver.validate().map_err(|e| e.within("solver"))?;
+        if let Some(x) = self.manoeuvre.x_start
+            && !(x >= self.controller.x_min && x <= self.controller.x_max)
+        {
+            return Err(ParamError::new(
+                "manoeuvre.x_start",
+                x,
+                "must lie within [controller.x_min, controller.x_max]",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The initial state: engine at its start speed, driveline at rest (or at the clutch start
+    /// speed), actuator at x_start, hysteresis on the closing branch, engine torque at its
+    /// steady-state value βe ωe0, integrators at zero.
+    pub fn initial_state(&self) -> SVector<f64, N> {
+        let m = &self.manoeuvre;
+        let d = &self.driveline;
+        let mut y = SVector::<f64, N>::zeros();
+        y[S::WE] = m.engine_start_rpm * RPM;
+        let wc = m.clutch_start_rpm * RPM;
+        y[S::WC] = wc;
+        y[S::WM] = wc;
+        y[S::WW] = wc / d.ratio();
+        y[S::X] = m.x_start.unwrap_or(self.controller.x_max);
+        y[S::Z] = -1.0;
+        y[S::Z_HAT] = -1.0;
+        y[S::TE] = (d.beta_e * y[S::WE]).clamp(self.controller.te_min, self.controller.te_max);
+        y
+    }
+
+    /// Runs the launch. `grid`: if given, `observe` is called on a fixed time grid of that
+    /// spacing \[s\] (from t = 0, dense output), plus once at every event; pass `None` and a no-op to
+    /// skip all recording.
+    pub fn simulate(&self, grid: Option<f64>, mut observe: impl FnMut(&Sample)) -> Outcome {
+        let mut sim = Sim::new(self);
+        let result = sim.run(grid, &mut observe);
+        sim.finish(result)
+    }
+}
+
+/// The running simulation.
+struct Sim<'a> {
+    l: &'a Launch,
+    ode: Dopri5<N>,
+    mode: Mode,
+    phase: Phase,
+    switches: u32,
+    t_first: Option<f64>,
+    t_lock: Option<f64>,
+    jerk_peak: f64,
+    lurch: f64,
+    over: f64,
+    dip: f64,
+    min_we: f64,
+    drive_over: f64,
+    next_grid: f64,
+}
+
+/// How the event loop ended.
+type RunEnd = Result<Status, (Status, String)>;
+
+/// Event functions of the current mode, evaluated on a state.
+#[derive(Clone, Copy)]
+struct Guards {
+    /// Slip speed in the mode's direction (slip) or capacity − |hold| (locked).
+    mode: f64,
+    /// Clamp load sign for first transmission (positive once transmitting).
+    first: f64,
+    /// ωe − ω_stall.
+    stall: f64,
+}
+
+impl<'a> Sim<'a> {
+    fn new(l: &'a Launch) -> Sim<'a> {
+        let y0 = l.initial_state();
+        let opts = Options {
+            rtol: l.solver.rtol,
+            atol: l.solver.atol,
+            max_steps: l.solver.max_steps,
+            h_max: 0.01,
+            ..Options::default()
+        };
+        let mode = if y0[S::WE] > y0[S::WC] {
+            Mode::SlipForward
+        } else {
+            Mode::SlipBackward
+        };
+        let rhs = Rhs {
+            l,
+            mode,
+            phase: Phase::Slip,
+        };
+        Sim {
+            l,
+            ode: Dopri5::new(&rhs, 0.0, y0, opts),
+            mode,
+            phase: Phase::Slip,
+            switches: 0,
+            t_first: None,
+            t_lock: None,
+            jerk_peak: 0.0,
+            lurch: 0.0,
+            over: 0.0,
+            dip: 0.0,
+            min_we: f64::INFINITY,
+            drive_over: 0.0,
+            next_grid: 0.0,
+        }
+    }
+
+    fn rhs(&self) -> Rhs<'a> {
+        Rhs {
+            l: self.l,
+            mode: self.mode,
+            phase: self.phase,
+        }
+    }
+
+    fn guards(&self, t: f64, y: &SVector<f64, N>) -> Guards {
+        let r = self.rhs();
+        let p = &self.l.plant;
+        let mode = match self.mode {
+            Mode::SlipForward => y[S::WE] - y[S::WC],
+            Mode::SlipBackward => y[S::WC] - y[S::WE],
+            Mode::Locked => p.capacity(y[S::X], y[S::Z]) - r.holding(y, y[S::TE]).abs(),
+        };
+        let _ = t;
+        let first = p.clamp_load_raw(y[S::X], y[S::Z]).min(p.kiss_point() - y[S::X]);
+        Guards {
+            mode,
+            first,
+            stall: y[S::WE] - self.l.manoeuvre.stall_rpm * RPM,
+        }
+    }
+
+    /// Updates the running metrics at one point, and records it on the grid.
+    fn probe(&mut self, t: f64, y: &SVector<f64, N>, observe: &mut impl FnMut(&Sample), force: bool) {
+        let r = self.rhs();
+        let mut dy = SVector::<f64, N>::zeros();
+        let aux = r.eval(t, y, &mut dy);
+        let (accel, jerk) = r.accel_jerk(y, &dy);
+        if jerk.is_finite() {
+            self.jerk_peak = self.jerk_peak.max(jerk.abs());
+        }
+        let we = y[S::WE];
+        self.min_we = self.min_we.min(we);
+        match self.phase {
+            Phase::Slip => {
+                self.over = self.over.max(we - aux.we_ref);
+                self.dip = self.dip.max(aux.we_ref - we);
+            }
+            Phase::PostLock => {
+                let wf = self.l.manoeuvre.final_rpm * RPM;
+                self.drive_over = self.drive_over.max((y[S::WC] - wf) / wf);
+            }
+        }
+        if force {
+            observe(&Sample {
+                t,
+                y: *y,
+                mode: self.mode,
+                tf: aux.tf,
+                te_ref: aux.te_ref,
+                x_ref: aux.x_ref,
+                we_ref: aux.we_ref,
+                wc_ref: aux.wc_ref,
+                accel,
+                jerk,
+            });
+        }
+        let _ = (aux.capacity, aux.hold);
+    }
+
+    fn run(&mut self, grid: Option<f64>, observe: &mut impl FnMut(&Sample)) -> RunEnd {
+        let m = self.l.manoeuvre;
+        let tol = self.l.solver.event_tol;
+        let y0 = *self.ode.y();
+        self.probe(0.0, &y0, observe, grid.is_some());
+        if let Some(dt) = grid {
+            self.next_grid = dt;
+        }
+        let mut g_prev = self.guards(0.0, &y0);
+        if g_prev.first > 0.0 {
+            self.t_first = Some(0.0);
+        }
+        loop {
+            let t_stop = match self.t_lock {
+                None => m.horizon,
+                Some(tl) => tl + m.settle,
+            };
+            let t0 = self.ode.t();
+            if t0 >= t_stop {
+                return Ok(if self.t_lock.is_some() {
+                    Status::Locked
+                } else {
+                    Status::NoLockUp
+                });
+            }
+            let rhs = self.rhs();
+            let t1 = match self.ode.step(&rhs, t_stop) {
+                Ok(t) => t,
+                Err(e) => return Err((Status::Failed, format!("integration: {e}"))),
+            };
+            let y1 = *self.ode.y();
+            let g1 = self.guards(t1, &y1);
+
+            // Earliest event in (t0, t1].
+            let mut event: Option<(f64, u8)> = None;
+            let mut consider = |which: u8,
+                                a: f64,
+                                b: f64,
+                                rising: bool,
+                                ode: &Dopri5<N>,
+                                f: &dyn Fn(f64, &SVector<f64, N>) -> f64| {
+                let crossed = if rising {
+                    a <= 0.0 && b > 0.0
+                } else {
+                    a > 0.0 && b <= 0.0
+                };
+                if crossed && let Some(te) = ode.locate_root(f, a, b, tol) {
+                    if event.is_none_or(|(t, _)| te < t) {
+                        event = Some((te, which));
+                    }
+                }
+            };
+            let me = &*self;
+            consider(0, g_prev.mode, g1.mode, false, &self.ode, &|t, y| {
+                me.guards(t, y).mode
+            });
+            if self.t_first.is_none() {
+                consider(1, g_prev.first, g1.first, true, &self.ode, &|t, y| {
+                    me.guards(t, y).first
+                });
+            }
+            consider(2, g_prev.stall, g1.stall, false, &self.ode, &|t, y| {
+                me.guards(t, y).stall
+            });
+
+            // Probe the dense output inside the step (and the grid points up to the event or end).
+            let t_probe_end = event.map_or(t1, |(te, _)| te);
+            self.sample_step(t0, t_probe_end, grid, observe);
+
+            let Some((te, which)) = event else {
+                g_prev = g1;
+                continue;
+            };
+            self.ode.truncate_at(te);
+            let ye = *self.ode.y();
+            match which {
+                1 => {
+                    self.t_first = Some(te);
+                    g_prev = self.guards(te, &ye);
+                    // The first-transmission guard is satisfied from here on.
+                    continue;
+                }
+                2 => {
+                    self.probe(te, &ye, observe, grid.is_some());
+                    return Err((
+                        Status::Stalled,
+                        format!("engine speed fell below {} rpm at t = {te:.4} s", m.stall_rpm),
+                    ));
+                }
+                _ => {}
+            }
+            // A mode switch.
+            self.switches += 1;
+            if self.switches > m.max_switches {
+                return Err((
+                    Status::Failed,
+                    format!(
+                        "chatter guard: more than {} mode switches by t = {te:.6} s",
+                        m.max_switches
+                    ),
+                ));
+            }
+            let mut y = ye;
+            let new_mode = self.next_mode(te, &y);
+            if new_mode == Mode::Locked && self.mode != Mode::Locked {
+                let before = self.accel_c(te, &y);
+                // Common speed by conservation of momentum across the (tiny) residual slip.
+                let d = &self.l.driveline;
+                let jc = match d.model {
+                    DrivelineModel::Full => d.jc,
+                    DrivelineModel::Reduced => d.jv(),
+                };
+                let w = (d.je * y[S::WE] + jc * y[S::WC]) / (d.je + jc);
+                y[S::WE] = w;
+                y[S::WC] = w;
+                if d.model == DrivelineModel::Reduced {
+                    y[S::WM] = w;
+                    y[S::WW] = w / d.ratio();
+                }
+                if self.t_lock.is_none() {
+                    self.t_lock = Some(te);
+                    // Bumpless transfer of the engine loop to the post-lock law.
+                    let r_slip = self.rhs();
+                    let mut dy = SVector::<f64, N>::zeros();
+                    let aux = r_slip.eval(te, &y, &mut dy);
+                    self.phase = Phase::PostLock;
+                    let c = &self.l.controller;
+                    let ee = aux.we_ref - y[S::WE];
+                    y[S::IE] = aux.te_ref - self.rhs().post_lock_feedforward(te, y[S::WE]) - c.engine_kp * ee;
+                }
+                self.mode = Mode::Locked;
+                let after = self.accel_c(te, &y);
+                let d = &self.l.driveline;
+                self.lurch = self
+                    .lurch
+                    .max(d.wheel_radius * (after - before).abs() / d.ratio());
+            } else {
+                self.mode = new_mode;
+            }
+            let rhs = self.rhs();
+            self.ode.reset(&rhs, te, y);
+            self.probe(te, &y, observe, grid.is_some());
+            g_prev = self.guards(te, &y);
+            // Just after a switch the guard sits at its root: nudge it to the new mode's side.
+            if g_prev.mode <= 0.0 {
+                g_prev.mode = f64::MIN_POSITIVE;
+            }
+        }
+    }
+
+    /// ω̇c in the current mode.
+    fn accel_c(&self, t: f64, y: &SVector<f64, N>) -> f64 {
+        let mut dy = SVector::<f64, N>::zeros();
+        self.rhs().eval(t, y, &mut dy);
+        dy[S::WC]
+    }
+
+    /// The mode after a guard fired in the current one.
+    fn next_mode(&self, t: f64, y: &SVector<f64, N>) -> Mode {
+        let r = self.rhs();
+        let p = &self.l.plant;
+        let hold = r.holding(y, y[S::TE]);
+        let cap = p.capacity(y[S::X], y[S::Z]);
+        let _ = t;
+        match self.mode {
+            Mode::Locked => {
+                if hold > 0.0 {
+                    Mode::SlipForward
+                } else {
+                    Mode::SlipBackward
+                }
+            }
+            _ if hold.abs() <= cap => Mode::Locked,
+            _ if hold > cap => Mode::SlipForward,
+            _ => Mode::SlipBackward,
+        }
+    }
+
+    /// Probes the dense output at θ = 1/3, 2/3 and at `t1`, and on the output grid.
+    fn sample_step(&mut self, t0: f64, t1: f64, grid: Option<f64>, observe: &mut impl FnMut(&Sample)) {
+        for k in 1..=3 {
+            let t = t0 + (t1 - t0) * k as f64 / 3.0;
+            let y = self.ode.interpolate(t);
+            self.probe(t, &y, observe, false);
+        }
+        if let Some(dt) = grid {
+            while self.next_grid <= t1 {
+                let t = self.next_grid;
+                let y = self.ode.interpolate(t);
+                self.probe(t, &y, observe, true);
+                self.next_grid += dt;
+            }
+        }
+    }
+
+    fn finish(self, result: RunEnd) -> Outcome {
+        let y = *self.ode.y();
+        let (status, reason) = match result {
+            Ok(Status::NoLockUp) => (
+                Status::NoLockUp,
+                format!("no lock-up within the horizon of {} s", self.l.manoeuvre.horizon),
+            ),
+            Ok(s) => (s, String::new()),
+            Err((s, r)) => (s, r),
+        };
+        let nan = f64::NAN;
+        let metrics = Metrics {
+            slip_time_s: match (self.t_first, self.t_lock) {
+                (Some(a), Some(b)) => b - a,
+                _ => nan,
+            },
+            lock_time_s: self.t_lock.unwrap_or(nan),
+            jerk_peak_m_s3: self.jerk_peak,
+            lurch_m_s2: if self.t_lock.is_some() { self.lurch } else { nan },
+            engine_overshoot_rpm: self.over / RPM,
+            engine_dip_rpm: self.dip / RPM,
+            min_engine_speed_rpm: self.min_we / RPM,
+            driveline_overshoot_pct: if self.t_lock.is_some() {
+                100.0 * self.drive_over.max(0.0)
+            } else {
+                nan
+            },
+            friction_energy_j: y[S::E_FRIC],
+        };
+        Outcome {
+            status,
+            reason,
+            metrics,
+            counters: self.ode.counters(),
+            t_end: self.ode.t(),
+            y_end: y,
+        }
+    }
+}
