@@ -164,6 +164,19 @@ pub struct Manoeuvre {
     /// Mode switches (lock-ups, break-aways, slip reversals) allowed per launch before the chatter
     /// guard ends the run. Default 50.
     pub max_switches: u32,
+    /// Open-loop engagement: the controller is bypassed, the engine torque and the bearing
+    /// position reference are held constant. Default none (closed loop).
+    pub open_loop: Option<OpenLoop>,
+}
+
+/// Constant inputs of an open-loop engagement.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpenLoop {
+    /// Engine torque, also at t = 0 \[N m\] (no lag, no saturation).
+    pub te: f64,
+    /// Bearing position reference \[m\]; the actuator moves there from `x_start` with its lag.
+    pub x: f64,
 }
 
 impl Default for Manoeuvre {
@@ -179,6 +192,7 @@ impl Default for Manoeuvre {
             stall_rpm: 400.0,
             x_start: None,
             max_switches: 50,
+            open_loop: None,
         }
     }
 }
@@ -187,7 +201,21 @@ impl Manoeuvre {
     /// Checks speeds, times and limits.
     pub fn validate(&self) -> Result<(), ParamError> {
         ParamError::positive("engine_start_rpm", self.engine_start_rpm)?;
-        if !(self.clutch_start_rpm >= 0.0 && self.clutch_start_rpm < self.engine_start_rpm) {
+        if let Some(ol) = self.open_loop {
+            if !ol.te.is_finite() {
+                return Err(ParamError::new("open_loop.te", ol.te, "must be finite"));
+            }
+            if !(ol.x >= 0.0 && ol.x.is_finite()) {
+                return Err(ParamError::new("open_loop.x", ol.x, "must be finite and >= 0"));
+            }
+            if !(self.clutch_start_rpm >= 0.0 && self.clutch_start_rpm.is_finite()) {
+                return Err(ParamError::new(
+                    "clutch_start_rpm",
+                    self.clutch_start_rpm,
+                    "must be finite and >= 0",
+                ));
+            }
+        } else if !(self.clutch_start_rpm >= 0.0 && self.clutch_start_rpm < self.engine_start_rpm) {
             return Err(ParamError::new(
                 "clutch_start_rpm",
                 self.clutch_start_rpm,

@@ -344,8 +344,13 @@ impl Rhs<'_> {
         // Controller.
         let (x_ref, te_ref_raw, dic, die);
         let ee = we_ref - we;
-        match self.phase {
-            Phase::Slip => {
+        match (self.phase, m.open_loop) {
+            (_, Some(ol)) => {
+                dic = 0.0;
+                x_ref = ol.x;
+                te_ref_raw = ol.te;
+            }
+            (Phase::Slip, None) => {
                 let ec = wc_ref - wc;
                 let uc = nd.jv() * dwc_ref + nd.tl / nd.ratio() + c.clutch_kp * ec + y[S::IC];
                 let zh = y[S::Z_HAT];
@@ -355,14 +360,22 @@ impl Rhs<'_> {
                 let delta = nd.je * dwe_ref + nd.beta_e * we + c.engine_kp * ee + y[S::IE];
                 te_ref_raw = l.nominal.torque(x, zh) + delta;
             }
-            Phase::PostLock => {
+            (Phase::PostLock, None) => {
                 dic = 0.0;
                 x_ref = c.x_min;
                 te_ref_raw = self.post_lock_feedforward(t, we) + c.engine_kp * ee + y[S::IE];
             }
         }
-        let te_ref = sat_te(te_ref_raw);
-        die = c.engine_ki * ee + (te_ref - te_ref_raw) / c.antiwindup_time;
+        let te_ref = if m.open_loop.is_some() {
+            te_ref_raw
+        } else {
+            sat_te(te_ref_raw)
+        };
+        die = if m.open_loop.is_some() {
+            0.0
+        } else {
+            c.engine_ki * ee + (te_ref - te_ref_raw) / c.antiwindup_time
+        };
         let dx = (x_ref - x) / c.actuator_tau;
 
         // Plant.
@@ -520,7 +533,10 @@ impl Launch {
         y[S::X] = m.x_start.unwrap_or(self.controller.x_max);
         y[S::Z] = -1.0;
         y[S::Z_HAT] = -1.0;
-        y[S::TE] = (d.beta_e * y[S::WE]).clamp(self.controller.te_min, self.controller.te_max);
+        y[S::TE] = match m.open_loop {
+            Some(ol) => ol.te,
+            None => (d.beta_e * y[S::WE]).clamp(self.controller.te_min, self.controller.te_max),
+        };
         y
     }
 
@@ -578,8 +594,22 @@ impl<'a> Sim<'a> {
         };
         let mode = if y0[S::WE] > y0[S::WC] {
             Mode::SlipForward
-        } else {
+        } else if y0[S::WE] < y0[S::WC] {
             Mode::SlipBackward
+        } else {
+            let r = Rhs {
+                l,
+                mode: Mode::Locked,
+                phase: Phase::Slip,
+            };
+            let hold = r.holding(&y0, y0[S::TE]);
+            if hold.abs() <= l.plant.capacity(y0[S::X], y0[S::Z]) {
+                Mode::Locked
+            } else if hold > 0.0 {
+                Mode::SlipForward
+            } else {
+                Mode::SlipBackward
+            }
         };
         let rhs = Rhs {
             l,

@@ -1,0 +1,277 @@
+//! Launch simulation against closed forms and invariants.
+
+use clutch::controller::{OpenLoop, RPM};
+use clutch::launch::LaunchState as S;
+use clutch::*;
+
+fn launch(model: DrivelineModel) -> Launch {
+    let nominal = Clutch::new(ClutchParams::default()).unwrap();
+    let d = Driveline {
+        model,
+        ..Driveline::default()
+    };
+    Launch {
+        plant: nominal.clone(),
+        driveline: d,
+        nominal,
+        nominal_driveline: d,
+        controller: Controller::default(),
+        manoeuvre: Manoeuvre::default(),
+        solver: Solver::default(),
+    }
+}
+
+/// Reduced model, no losses, constant engine torque and bearing position: every speed is linear in
+/// time and the lock-up time, speeds, friction energy and acceleration step have closed forms.
+#[test]
+fn open_loop_reduced_model_matches_the_closed_form() {
+    let mut l = launch(DrivelineModel::Reduced);
+    l.driveline.tl = 0.0;
+    l.driveline.beta_e = 0.0;
+    let x = l.plant.position_for_torque(80.0, -1.0);
+    let te = 60.0;
+    l.manoeuvre.open_loop = Some(OpenLoop { te, x });
+    l.manoeuvre.x_start = Some(x);
+    l.manoeuvre.settle = 3.0;
+    l.solver.rtol = 1e-10;
+    l.solver.atol = 1e-12;
+    let o = l.simulate(None, |_| {});
+    assert_eq!(o.status, Status::Locked, "{}", o.reason);
+
+    let d = l.driveline;
+    let (je, jv) = (d.je, d.jv());
+    let tf = l.plant.torque(x, -1.0);
+    assert!((tf - 80.0).abs() < 1e-9);
+    let we0 = 1500.0 * RPM;
+    let k = tf / jv - (te - tf) / je; // slip deceleration
+    let t_lock = we0 / k;
+    let w_lock = tf / jv * t_lock;
+    assert!(
+        (o.metrics.lock_time_s - t_lock).abs() < 1e-9 * t_lock,
+        "{} vs {t_lock}",
+        o.metrics.lock_time_s
+    );
+    assert!(
+        (o.metrics.slip_time_s - t_lock).abs() < 1e-9 * t_lock,
+        "torque from t = 0"
+    );
+    // Friction energy ∫ Tf s dt with s = we0 − k t.
+    let e = tf * we0 * we0 / (2.0 * k);
+    assert!(
+        (o.metrics.friction_energy_j - e).abs() < 1e-7 * e,
+        "{} vs {e}",
+        o.metrics.friction_energy_j
+    );
+    // After lock-up: (Je + Jv) ω̇ = Te.
+    let w_end = w_lock + te / (je + jv) * l.manoeuvre.settle;
+    assert!((o.y_end[S::WE] - w_end).abs() < 1e-8 * w_end);
+    assert!((o.y_end[S::WC] - w_end).abs() < 1e-8 * w_end);
+    // The acceleration step at lock-up, as vehicle acceleration.
+    let lurch = d.wheel_radius * (te / (je + jv) - tf / jv).abs() / d.ratio();
+    assert!((o.metrics.lurch_m_s2 - lurch).abs() < 1e-9 * lurch);
+    // Constant torques: no jerk anywhere (in particular no spike at lock-up).
+    assert!(o.metrics.jerk_peak_m_s3 < 1e-6, "{}", o.metrics.jerk_peak_m_s3);
+    // The engine only decelerates then accelerates: its minimum is at lock-up.
+    assert!((o.metrics.min_engine_speed_rpm - w_lock / RPM).abs() < 1e-6);
+    let wf = 1000.0 * RPM;
+    let over = 100.0 * (w_end - wf) / wf;
+    assert!((o.metrics.driveline_overshoot_pct - over).abs() < 1e-6 * over.abs().max(1.0));
+    // Engine speed against the smoothstep reference, maximum differences during slip on a fine grid.
+    let (mut up, mut down) = (0.0f64, 0.0f64);
+    let decel = (tf - te) / je;
+    for i in 0..=100_000 {
+        let t = t_lock * i as f64 / 100_000.0;
+        let r = l.manoeuvre.references(t);
+        up = up.max(we0 - decel * t - r[0]);
+        down = down.max(r[0] - (we0 - decel * t));
+    }
+    assert!(
+        (o.metrics.engine_overshoot_rpm - up / RPM).abs() < 0.05,
+        "{} vs {}",
+        o.metrics.engine_overshoot_rpm,
+        up / RPM
+    );
+    assert!(
+        (o.metrics.engine_dip_rpm - down / RPM).abs() < 0.05,
+        "{} vs {}",
+        o.metrics.engine_dip_rpm,
+        down / RPM
+    );
+}
+
+/// Engine work = friction loss + kinetic + spring energy + damping and road-load work.
+#[test]
+fn energy_balance_of_the_full_model() {
+    for mu in [0.28, 0.32] {
+        let mut l = launch(DrivelineModel::Full);
+        let mut p = l.plant.params().clone();
+        p.mu = mu;
+        p.mu_s = mu;
+        l.plant = Clutch::new(p).unwrap();
+        l.solver.rtol = 1e-10;
+        l.solver.atol = 1e-10;
+        let o = l.simulate(None, |_| {});
+        assert_eq!(o.status, Status::Locked);
+        let (d, y) = (l.driveline, o.y_end);
+        let kinetic = 0.5
+            * (d.je * y[S::WE].powi(2)
+                + d.jc * y[S::WC].powi(2)
+                + d.jeq * y[S::WM].powi(2)
+                + d.jw * y[S::WW].powi(2));
+        let we0 = 1500.0 * RPM;
+        let kinetic0 = 0.5 * d.je * we0 * we0;
+        let spring = 0.5 * (d.kds * y[S::TH_CM].powi(2) + d.kmw * y[S::TH_MW].powi(2));
+        let out = y[S::E_FRIC] + (kinetic - kinetic0) + spring + y[S::W_BE] + y[S::W_BMW] + y[S::W_LOAD];
+        let residual = (y[S::W_ENG] - out).abs() / y[S::W_ENG];
+        assert!(
+            residual < 1e-6,
+            "mu {mu}: residual {residual:e} of {} J",
+            y[S::W_ENG]
+        );
+    }
+}
+
+#[test]
+fn metrics_converge_as_the_tolerance_shrinks() {
+    let run = |rtol: f64| {
+        let mut l = launch(DrivelineModel::Full);
+        l.solver.rtol = rtol;
+        l.solver.atol = rtol * 1e-2;
+        l.simulate(None, |_| {})
+    };
+    let reference = run(1e-11);
+    let mut prev_err = f64::INFINITY;
+    for rtol in [1e-5, 1e-7, 1e-9] {
+        let o = run(rtol);
+        let err = (o.metrics.lock_time_s - reference.metrics.lock_time_s).abs();
+        assert!(err <= prev_err.max(1e-12), "rtol {rtol}: {err} after {prev_err}");
+        prev_err = err;
+    }
+    assert!(prev_err < 1e-6, "lock time at rtol 1e-9 within 1 µs: {prev_err}");
+    // The default tolerance is good to well under 1 ms on every time metric and 1 % on the rest.
+    let o = run(Solver::default().rtol);
+    assert!((o.metrics.slip_time_s - reference.metrics.slip_time_s).abs() < 1e-4);
+    for (a, b) in o.metrics.values().iter().zip(reference.metrics.values()) {
+        assert!((a - b).abs() <= 0.01 * b.abs().max(1e-3), "{a} vs {b}");
+    }
+}
+
+#[test]
+fn full_and_reduced_models_agree_on_slip_time() {
+    let full = launch(DrivelineModel::Full).simulate(None, |_| {});
+    let reduced = launch(DrivelineModel::Reduced).simulate(None, |_| {});
+    assert_eq!(full.status, Status::Locked);
+    assert_eq!(reduced.status, Status::Locked);
+    let rel = (full.metrics.slip_time_s - reduced.metrics.slip_time_s).abs() / full.metrics.slip_time_s;
+    assert!(
+        rel < 0.03,
+        "full {} reduced {}",
+        full.metrics.slip_time_s,
+        reduced.metrics.slip_time_s
+    );
+}
+
+#[test]
+fn nominal_launch_is_smooth_and_locks_near_the_reference_crossing() {
+    let l = launch(DrivelineModel::Full);
+    let o = l.simulate(None, |_| {});
+    assert_eq!(o.status, Status::Locked);
+    assert!(
+        o.metrics.lock_time_s > 1.8 && o.metrics.lock_time_s < 2.0,
+        "{}",
+        o.metrics.lock_time_s
+    );
+    assert!(o.metrics.jerk_peak_m_s3 > 0.5 && o.metrics.jerk_peak_m_s3 < 10.0);
+    assert!(o.metrics.engine_dip_rpm < 50.0);
+    assert!(o.metrics.min_engine_speed_rpm > 900.0);
+}
+
+/// Locked at t = 0 with the clutch closed; the bearing then opens it while the engine pushes:
+/// the clutch breaks away forward when the capacity falls below the holding torque.
+#[test]
+fn break_away_is_located_where_capacity_meets_the_holding_torque() {
+    let mut l = launch(DrivelineModel::Reduced);
+    l.manoeuvre.clutch_start_rpm = 1500.0;
+    l.manoeuvre.x_start = Some(0.0);
+    l.manoeuvre.open_loop = Some(OpenLoop { te: 100.0, x: 3e-3 });
+    let mut modes = Vec::new();
+    let mut at_switch = Vec::new();
+    let o = l.simulate(Some(0.01), |s| {
+        if modes.last() != Some(&s.mode) {
+            modes.push(s.mode);
+            at_switch.push(*s);
+        }
+    });
+    assert_eq!(
+        modes[..2],
+        [Mode::Locked, Mode::SlipForward],
+        "{modes:?} {}",
+        o.reason
+    );
+    let s = at_switch[1];
+    let d = l.driveline;
+    let jv = d.jv();
+    let hold =
+        (jv * (100.0 - d.beta_e * s.y[S::WE]) + d.je * d.road_load(s.y[S::WW]) / d.ratio()) / (d.je + jv);
+    let cap = l.plant.capacity(s.y[S::X], s.y[S::Z]);
+    assert!((hold - cap).abs() < 1e-6 * hold, "hold {hold} cap {cap}");
+    assert!(s.t > 0.0 && s.t < 0.2);
+}
+
+/// Forward slip, engine losing speed faster than the clutch can hold it: at zero slip the holding
+/// torque exceeds the small capacity, so the slip reverses instead of locking.
+#[test]
+fn slip_reverses_when_the_capacity_cannot_hold() {
+    let mut l = launch(DrivelineModel::Reduced);
+    l.driveline.tl = 0.0;
+    let x = l.plant.position_for_torque(2.0, -1.0);
+    l.manoeuvre.open_loop = Some(OpenLoop { te: 0.0, x });
+    l.manoeuvre.x_start = Some(x);
+    l.manoeuvre.engine_start_rpm = 1500.0;
+    l.manoeuvre.clutch_start_rpm = 1400.0;
+    l.manoeuvre.stall_rpm = 100.0;
+    let mut modes = Vec::new();
+    let o = l.simulate(Some(0.01), |s| {
+        if modes.last() != Some(&s.mode) {
+            modes.push(s.mode);
+        }
+    });
+    assert_eq!(modes, [Mode::SlipForward, Mode::SlipBackward], "{}", o.reason);
+    assert_eq!(o.status, Status::NoLockUp);
+    assert!(o.metrics.lock_time_s.is_nan() && o.metrics.slip_time_s.is_nan());
+}
+
+/// Static friction below dynamic friction (µs < µ) with a holding torque between the two
+/// capacities: at zero slip the clutch cannot lock, and either slip direction drives the slip
+/// straight back to zero — a Zeno sequence of reversals. The chatter guard ends it with a status,
+/// in bounded work.
+#[test]
+fn chatter_guard_ends_a_chattering_run() {
+    let mut l = launch(DrivelineModel::Reduced);
+    let mut p = l.plant.params().clone();
+    p.mu = 0.3;
+    p.mu_s = 0.2;
+    l.plant = Clutch::new(p).unwrap();
+    let x = l.plant.position_for_torque(50.0, -1.0);
+    l.manoeuvre.open_loop = Some(OpenLoop { te: 48.0, x });
+    l.manoeuvre.x_start = Some(x);
+    l.manoeuvre.engine_start_rpm = 1000.0;
+    l.manoeuvre.clutch_start_rpm = 900.0;
+    l.manoeuvre.stall_rpm = 100.0;
+    l.manoeuvre.max_switches = 20;
+    let o = l.simulate(None, |_| {});
+    assert_eq!(o.status, Status::Failed, "{:?} {}", o.status, o.reason);
+    assert!(o.reason.contains("chatter guard"), "{}", o.reason);
+    assert_eq!(o.counters.events as u32, l.manoeuvre.max_switches + 1);
+    assert!(o.counters.steps < 10_000, "{:?}", o.counters);
+}
+
+#[test]
+fn a_stalling_engine_is_reported() {
+    let mut l = launch(DrivelineModel::Reduced);
+    l.manoeuvre.open_loop = Some(OpenLoop { te: 0.0, x: 0.0 });
+    l.manoeuvre.x_start = Some(0.0);
+    let o = l.simulate(None, |_| {});
+    assert_eq!(o.status, Status::Stalled, "{}", o.reason);
+    assert!((o.y_end[S::WE] - 400.0 * RPM).abs() < 1e-6);
+}
