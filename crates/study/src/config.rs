@@ -147,6 +147,7 @@ impl Source {
             if let Some(field) = msg
                 .strip_prefix("unknown field `")
                 .and_then(|r| r.split('`').next())
+                && path.rsplit('.').next() != Some(field)
             {
                 path = join(&path, field);
             }
@@ -250,15 +251,6 @@ pub fn inline_csv_table(src: &Source, key: &str, table: &mut toml::Table) -> Res
     table.insert("closing".into(), toml::Value::Array(c));
     table.insert("opening".into(), toml::Value::Array(o));
     Ok(())
-}
-
-/// Takes a sub-table out of `root` (empty if absent), checking it is a table.
-pub fn take_table(src: &Source, root: &mut toml::Table, key: &str) -> Result<toml::Table, FileError> {
-    match root.remove(key) {
-        None => Ok(toml::Table::new()),
-        Some(toml::Value::Table(t)) => Ok(t),
-        Some(_) => Err(src.error(key, "must be a table")),
-    }
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod config;
+mod launch_study;
 mod output;
 mod plot;
 mod statics;
@@ -53,6 +54,21 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             let out = output::OutDir::create(&out.unwrap_or_else(|| PathBuf::from("reports").join(&s.name)))?;
             match s.kind {
                 Kind::Characteristic => statics::run(&s, &out)?,
+                Kind::Launch => {
+                    for c in launch_study::run(&s, &out)? {
+                        let m = &c.outcome.metrics;
+                        eprintln!(
+                            "{:>24}: {:<10} slip {:.3} s, lock {:.3} s, jerk {:.2} m/s³, dip {:.0} rpm {}",
+                            c.name,
+                            c.outcome.status.name(),
+                            m.slip_time_s,
+                            m.lock_time_s,
+                            m.jerk_peak_m_s3,
+                            m.engine_dip_rpm,
+                            c.outcome.reason
+                        );
+                    }
+                }
             }
             eprintln!("{}: wrote {}", file.display(), out.path().display());
             Ok(ExitCode::SUCCESS)

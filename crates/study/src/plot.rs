@@ -29,15 +29,6 @@ impl Palette {
     pub const OLIVE: RGBColor = RGBColor(0xbc, 0xbd, 0x22);
     /// References and limits.
     pub const GREY: RGBColor = RGBColor(0x88, 0x88, 0x88);
-    /// The cycle used for a list of cases.
-    pub const CYCLE: [RGBColor; 6] = [
-        Self::BLACK,
-        Self::BLUE,
-        Self::ORANGE,
-        Self::GREEN,
-        Self::PURPLE,
-        Self::RED,
-    ];
 }
 
 /// One polyline.
@@ -171,15 +162,19 @@ impl LineChart {
                     .copied()
                     .filter(|(x, y)| x.is_finite() && y.is_finite());
                 let color = s.color;
-                if s.dashed {
+                let drawn = if s.dashed {
                     chart.draw_series(DashedLineSeries::new(pts, 6, 4, style))?
                 } else {
                     chart.draw_series(LineSeries::new(pts, style))?
+                };
+                // A series without a label stays out of the legend (a second line of a case).
+                if !s.label.is_empty() {
+                    drawn.label(s.label.as_str()).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
                 }
-                .label(s.label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
             }
-            if self.series.len() > 1 {
+            if self.series.iter().filter(|s| !s.label.is_empty()).count() > 1 {
                 chart
                     .configure_series_labels()
                     .position(self.legend.clone())

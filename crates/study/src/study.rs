@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use clutch::{Clutch, ClutchParams};
+use clutch::{Clutch, ClutchParams, Controller, Driveline, Launch, Manoeuvre, Solver};
 use serde::Deserialize;
 
 use crate::config::{FileError, Source, inline_csv_table};
@@ -14,6 +14,8 @@ use crate::config::{FileError, Source, inline_csv_table};
 pub enum Kind {
     /// The static characteristic: Figs. 5–10 and `characteristic.csv`.
     Characteristic,
+    /// One closed-loop launch, nominal and perturbed: `metrics.json`, `trajectory.csv`, Fig. 11.
+    Launch,
 }
 
 /// The named base parameter sets. Every parameter can be overridden on top.
@@ -48,6 +50,35 @@ impl Default for CharacteristicSettings {
     }
 }
 
+/// Settings of a `launch` study.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LaunchSettings {
+    /// Spacing of `trajectory.csv` and of the charts \[s\]. Default 0.001.
+    pub output_dt: f64,
+    /// Perturbed plants drawn beside the nominal one (Fig. 11). Default none.
+    pub perturbation: Vec<Perturbation>,
+}
+
+impl Default for LaunchSettings {
+    fn default() -> Self {
+        LaunchSettings {
+            output_dt: 1e-3,
+            perturbation: Vec::new(),
+        }
+    }
+}
+
+/// A named set of parameter values, by path (`clutch.mu = 0.32`), applied to the plant only.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Perturbation {
+    /// Legend text.
+    pub name: String,
+    /// Parameter path → value.
+    pub set: std::collections::BTreeMap<String, f64>,
+}
+
 /// The raw file.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -62,8 +93,37 @@ struct StudyFile {
     #[serde(default)]
     clutch: ClutchParams,
     #[serde(default)]
+    driveline: Driveline,
+    #[serde(default)]
+    controller: Controller,
+    #[serde(default)]
+    manoeuvre: Manoeuvre,
+    #[serde(default)]
+    solver: Solver,
+    #[serde(default)]
     characteristic: CharacteristicSettings,
+    #[serde(default)]
+    launch: LaunchSettings,
 }
+
+/// The sections that define a launch, as they deserialize from a (possibly overridden) table.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelFile {
+    #[serde(default)]
+    clutch: ClutchParams,
+    #[serde(default)]
+    driveline: Driveline,
+    #[serde(default)]
+    controller: Controller,
+    #[serde(default)]
+    manoeuvre: Manoeuvre,
+    #[serde(default)]
+    solver: Solver,
+}
+
+/// The top-level sections that hold model parameters: the roots of parameter paths.
+pub const MODEL_SECTIONS: [&str; 5] = ["clutch", "driveline", "controller", "manoeuvre", "solver"];
 
 /// A checked study.
 pub struct Study {
@@ -79,6 +139,12 @@ pub struct Study {
     pub clutch: Clutch,
     /// Settings of a characteristic study.
     pub characteristic: CharacteristicSettings,
+    /// Settings of a launch study.
+    pub launch: LaunchSettings,
+    /// The nominal launch (plant = the controller's nominal model).
+    pub nominal: Launch,
+    /// The model sections of the file, for parameter overrides by path.
+    model_table: toml::Table,
 }
 
 /// Maximum rows of a characteristic sweep.
@@ -95,6 +161,11 @@ impl Study {
         {
             inline_csv_table(&source, "clutch.spring.bearing", bearing)?;
         }
+        let model_table: toml::Table = root
+            .iter()
+            .filter(|(k, _)| MODEL_SECTIONS.contains(&k.as_str()))
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
         let file: StudyFile = source.deserialize("", toml::Value::Table(root))?;
         if file.name.is_empty()
             || !file
@@ -109,7 +180,7 @@ impl Study {
                 )
                 .into());
         }
-        let clutch = clutch_from(&source, "clutch", file.clutch)?;
+        let clutch = clutch_from(&source, "clutch", file.clutch.clone())?;
         let c = &file.characteristic;
         if !(2..=MAX_POINTS).contains(&c.points) {
             return Err(source
@@ -133,15 +204,109 @@ impl Study {
                     .into());
             }
         }
-        Ok(Study {
+        let nominal = launch_from(
+            &source,
+            clutch.clone(),
+            ModelFile {
+                clutch: file.clutch.clone(),
+                driveline: file.driveline,
+                controller: file.controller,
+                manoeuvre: file.manoeuvre,
+                solver: file.solver,
+            },
+        )?;
+        let l = &file.launch;
+        if !(l.output_dt > 0.0 && l.output_dt.is_finite()) {
+            return Err(source
+                .error("launch.output_dt", "must be finite and > 0 (seconds)")
+                .into());
+        }
+        let study = Study {
             name: file.name,
             description: file.description,
             kind: file.kind,
             clutch,
             characteristic: file.characteristic,
+            launch: file.launch,
+            nominal,
+            model_table,
             source,
-        })
+        };
+        for (i, p) in study.launch.perturbation.iter().enumerate() {
+            let key = format!("launch.perturbation.{i}.set");
+            let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
+            study
+                .with_overrides(&set)
+                .map_err(|e| study.source.error(&key, e))?;
+        }
+        Ok(study)
     }
+
+    /// The launch with parameters replaced by path (`clutch.pad.r0`, `driveline.jw`, ...): the
+    /// plant takes them; the controller's nominal model stays the study's nominal one. Returns
+    /// the rule broken, naming the path, when a path does not exist or a value breaks a rule.
+    pub fn with_overrides(&self, set: &[(String, f64)]) -> Result<Launch, String> {
+        let mut table = self.model_table.clone();
+        for (path, value) in set {
+            set_path(&mut table, path, *value)?;
+        }
+        let file: ModelFile = serde_path_to_error::deserialize(toml::Value::Table(table))
+            .map_err(|e| format!("`{}`: {}", e.path(), e.inner().message().trim()))?;
+        let plant = Clutch::new(file.clutch)
+            .map_err(|e| format!("`clutch.{}`: {} (got {})", e.field, e.rule, e.value))?;
+        let l = Launch {
+            plant,
+            driveline: file.driveline,
+            nominal: self.nominal.nominal.clone(),
+            nominal_driveline: self.nominal.nominal_driveline,
+            controller: file.controller,
+            manoeuvre: file.manoeuvre,
+            solver: file.solver,
+        };
+        l.validate()
+            .map_err(|e| format!("`{}`: {} (got {})", e.field, e.rule, e.value))?;
+        Ok(l)
+    }
+}
+
+/// Sets a float at a dotted path in a TOML table, creating tables on the way. The first segment
+/// must be a model section.
+pub fn set_path(table: &mut toml::Table, path: &str, value: f64) -> Result<(), String> {
+    let segs: Vec<&str> = path.split('.').collect();
+    if !MODEL_SECTIONS.contains(&segs[0]) || segs.len() < 2 || segs.iter().any(|s| s.is_empty()) {
+        return Err(format!(
+            "`{path}` is not a parameter path: it must start with one of {} and name a parameter",
+            MODEL_SECTIONS.join(", ")
+        ));
+    }
+    let mut t = table;
+    for seg in &segs[..segs.len() - 1] {
+        let entry = t
+            .entry(seg.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = match entry {
+            toml::Value::Table(inner) => inner,
+            _ => return Err(format!("`{path}`: `{seg}` is not a table")),
+        };
+    }
+    t.insert(segs[segs.len() - 1].to_string(), toml::Value::Float(value));
+    Ok(())
+}
+
+/// Builds and checks the nominal launch from the file's sections.
+fn launch_from(source: &Source, nominal: Clutch, f: ModelFile) -> Result<Launch, FileError> {
+    let l = Launch {
+        plant: nominal.clone(),
+        driveline: f.driveline,
+        nominal,
+        nominal_driveline: f.driveline,
+        controller: f.controller,
+        manoeuvre: f.manoeuvre,
+        solver: f.solver,
+    };
+    l.validate()
+        .map_err(|e| source.error(&e.field, format!("{} (got {})", e.rule, e.value)))?;
+    Ok(l)
 }
 
 /// Checks clutch parameters, reporting a broken rule at its key under `prefix`.
