@@ -31,6 +31,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import minimize_scalar
 
 RPM = math.pi / 30.0  # rpm -> rad/s
 
@@ -123,6 +124,7 @@ class SolverParams:
     rtol: float = 1e-8
     atol: float = 1e-10
     sample_dt: float = 5e-4  # metric sampling grid [s]
+    refine: bool = True  # refine each sampled maximum on the dense output
 
 
 # --------------------------------------------------------------------------------------------
@@ -465,6 +467,21 @@ class Launch:
         y[TE] = self.d.be * self.we0
         return y
 
+    def _peak(self, best, ts, vals, fun):
+        """Running maximum: the largest sample, refined on the dense output between its
+        neighbours (bounded Brent search) when it beats the running best."""
+        i = int(np.argmax(vals))
+        v = float(vals[i])
+        if not v > best:
+            return best
+        if self.s.refine and len(ts) > 1:
+            lo, hi = ts[max(i - 1, 0)], ts[min(i + 1, len(ts) - 1)]
+            if hi > lo:
+                r = minimize_scalar(lambda tt: -fun(tt), bounds=(lo, hi), method="bounded",
+                                    options={"xatol": 1e-10})
+                v = max(v, -float(r.fun))
+        return v
+
     def simulate(self, record=None) -> Result:
         s, man, d = self.s, self.man, self.d
         t = 0.0
@@ -531,21 +548,28 @@ class Launch:
             Y = sol.sol(ts)
             Y[:, 0] = y
             Y[:, -1] = sol.y[:, -1]
+            def jerk_at(tt, mode=mode, phase=phase, sol=sol):
+                yy = sol.sol(tt)
+                if self.reduced:
+                    return self.jerk_reduced(tt, yy, mode, phase)
+                return float(self.jerk_full_vec(yy[:, None])[0])
             if self.reduced:
                 jk = np.array([self.jerk_reduced(ts[i], Y[:, i], mode, phase)
                                for i in range(len(ts))])
             else:
                 jk = self.jerk_full_vec(Y)
-            jerk_peak = max(jerk_peak, float(np.max(np.abs(jk))))
-            we_min = min(we_min, float(np.min(Y[WE])))
+            jerk_peak = self._peak(jerk_peak, ts, np.abs(jk), lambda tt: abs(jerk_at(tt)))
+            we_min = -self._peak(-we_min, ts, -Y[WE], lambda tt: -sol.sol(tt)[WE])
             if phase == 0:
+                def err(tt, sol=sol):
+                    return sol.sol(tt)[WE] - self.refs(tt)[0]
                 S = np.clip(ts / man.duration, 0.0, 1.0)
                 we_ref = self.we0 + (self.wf - self.we0) * S * S * (3.0 - 2.0 * S)
                 e = Y[WE] - we_ref
-                over = max(over, float(np.max(e)))
-                dip = max(dip, float(np.max(-e)))
+                over = self._peak(over, ts, e, err)
+                dip = self._peak(dip, ts, -e, lambda tt: -err(tt))
             else:
-                wc_max_after = max(wc_max_after, float(np.max(Y[WC])))
+                wc_max_after = self._peak(wc_max_after, ts, Y[WC], lambda tt: sol.sol(tt)[WC])
             if record is not None:
                 record(ts, Y, mode, phase)
             t = t1
@@ -627,11 +651,13 @@ METRIC_NAMES = ["slip_time_s", "lock_time_s", "jerk_peak_m_s3", "lurch_m_s2",
                 "driveline_overshoot_pct", "friction_energy_j"]
 
 
-def make_launch(model="full", mu=0.28, rtol=1e-8, atol=1e-10, method="RK45", sample_dt=5e-4):
+def make_launch(model="full", mu=0.28, rtol=1e-8, atol=1e-10, method="RK45", sample_dt=5e-4,
+                refine=True):
     plant = replace(ClutchParams(), mu=mu, mu_s=mu)
     d = DrivelineParams(model=model)
     return Launch(plant=plant, nominal=ClutchParams(), driveline=d, nominal_driveline=d,
-                  solver=SolverParams(method=method, rtol=rtol, atol=atol, sample_dt=sample_dt))
+                  solver=SolverParams(method=method, rtol=rtol, atol=atol, sample_dt=sample_dt,
+                                      refine=refine))
 
 
 def main(argv=None):
@@ -642,9 +668,11 @@ def main(argv=None):
     ap.add_argument("--atol", type=float, default=1e-10)
     ap.add_argument("--method", default="RK45", choices=["RK45", "DOP853"])
     ap.add_argument("--sample-dt", type=float, default=5e-4, help="metric sampling grid [s]")
+    ap.add_argument("--no-refine", action="store_true",
+                    help="report the largest sample instead of refining each maximum")
     ap.add_argument("--repeat", type=int, default=0, help="time N launches, print median s/launch")
     a = ap.parse_args(argv)
-    la = make_launch(a.model, a.mu, a.rtol, a.atol, a.method, a.sample_dt)
+    la = make_launch(a.model, a.mu, a.rtol, a.atol, a.method, a.sample_dt, not a.no_refine)
     r = la.simulate()
     out = {"model": a.model, "mu": a.mu, "status": r.status, "t_end": r.t_end,
            "kiss_point_m": la.pl.xbar, "nfev": r.nfev, "steps": r.nsteps,
@@ -653,7 +681,7 @@ def main(argv=None):
         times = []
         for _ in range(a.repeat):
             t0 = time.perf_counter()
-            make_launch(a.model, a.mu, a.rtol, a.atol, a.method, a.sample_dt).simulate()
+            make_launch(a.model, a.mu, a.rtol, a.atol, a.method, a.sample_dt, not a.no_refine).simulate()
             times.append(time.perf_counter() - t0)
         out["median_s_per_launch"] = statistics.median(times)
         out["repeat"] = a.repeat

@@ -7,10 +7,7 @@ fn main() {
         for cap in [1.0, 3.0, 10.0] {
             for te in [0.0, 1.0, 3.0, 5.0, 10.0, 20.0] {
                 for dw in [-50.0, 10.0, 100.0] {
-                    let mut d = Driveline {
-                        model,
-                        ..Driveline::default()
-                    };
+                    let mut d = Driveline { model, ..Driveline::default() };
                     d.tl = 0.0;
                     d.beta_mw = 0.0;
                     let x = nominal.position_for_torque(cap, -1.0);

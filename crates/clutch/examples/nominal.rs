@@ -5,11 +5,8 @@ fn main() {
     let base = ClutchParams::default();
     let nominal = Clutch::new(base.clone()).unwrap();
     let args: Vec<String> = std::env::args().collect();
-    let model = if args.iter().any(|a| a == "reduced") {
-        DrivelineModel::Reduced
-    } else {
-        DrivelineModel::Full
-    };
+    let model =
+        if args.iter().any(|a| a == "reduced") { DrivelineModel::Reduced } else { DrivelineModel::Full };
     for (name, mu, r0, wear, hw) in [
         ("nominal", 0.28, base.pad.r0, 0.0, 1.0),
         ("mu=0.32", 0.32, base.pad.r0, 0.0, 1.0),
@@ -25,10 +22,7 @@ fn main() {
         p.spring.wear.wear = wear;
         p.spring.hysteresis.width = hw;
         let plant = Clutch::new(p).unwrap();
-        let d = Driveline {
-            model,
-            ..Driveline::default()
-        };
+        let d = Driveline { model, ..Driveline::default() };
         let l = Launch {
             plant,
             driveline: d,
@@ -41,10 +35,7 @@ fn main() {
         let t = std::time::Instant::now();
         let o = l.simulate(None, |_| {});
         let el = t.elapsed();
-        println!(
-            "{name:10} {:?} {} {:?} {:?} {:?}",
-            o.status, o.reason, o.metrics, o.counters, el
-        );
+        println!("{name:10} {:?} {} {:?} {:?} {:?}", o.status, o.reason, o.metrics, o.counters, el);
     }
 }
 

@@ -87,28 +87,16 @@ impl Table {
             ));
         }
         if self.x[0] != 0.0 {
-            return Err(ParamError::new(
-                "x",
-                self.x[0],
-                "table must start at x = 0 (the closed position)",
-            ));
+            return Err(ParamError::new("x", self.x[0], "table must start at x = 0 (the closed position)"));
         }
         for i in 1..n {
             if !(self.x[i] > self.x[i - 1]) {
-                return Err(ParamError::new(
-                    "x",
-                    self.x[i],
-                    "positions must be strictly increasing",
-                ));
+                return Err(ParamError::new("x", self.x[i], "positions must be strictly increasing"));
             }
         }
         for i in 0..n {
             if !(self.closing[i].is_finite() && self.closing[i] >= 0.0) {
-                return Err(ParamError::new(
-                    "closing",
-                    self.closing[i],
-                    "loads must be finite and >= 0",
-                ));
+                return Err(ParamError::new("closing", self.closing[i], "loads must be finite and >= 0"));
             }
             if !(self.opening[i].is_finite() && self.opening[i] >= self.closing[i]) {
                 return Err(ParamError::new(
@@ -161,9 +149,7 @@ impl Table {
 /// harmonic-mean choice of Fritsch & Butland 1984 at interior nodes).
 fn monotone_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
     let n = x.len();
-    let d: Vec<f64> = (0..n - 1)
-        .map(|i| (y[i + 1] - y[i]) / (x[i + 1] - x[i]))
-        .collect();
+    let d: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / (x[i + 1] - x[i])).collect();
     let mut m = vec![0.0; n];
     m[0] = d[0];
     m[n - 1] = d[n - 2];
@@ -240,11 +226,7 @@ impl Diaphragm {
         ParamError::positive("cone_height", self.cone_height)?;
         ParamError::positive("inner_diameter", self.inner_diameter)?;
         if !(self.outer_diameter > self.inner_diameter) {
-            return Err(ParamError::new(
-                "outer_diameter",
-                self.outer_diameter,
-                "must exceed inner_diameter",
-            ));
+            return Err(ParamError::new("outer_diameter", self.outer_diameter, "must exceed inner_diameter"));
         }
         ParamError::positive("finger_ratio", self.finger_ratio)?;
         if !(self.band >= 0.0 && self.band < 1.0) {
@@ -302,10 +284,7 @@ pub struct Hysteresis {
 
 impl Default for Hysteresis {
     fn default() -> Self {
-        Hysteresis {
-            width: 1.0,
-            transition: 2e-4,
-        }
+        Hysteresis { width: 1.0, transition: 2e-4 }
     }
 }
 
@@ -349,11 +328,7 @@ pub struct Wear {
 
 impl Default for Wear {
     fn default() -> Self {
-        Wear {
-            wear: 0.0,
-            installed_fraction: 1.0,
-            bearing_shift_ratio: 0.0,
-        }
+        Wear { wear: 0.0, installed_fraction: 1.0, bearing_shift_ratio: 0.0 }
     }
 }
 
@@ -404,11 +379,7 @@ impl SpringModel {
         }
         ParamError::positive("wear.installed_fraction", w.installed_fraction)?;
         if !w.bearing_shift_ratio.is_finite() {
-            return Err(ParamError::new(
-                "wear.bearing_shift_ratio",
-                w.bearing_shift_ratio,
-                "must be finite",
-            ));
+            return Err(ParamError::new("wear.bearing_shift_ratio", w.bearing_shift_ratio, "must be finite"));
         }
         let d = &spring.diaphragm;
         let s_inst = w.installed_fraction * d.cone_height;
@@ -427,12 +398,7 @@ impl SpringModel {
                 t.slopes()
             }
         };
-        Ok(SpringModel {
-            shift: w.bearing_shift_ratio * w.wear,
-            spring,
-            slopes,
-            precharge_ratio,
-        })
+        Ok(SpringModel { shift: w.bearing_shift_ratio * w.wear, spring, slopes, precharge_ratio })
     }
 
     /// The spring parameters.
@@ -494,11 +460,7 @@ mod tests {
     }
 
     fn model(bearing: Bearing) -> SpringModel {
-        SpringModel::new(Spring {
-            bearing,
-            ..Spring::default()
-        })
-        .unwrap()
+        SpringModel::new(Spring { bearing, ..Spring::default() }).unwrap()
     }
 
     #[test]
@@ -515,10 +477,7 @@ mod tests {
                 let x = 5e-3 * k as f64 / 500.0;
                 let i = (t.x.partition_point(|&xi| xi <= x) - 1).min(t.x.len() - 2);
                 let v = m.bearing_load(x, -1.0);
-                let (lo, hi) = (
-                    t.closing[i].min(t.closing[i + 1]),
-                    t.closing[i].max(t.closing[i + 1]),
-                );
+                let (lo, hi) = (t.closing[i].min(t.closing[i + 1]), t.closing[i].max(t.closing[i + 1]));
                 assert!(v >= lo - 1e-9 && v <= hi + 1e-9, "x={x} v={v}");
             }
         }
@@ -528,12 +487,7 @@ mod tests {
     fn monotone_cubic_is_exact_on_a_line() {
         let x: Vec<f64> = (0..6).map(|i| i as f64 * 1e-3).collect();
         let y: Vec<f64> = x.iter().map(|&v| 5.0 + 2e5 * v).collect();
-        let t = Table {
-            x,
-            closing: y.clone(),
-            opening: y,
-            interp: Interp::MonotoneCubic,
-        };
+        let t = Table { x, closing: y.clone(), opening: y, interp: Interp::MonotoneCubic };
         let m = model(Bearing::Table(t));
         for k in 0..100 {
             let x = 5e-3 * k as f64 / 100.0;
@@ -575,20 +529,10 @@ mod tests {
             |s: f64| (d.spring_load(s + 1e-5) - 2.0 * d.spring_load(s) + d.spring_load(s - 1e-5)) / 1e-10;
         assert!(curv(d.cone_height).abs() < 1e-6 * curv(0.0).abs().max(1.0));
         // Flat spring (h0 ≤ √2 t) has no maximum.
-        assert!(
-            Diaphragm {
-                cone_height: 1.3 * d.thickness,
-                ..d
-            }
-            .load_maximum()
-            .is_none()
-        );
+        assert!(Diaphragm { cone_height: 1.3 * d.thickness, ..d }.load_maximum().is_none());
         // Default: the clutch can open (ρB · peak > Fn0 with margin).
         let peak = d.spring_load(s1) / d.finger_ratio;
-        assert!(
-            1.1 * peak > 1.2 * 3000.0 && 1.1 * peak < 1.5 * 3000.0,
-            "peak {peak}"
-        );
+        assert!(1.1 * peak > 1.2 * 3000.0 && 1.1 * peak < 1.5 * 3000.0, "peak {peak}");
     }
 
     #[test]
@@ -628,15 +572,9 @@ mod tests {
     fn wear_raises_then_lowers_the_precharge() {
         let d = Diaphragm::default();
         let ratio = |w: f64| {
-            SpringModel::new(Spring {
-                wear: Wear {
-                    wear: w,
-                    ..Wear::default()
-                },
-                ..Spring::default()
-            })
-            .unwrap()
-            .precharge_ratio()
+            SpringModel::new(Spring { wear: Wear { wear: w, ..Wear::default() }, ..Spring::default() })
+                .unwrap()
+                .precharge_ratio()
         };
         assert_eq!(ratio(0.0), 1.0);
         let s1 = d.load_maximum().unwrap();
@@ -647,13 +585,7 @@ mod tests {
         assert!(ratio(3.0 * w_peak) < 1.0);
         // Rises by a few per cent at most, as measured wear curves do.
         assert!(ratio(w_peak) < 1.15);
-        let too_much = Spring {
-            wear: Wear {
-                wear: 5e-3,
-                ..Wear::default()
-            },
-            ..Spring::default()
-        };
+        let too_much = Spring { wear: Wear { wear: 5e-3, ..Wear::default() }, ..Spring::default() };
         assert_eq!(SpringModel::new(too_much).unwrap_err().field, "wear.wear");
     }
 }

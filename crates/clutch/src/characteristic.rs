@@ -87,12 +87,7 @@ impl Clutch {
         ParamError::positive("fn0", params.fn0)?;
         let spring = SpringModel::new(params.spring.clone()).map_err(|e| e.within("spring"))?;
         let fn0_w = params.fn0 * spring.precharge_ratio();
-        let mut clutch = Clutch {
-            params,
-            spring,
-            fn0_w,
-            kiss: 0.0,
-        };
+        let mut clutch = Clutch { params, spring, fn0_w, kiss: 0.0 };
         clutch.kiss = clutch.find_kiss()?;
         Ok(clutch)
     }
@@ -256,21 +251,13 @@ mod tests {
 
     fn all_models() -> Vec<FrictionModel> {
         let mut v = vec![
-            FrictionModel {
-                pressure: PressureModel::UniformPressure,
-                contact: ContactEvolution::Classical,
-            },
-            FrictionModel {
-                pressure: PressureModel::UniformWear,
-                contact: ContactEvolution::Classical,
-            },
+            FrictionModel { pressure: PressureModel::UniformPressure, contact: ContactEvolution::Classical },
+            FrictionModel { pressure: PressureModel::UniformWear, contact: ContactEvolution::Classical },
         ];
         for contact in ContactEvolution::CONTACT {
-            for pressure in [
-                PressureModel::UniformPressure,
-                PressureModel::UniformWear,
-                PressureModel::Parabolic,
-            ] {
+            for pressure in
+                [PressureModel::UniformPressure, PressureModel::UniformWear, PressureModel::Parabolic]
+            {
                 v.push(FrictionModel { pressure, contact });
             }
         }
@@ -301,10 +288,7 @@ mod tests {
             for i in 0..100 {
                 assert_eq!(c.torque(k + i as f64 * 1e-4, -1.0), 0.0);
             }
-            assert_relative_eq!(
-                c.clamp_load(0.0, -1.0),
-                c.precharge() - 1.1 * c.bearing_load(0.0, -1.0)
-            );
+            assert_relative_eq!(c.clamp_load(0.0, -1.0), c.precharge() - 1.1 * c.bearing_load(0.0, -1.0));
         }
     }
 
@@ -312,12 +296,7 @@ mod tests {
     fn torque_is_monotone_in_position_and_below_capacity() {
         for p in [ClutchParams::default(), measured()] {
             for model in all_models() {
-                let c = Clutch::new(ClutchParams {
-                    model,
-                    mu: 0.25,
-                    ..p.clone()
-                })
-                .unwrap();
+                let c = Clutch::new(ClutchParams { model, mu: 0.25, ..p.clone() }).unwrap();
                 let mut prev = f64::INFINITY;
                 for i in 0..=2000 {
                     let x = c.kiss_point() * 1.2 * i as f64 / 2000.0;
@@ -365,26 +344,14 @@ mod tests {
         assert!(xh > 0.0 && xh < c.kiss_point());
         assert_relative_eq!(c.clamp_load(xh, -1.0), c.params().pad.f_full, max_relative = 1e-9);
         let p = &c.params().pad;
-        assert_relative_eq!(
-            p.inner_radius(ContactEvolution::Linear, c.clamp_load(xh * 0.99, -1.0)),
-            p.r1
-        );
+        assert_relative_eq!(p.inner_radius(ContactEvolution::Linear, c.clamp_load(xh * 0.99, -1.0)), p.r1);
     }
 
     #[test]
     fn closed_clutch_torque_is_the_maximum_transmissible_torque_for_uniform_wear() {
-        let uw = FrictionModel {
-            pressure: PressureModel::UniformWear,
-            contact: ContactEvolution::Classical,
-        };
-        let mut p = ClutchParams {
-            model: uw,
-            ..ClutchParams::default()
-        };
-        p.spring.hysteresis = Hysteresis {
-            width: 0.0,
-            ..Hysteresis::default()
-        };
+        let uw = FrictionModel { pressure: PressureModel::UniformWear, contact: ContactEvolution::Classical };
+        let mut p = ClutchParams { model: uw, ..ClutchParams::default() };
+        p.spring.hysteresis = Hysteresis { width: 0.0, ..Hysteresis::default() };
         let c = Clutch::new(p).unwrap();
         // The diaphragm bearing load is 0 at x = 0, so F̃n = Fn0 and (12) is (7).
         assert_relative_eq!(c.capacity(0.0, 0.0), c.max_torque(), max_relative = 1e-14);
@@ -403,10 +370,7 @@ mod tests {
     fn wear_moves_the_kiss_point_with_the_precharge() {
         let at = |w: f64| {
             let mut p = ClutchParams::default();
-            p.spring.wear = Wear {
-                wear: w,
-                ..Wear::default()
-            };
+            p.spring.wear = Wear { wear: w, ..Wear::default() };
             Clutch::new(p).unwrap()
         };
         let (new, worn) = (at(0.0), at(0.6e-3));
@@ -419,15 +383,9 @@ mod tests {
         let mut p = ClutchParams::default();
         p.pad.r0 = 0.2;
         assert_eq!(Clutch::new(p).unwrap_err().field, "pad.r0");
-        let p = ClutchParams {
-            mu: 1.2,
-            ..ClutchParams::default()
-        };
+        let p = ClutchParams { mu: 1.2, ..ClutchParams::default() };
         assert_eq!(Clutch::new(p).unwrap_err().field, "mu");
-        let p = ClutchParams {
-            fn0: 9000.0,
-            ..ClutchParams::default()
-        };
+        let p = ClutchParams { fn0: 9000.0, ..ClutchParams::default() };
         let e = Clutch::new(p).unwrap_err();
         assert!(e.rule.contains("never opens"), "{e}");
         let mut p = ClutchParams::default();

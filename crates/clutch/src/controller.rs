@@ -128,11 +128,7 @@ impl Controller {
             return Err(ParamError::new("te_min", self.te_min, "must be finite and >= 0"));
         }
         if !(self.te_max > self.te_min && self.te_max.is_finite()) {
-            return Err(ParamError::new(
-                "te_max",
-                self.te_max,
-                "must be finite and > te_min",
-            ));
+            return Err(ParamError::new("te_max", self.te_max, "must be finite and > te_min"));
         }
         Ok(())
     }
@@ -225,11 +221,7 @@ impl Manoeuvre {
         ParamError::positive("final_rpm", self.final_rpm)?;
         ParamError::positive("duration", self.duration)?;
         if !(self.lock_margin_rpm >= 0.0 && self.lock_margin_rpm.is_finite()) {
-            return Err(ParamError::new(
-                "lock_margin_rpm",
-                self.lock_margin_rpm,
-                "must be finite and >= 0",
-            ));
+            return Err(ParamError::new("lock_margin_rpm", self.lock_margin_rpm, "must be finite and >= 0"));
         }
         ParamError::positive("horizon", self.horizon)?;
         if !(self.settle >= 0.0 && self.settle.is_finite()) {
@@ -262,18 +254,9 @@ impl Manoeuvre {
         } else {
             (u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u) / self.duration)
         };
-        let (we0, wc0, wf) = (
-            self.engine_start_rpm * RPM,
-            self.clutch_start_rpm * RPM,
-            self.final_rpm * RPM,
-        );
+        let (we0, wc0, wf) = (self.engine_start_rpm * RPM, self.clutch_start_rpm * RPM, self.final_rpm * RPM);
         let wcf = wf + self.lock_margin_rpm * RPM;
-        [
-            we0 + (wf - we0) * s,
-            (wf - we0) * ds,
-            wc0 + (wcf - wc0) * s,
-            (wcf - wc0) * ds,
-        ]
+        [we0 + (wf - we0) * s, (wf - we0) * ds, wc0 + (wcf - wc0) * s, (wcf - wc0) * ds]
     }
 }
 

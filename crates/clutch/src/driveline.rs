@@ -107,11 +107,7 @@ impl Driveline {
         ] {
             ParamError::positive(f, v)?;
         }
-        for (f, v) in [
-            ("beta_mw", self.beta_mw),
-            ("beta_e", self.beta_e),
-            ("tl", self.tl),
-        ] {
+        for (f, v) in [("beta_mw", self.beta_mw), ("beta_e", self.beta_e), ("tl", self.tl)] {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(ParamError::new(f, v, "must be finite and >= 0"));
             }
@@ -136,10 +132,6 @@ impl Driveline {
 
     /// d TL / d ωw \[N m s/rad\].
     pub fn road_load_slope(&self, ww: f64) -> f64 {
-        if ww.abs() < self.load_speed {
-            self.tl / self.load_speed
-        } else {
-            0.0
-        }
+        if ww.abs() < self.load_speed { self.tl / self.load_speed } else { 0.0 }
     }
 }

@@ -92,10 +92,8 @@ pub struct FrictionModel {
 
 impl FrictionModel {
     /// The paper's proposed model: parabolic pressure, linear inner-radius evolution.
-    pub const PAPER: FrictionModel = FrictionModel {
-        pressure: PressureModel::Parabolic,
-        contact: ContactEvolution::Linear,
-    };
+    pub const PAPER: FrictionModel =
+        FrictionModel { pressure: PressureModel::Parabolic, contact: ContactEvolution::Linear };
 }
 
 impl Default for FrictionModel {
@@ -126,13 +124,7 @@ pub struct Pad {
 impl Default for Pad {
     fn default() -> Self {
         let (r1, r2) = (0.074, 0.108);
-        Pad {
-            r1,
-            r2,
-            r0: first_contact_radius(r1, r2, 0.1),
-            f_full: 1500.0,
-            faces: 2.0,
-        }
+        Pad { r1, r2, r0: first_contact_radius(r1, r2, 0.1), f_full: 1500.0, faces: 2.0 }
     }
 }
 
@@ -170,19 +162,11 @@ impl Pad {
             return Err(ParamError::new("r2", self.r2, "must exceed r1"));
         }
         if !(self.r0 > self.r1 && self.r0 < self.r2) {
-            return Err(ParamError::new(
-                "r0",
-                self.r0,
-                "must lie strictly between r1 and r2",
-            ));
+            return Err(ParamError::new("r0", self.r0, "must lie strictly between r1 and r2"));
         }
         ParamError::positive("f_full", self.f_full)?;
         if !(self.faces >= 1.0) || self.faces.fract() != 0.0 {
-            return Err(ParamError::new(
-                "faces",
-                self.faces,
-                "must be a whole number >= 1",
-            ));
+            return Err(ParamError::new("faces", self.faces, "must be a whole number >= 1"));
         }
         Ok(())
     }
@@ -235,14 +219,10 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    const UP: FrictionModel = FrictionModel {
-        pressure: PressureModel::UniformPressure,
-        contact: ContactEvolution::Classical,
-    };
-    const UW: FrictionModel = FrictionModel {
-        pressure: PressureModel::UniformWear,
-        contact: ContactEvolution::Classical,
-    };
+    const UP: FrictionModel =
+        FrictionModel { pressure: PressureModel::UniformPressure, contact: ContactEvolution::Classical };
+    const UW: FrictionModel =
+        FrictionModel { pressure: PressureModel::UniformWear, contact: ContactEvolution::Classical };
 
     #[test]
     fn paper_first_contact_radius() {
@@ -278,10 +258,7 @@ mod tests {
         let pad = Pad::default();
         let uw = pad.torque(UW, 0.28, 1e-9);
         for contact in ContactEvolution::CONTACT {
-            let m = FrictionModel {
-                pressure: PressureModel::Parabolic,
-                contact,
-            };
+            let m = FrictionModel { pressure: PressureModel::Parabolic, contact };
             let rel = (pad.torque(m, 0.28, 1e-9) - uw) / uw * 100.0;
             assert!((rel - 17.1).abs() < 0.2, "{contact:?}: {rel}");
         }
@@ -328,16 +305,8 @@ mod tests {
         let pad = Pad::default();
         for contact in ContactEvolution::CONTACT {
             assert_relative_eq!(pad.inner_radius(contact, 0.0), pad.r0, max_relative = 1e-15);
-            assert_relative_eq!(
-                pad.inner_radius(contact, pad.f_full),
-                pad.r1,
-                max_relative = 1e-15
-            );
-            assert_relative_eq!(
-                pad.inner_radius(contact, 5.0 * pad.f_full),
-                pad.r1,
-                max_relative = 1e-15
-            );
+            assert_relative_eq!(pad.inner_radius(contact, pad.f_full), pad.r1, max_relative = 1e-15);
+            assert_relative_eq!(pad.inner_radius(contact, 5.0 * pad.f_full), pad.r1, max_relative = 1e-15);
             // Monotone non-increasing in the load.
             let mut prev = f64::INFINITY;
             for i in 0..=100 {
@@ -359,17 +328,11 @@ mod tests {
     /// With ri → R1 the load-dependent models give back (18) and (19).
     #[test]
     fn inner_radius_at_r1_gives_back_classical_models() {
-        let pad = Pad {
-            r0: 0.074,
-            ..Pad::default()
-        };
+        let pad = Pad { r0: 0.074, ..Pad::default() };
         for pressure in [PressureModel::UniformPressure, PressureModel::UniformWear] {
             for contact in ContactEvolution::CONTACT {
                 let m = FrictionModel { pressure, contact };
-                let c = FrictionModel {
-                    pressure,
-                    contact: ContactEvolution::Classical,
-                };
+                let c = FrictionModel { pressure, contact: ContactEvolution::Classical };
                 assert_eq!(pad.friction_radius(m, 700.0), pad.friction_radius(c, 700.0));
             }
         }
@@ -378,11 +341,7 @@ mod tests {
 
     #[test]
     fn all_models_tend_to_r2_on_the_outer_rim() {
-        for p in [
-            PressureModel::UniformPressure,
-            PressureModel::UniformWear,
-            PressureModel::Parabolic,
-        ] {
+        for p in [PressureModel::UniformPressure, PressureModel::UniformWear, PressureModel::Parabolic] {
             assert_relative_eq!(friction_radius(p, 0.108, 0.108), 0.108, max_relative = 1e-15);
         }
     }
@@ -398,45 +357,14 @@ mod tests {
 
     #[test]
     fn validation_names_the_broken_rule() {
-        let bad = Pad {
-            r0: 0.11,
-            ..Pad::default()
-        };
+        let bad = Pad { r0: 0.11, ..Pad::default() };
         let e = bad.validate().unwrap_err();
         assert_eq!(e.field, "r0");
         assert!(e.to_string().contains("strictly between r1 and r2"), "{e}");
-        assert!(
-            Pad {
-                r0: 0.108,
-                ..Pad::default()
-            }
-            .validate()
-            .is_err()
-        );
-        assert!(
-            Pad {
-                r0: 0.074,
-                ..Pad::default()
-            }
-            .validate()
-            .is_err()
-        );
-        assert!(
-            Pad {
-                faces: 0.0,
-                ..Pad::default()
-            }
-            .validate()
-            .is_err()
-        );
-        assert!(
-            Pad {
-                f_full: f64::NAN,
-                ..Pad::default()
-            }
-            .validate()
-            .is_err()
-        );
+        assert!(Pad { r0: 0.108, ..Pad::default() }.validate().is_err());
+        assert!(Pad { r0: 0.074, ..Pad::default() }.validate().is_err());
+        assert!(Pad { faces: 0.0, ..Pad::default() }.validate().is_err());
+        assert!(Pad { f_full: f64::NAN, ..Pad::default() }.validate().is_err());
         assert!(Pad::default().validate().is_ok());
     }
 }

@@ -106,12 +106,7 @@ pub struct Solver {
 
 impl Default for Solver {
     fn default() -> Self {
-        Solver {
-            rtol: 1e-6,
-            atol: 1e-8,
-            max_steps: 200_000,
-            event_tol: 1e-10,
-        }
+        Solver { rtol: 1e-6, atol: 1e-8, max_steps: 200_000, event_tol: 1e-10 }
     }
 }
 
@@ -366,11 +361,7 @@ impl Rhs<'_> {
                 te_ref_raw = self.post_lock_feedforward(t, we) + c.engine_kp * ee + y[S::IE];
             }
         }
-        let te_ref = if m.open_loop.is_some() {
-            te_ref_raw
-        } else {
-            sat_te(te_ref_raw)
-        };
+        let te_ref = if m.open_loop.is_some() { te_ref_raw } else { sat_te(te_ref_raw) };
         die = if m.open_loop.is_some() {
             0.0
         } else {
@@ -434,23 +425,11 @@ impl Rhs<'_> {
         dy[S::TE] = (te_ref - te) / c.engine_tau;
         dy[S::IC] = dic;
         dy[S::IE] = die;
-        dy[S::E_FRIC] = if self.mode == Mode::Locked {
-            0.0
-        } else {
-            tf_mag * (we - wc).abs()
-        };
+        dy[S::E_FRIC] = if self.mode == Mode::Locked { 0.0 } else { tf_mag * (we - wc).abs() };
         dy[S::W_ENG] = te * we;
         dy[S::W_BE] = d.beta_e * we * we;
         dy[S::W_LOAD] = tl * ww;
-        Aux {
-            tf,
-            capacity,
-            hold,
-            te_ref,
-            x_ref,
-            we_ref,
-            wc_ref,
-        }
+        Aux { tf, capacity, hold, te_ref, x_ref, we_ref, wc_ref }
     }
 
     /// The post-lock engine feed-forward `(Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe` (nominal model).
@@ -500,9 +479,7 @@ impl Launch {
     /// Checks the parts that the clutches do not check themselves.
     pub fn validate(&self) -> Result<(), ParamError> {
         self.driveline.validate().map_err(|e| e.within("driveline"))?;
-        self.nominal_driveline
-            .validate()
-            .map_err(|e| e.within("driveline"))?;
+        self.nominal_driveline.validate().map_err(|e| e.within("driveline"))?;
         self.controller.validate().map_err(|e| e.within("controller"))?;
         self.manoeuvre.validate().map_err(|e| e.within("manoeuvre"))?;
         self.solver.validate().map_err(|e| e.within("solver"))?;
@@ -597,11 +574,7 @@ impl<'a> Sim<'a> {
         } else if y0[S::WE] < y0[S::WC] {
             Mode::SlipBackward
         } else {
-            let r = Rhs {
-                l,
-                mode: Mode::Locked,
-                phase: Phase::Slip,
-            };
+            let r = Rhs { l, mode: Mode::Locked, phase: Phase::Slip };
             let hold = r.holding(&y0, y0[S::TE]);
             if hold.abs() <= l.plant.capacity(y0[S::X], y0[S::Z]) {
                 Mode::Locked
@@ -611,11 +584,7 @@ impl<'a> Sim<'a> {
                 Mode::SlipBackward
             }
         };
-        let rhs = Rhs {
-            l,
-            mode,
-            phase: Phase::Slip,
-        };
+        let rhs = Rhs { l, mode, phase: Phase::Slip };
         Sim {
             l,
             ode: Dopri5::new(&rhs, 0.0, y0, opts),
@@ -635,11 +604,7 @@ impl<'a> Sim<'a> {
     }
 
     fn rhs(&self) -> Rhs<'a> {
-        Rhs {
-            l: self.l,
-            mode: self.mode,
-            phase: self.phase,
-        }
+        Rhs { l: self.l, mode: self.mode, phase: self.phase }
     }
 
     fn guards(&self, t: f64, y: &SVector<f64, N>) -> Guards {
@@ -652,11 +617,7 @@ impl<'a> Sim<'a> {
         };
         let _ = t;
         let first = p.clamp_load_raw(y[S::X], y[S::Z]).min(p.kiss_point() - y[S::X]);
-        Guards {
-            mode,
-            first,
-            stall: y[S::WE] - self.l.manoeuvre.stall_rpm * RPM,
-        }
+        Guards { mode, first, stall: y[S::WE] - self.l.manoeuvre.stall_rpm * RPM }
     }
 
     /// Updates the running metrics at one point, and records it on the grid.
@@ -716,11 +677,7 @@ impl<'a> Sim<'a> {
             };
             let t0 = self.ode.t();
             if t0 >= t_stop {
-                return Ok(if self.t_lock.is_some() {
-                    Status::Locked
-                } else {
-                    Status::NoLockUp
-                });
+                return Ok(if self.t_lock.is_some() { Status::Locked } else { Status::NoLockUp });
             }
             let rhs = self.rhs();
             let t1 = match self.ode.step(&rhs, t_stop) {
@@ -738,11 +695,7 @@ impl<'a> Sim<'a> {
                                 rising: bool,
                                 ode: &Dopri5<N>,
                                 f: &dyn Fn(f64, &SVector<f64, N>) -> f64| {
-                let crossed = if rising {
-                    a <= 0.0 && b > 0.0
-                } else {
-                    a > 0.0 && b <= 0.0
-                };
+                let crossed = if rising { a <= 0.0 && b > 0.0 } else { a > 0.0 && b <= 0.0 };
                 if crossed && let Some(te) = ode.locate_root(f, a, b, tol) {
                     if event.is_none_or(|(t, _)| te < t) {
                         event = Some((te, which));
@@ -750,17 +703,11 @@ impl<'a> Sim<'a> {
                 }
             };
             let me = &*self;
-            consider(0, g_prev.mode, g1.mode, false, &self.ode, &|t, y| {
-                me.guards(t, y).mode
-            });
+            consider(0, g_prev.mode, g1.mode, false, &self.ode, &|t, y| me.guards(t, y).mode);
             if self.t_first.is_none() {
-                consider(1, g_prev.first, g1.first, true, &self.ode, &|t, y| {
-                    me.guards(t, y).first
-                });
+                consider(1, g_prev.first, g1.first, true, &self.ode, &|t, y| me.guards(t, y).first);
             }
-            consider(2, g_prev.stall, g1.stall, false, &self.ode, &|t, y| {
-                me.guards(t, y).stall
-            });
+            consider(2, g_prev.stall, g1.stall, false, &self.ode, &|t, y| me.guards(t, y).stall);
 
             // Probe the dense output inside the step (and the grid points up to the event or end).
             let t_probe_end = event.map_or(t1, |(te, _)| te);
@@ -793,10 +740,7 @@ impl<'a> Sim<'a> {
             if self.switches > m.max_switches {
                 return Err((
                     Status::Failed,
-                    format!(
-                        "chatter guard: more than {} mode switches by t = {te:.6} s",
-                        m.max_switches
-                    ),
+                    format!("chatter guard: more than {} mode switches by t = {te:.6} s", m.max_switches),
                 ));
             }
             let mut y = ye;
@@ -830,9 +774,7 @@ impl<'a> Sim<'a> {
                 self.mode = Mode::Locked;
                 let after = self.accel_c(te, &y);
                 let d = &self.l.driveline;
-                self.lurch = self
-                    .lurch
-                    .max(d.wheel_radius * (after - before).abs() / d.ratio());
+                self.lurch = self.lurch.max(d.wheel_radius * (after - before).abs() / d.ratio());
             } else {
                 self.mode = new_mode;
             }
@@ -895,10 +837,9 @@ impl<'a> Sim<'a> {
     fn finish(self, result: RunEnd) -> Outcome {
         let y = *self.ode.y();
         let (status, reason) = match result {
-            Ok(Status::NoLockUp) => (
-                Status::NoLockUp,
-                format!("no lock-up within the horizon of {} s", self.l.manoeuvre.horizon),
-            ),
+            Ok(Status::NoLockUp) => {
+                (Status::NoLockUp, format!("no lock-up within the horizon of {} s", self.l.manoeuvre.horizon))
+            }
             Ok(s) => (s, String::new()),
             Err((s, r)) => (s, r),
         };
@@ -921,13 +862,6 @@ impl<'a> Sim<'a> {
             },
             friction_energy_j: y[S::E_FRIC],
         };
-        Outcome {
-            status,
-            reason,
-            metrics,
-            counters: self.ode.counters(),
-            t_end: self.ode.t(),
-            y_end: y,
-        }
+        Outcome { status, reason, metrics, counters: self.ode.counters(), t_end: self.ode.t(), y_end: y }
     }
 }

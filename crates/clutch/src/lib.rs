@@ -45,11 +45,7 @@ pub struct ParamError {
 impl ParamError {
     /// A new error for `field`.
     pub fn new(field: &str, value: f64, rule: &str) -> ParamError {
-        ParamError {
-            field: field.to_string(),
-            value,
-            rule: rule.to_string(),
-        }
+        ParamError { field: field.to_string(), value, rule: rule.to_string() }
     }
 
     /// Checks `value > 0` and finite.

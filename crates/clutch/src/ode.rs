@@ -178,11 +178,7 @@ impl<const N: usize> Dopri5<N> {
             opts,
         };
         s.eval_k1(sys);
-        s.h = if opts.h_init > 0.0 {
-            opts.h_init.min(opts.h_max)
-        } else {
-            s.initial_step(sys)
-        };
+        s.h = if opts.h_init > 0.0 { opts.h_init.min(opts.h_max) } else { s.initial_step(sys) };
         s
     }
 
@@ -198,10 +194,7 @@ impl<const N: usize> Dopri5<N> {
         loop {
             let (t, h_prop) = (self.t, self.h);
             if self.counters.steps + self.counters.rejected >= self.opts.max_steps {
-                return Err(OdeError::TooManySteps {
-                    t,
-                    max_steps: self.opts.max_steps,
-                });
+                return Err(OdeError::TooManySteps { t, max_steps: self.opts.max_steps });
             }
             if h_prop < self.opts.h_min || t + h_prop == t {
                 return Err(OdeError::StepSizeTooSmall { t, h: h_prop });
@@ -212,11 +205,7 @@ impl<const N: usize> Dopri5<N> {
             let (y_new, err) = self.attempt(sys, h);
             let finite = err.is_finite() && all_finite(&y_new) && all_finite(&self.k[6]);
             if finite && err <= 1.0 {
-                let fac_max = if rejected_here {
-                    FAC_MAX_AFTER_REJECT
-                } else {
-                    FAC_MAX
-                };
+                let fac_max = if rejected_here { FAC_MAX_AFTER_REJECT } else { FAC_MAX };
                 let fac = (SAFETY * err.powf(-EXPO1) * self.err_prev.powf(BETA)).clamp(FAC_MIN, fac_max);
                 self.err_prev = err.max(1e-4);
                 let mut h_next = (h * fac).min(self.opts.h_max);
@@ -229,11 +218,7 @@ impl<const N: usize> Dopri5<N> {
             }
             self.counters.rejected += 1;
             rejected_here = true;
-            self.h = h * if finite {
-                (SAFETY * err.powf(-EXPO1)).max(FAC_MIN)
-            } else {
-                FAC_MIN
-            };
+            self.h = h * if finite { (SAFETY * err.powf(-EXPO1)).max(FAC_MIN) } else { FAC_MIN };
         }
     }
 
@@ -322,16 +307,8 @@ impl<const N: usize> Dopri5<N> {
             ga = g(a, &self.interpolate(a));
         }
         for i in 1..=ROOT_SCAN {
-            let b = if i == ROOT_SCAN {
-                t1
-            } else {
-                t0 + (t1 - t0) * i as f64 / ROOT_SCAN as f64
-            };
-            let gb = if i == ROOT_SCAN {
-                g_now
-            } else {
-                g(b, &self.interpolate(b))
-            };
+            let b = if i == ROOT_SCAN { t1 } else { t0 + (t1 - t0) * i as f64 / ROOT_SCAN as f64 };
+            let gb = if i == ROOT_SCAN { g_now } else { g(b, &self.interpolate(b)) };
             if gb.is_nan() {
                 continue;
             }
@@ -363,11 +340,7 @@ impl<const N: usize> Dopri5<N> {
             }
             let m = 0.25 * tol; // keep c inside by m: the bracket shrinks every iteration
             let c = a - ga * (b - a) / (gb - ga);
-            let c = if c.is_nan() {
-                0.5 * (a + b)
-            } else {
-                c.clamp(a + m, b - m)
-            };
+            let c = if c.is_nan() { 0.5 * (a + b) } else { c.clamp(a + m, b - m) };
             let gc = g(c, &self.interpolate(c));
             if gc == 0.0 {
                 return c;
@@ -429,9 +402,7 @@ impl<const N: usize> Dopri5<N> {
     /// Mixed RMS norm of `v` with scale atol + rtol·max(|y_i|, |z_i|).
     fn norm(&self, v: &SVector<f64, N>, y: &SVector<f64, N>, z: &SVector<f64, N>) -> f64 {
         let (atol, rtol) = (self.opts.atol, self.opts.rtol);
-        let sum: f64 = (0..N)
-            .map(|i| (v[i] / (atol + rtol * y[i].abs().max(z[i].abs()))).powi(2))
-            .sum();
+        let sum: f64 = (0..N).map(|i| (v[i] / (atol + rtol * y[i].abs().max(z[i].abs()))).powi(2)).sum();
         (sum / N.max(1) as f64).sqrt()
     }
 
@@ -439,27 +410,14 @@ impl<const N: usize> Dopri5<N> {
     fn initial_step(&mut self, sys: &impl System<N>) -> f64 {
         let (y0, f0, h_max) = (self.y, self.k[0], self.opts.h_max);
         let (d0, d1) = (self.norm(&y0, &y0, &y0), self.norm(&f0, &y0, &y0));
-        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
-            1e-6
-        } else {
-            0.01 * d0 / d1
-        }
-        .min(h_max);
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 }.min(h_max);
         let mut f1 = SVector::zeros();
         sys.rhs(self.t + h0, &(y0 + f0 * h0), &mut f1);
         self.counters.rhs_evals += 1;
         let der12 = d1.max(self.norm(&(f1 - f0), &y0, &y0) / h0);
-        let h1 = if der12 <= 1e-15 {
-            (h0 * 1e-3).max(1e-6)
-        } else {
-            (0.01 / der12).powf(0.2)
-        };
+        let h1 = if der12 <= 1e-15 { (h0 * 1e-3).max(1e-6) } else { (0.01 / der12).powf(0.2) };
         let h = (100.0 * h0).min(h1).min(h_max);
-        if h.is_finite() && h > 0.0 {
-            h
-        } else {
-            1e-6_f64.min(h_max)
-        }
+        if h.is_finite() && h > 0.0 { h } else { 1e-6_f64.min(h_max) }
     }
 
     /// One try of size h: fills k[1..7], returns (5th-order y_new, error norm).
@@ -523,11 +481,7 @@ mod tests {
         F(|t: f64, y: &V1| y * t.cos()) // y = exp(sin t)
     }
     fn tol(rtol: f64) -> Options {
-        Options {
-            rtol,
-            atol: rtol,
-            ..Options::default()
-        }
+        Options { rtol, atol: rtol, ..Options::default() }
     }
     fn run<const N: usize>(s: &mut Dopri5<N>, sys: &impl System<N>, t_end: f64) -> Result<(), OdeError> {
         while s.t() < t_end {
@@ -552,15 +506,7 @@ mod tests {
     #[test]
     fn closed_form_decay_and_oscillator() {
         let decay = F(|_, y: &V1| -y);
-        let mut s = Dopri5::new(
-            &decay,
-            0.0,
-            V1::new(1.0),
-            Options {
-                atol: 1e-14,
-                ..tol(1e-10)
-            },
-        );
+        let mut s = Dopri5::new(&decay, 0.0, V1::new(1.0), Options { atol: 1e-14, ..tol(1e-10) });
         run(&mut s, &decay, 10.0).unwrap();
         assert_eq!(s.t(), 10.0, "last step must land exactly on t_stop");
         assert_relative_eq!(s.y()[0], (-10f64).exp(), max_relative = 1e-8);
@@ -576,10 +522,7 @@ mod tests {
         let errs: Vec<f64> = [10, 20, 40, 80].map(|n| fixed_run(n).2).to_vec();
         for w in errs.windows(2) {
             let p = (w[0] / w[1]).log2();
-            println!(
-                "y' = y cos t, fixed step: {:.3e} -> {:.3e}, observed order {p:.3}",
-                w[0], w[1]
-            );
+            println!("y' = y cos t, fixed step: {:.3e} -> {:.3e}, observed order {p:.3}", w[0], w[1]);
             assert!((4.7..5.3).contains(&p), "order {p}");
         }
     }
@@ -638,11 +581,7 @@ mod tests {
                 g_prev = g_now;
             }
         }
-        let worst = hits
-            .iter()
-            .zip(&exact)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let worst = hits.iter().zip(&exact).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         println!("ball impacts {hits:?}: worst |dt| = {worst:.2e}");
         assert!(worst < 1e-10, "{worst}");
         let c = s.counters();
@@ -653,10 +592,7 @@ mod tests {
     #[test]
     fn roots_on_oscillator_interpolant() {
         let sys = osc();
-        let opts = Options {
-            h_max: 0.5,
-            ..tol(1e-10)
-        };
+        let opts = Options { h_max: 0.5, ..tol(1e-10) };
         let mut s = Dopri5::new(&sys, 0.0, V2::new(1.0, 0.0), opts);
         let (mut g_prev, mut roots) = (1.0, Vec::new());
         while s.t() < 12.0 {
@@ -666,9 +602,8 @@ mod tests {
             g_prev = s.y()[0];
         }
         assert_eq!(roots.len(), 4);
-        let worst = (0..4)
-            .map(|k| (roots[k] - (k as f64 + 0.5) * std::f64::consts::PI).abs())
-            .fold(0.0, f64::max);
+        let worst =
+            (0..4).map(|k| (roots[k] - (k as f64 + 0.5) * std::f64::consts::PI).abs()).fold(0.0, f64::max);
         println!("oscillator roots, rtol 1e-10: worst |dt| = {worst:.2e}");
         assert!(worst < 1e-9, "{worst}");
         // two roots inside one big step, same sign at both ends: the scan finds the first one
@@ -685,21 +620,10 @@ mod tests {
     #[test]
     fn counters_identity_with_rejections_and_truncation() {
         let sys = F(|_, y: &V1| y * -50.0);
-        let mut s = Dopri5::new(
-            &sys,
-            0.0,
-            V1::new(1.0),
-            Options {
-                h_init: 1.0,
-                ..Options::default()
-            },
-        );
+        let mut s = Dopri5::new(&sys, 0.0, V1::new(1.0), Options { h_init: 1.0, ..Options::default() });
         run(&mut s, &sys, 1.0).unwrap();
         let c = s.counters();
-        assert!(
-            c.rejected > 0,
-            "a 1 s first step on a 50/s decay must be rejected"
-        );
+        assert!(c.rejected > 0, "a 1 s first step on a 50/s decay must be rejected");
         assert_eq!(c.rhs_evals, 6 * (c.steps + c.rejected) + 1);
         let te = 0.5 * (s.t_prev() + s.t());
         s.truncate_at(te);
@@ -716,21 +640,10 @@ mod tests {
         // f is NaN for t > 1: the step shrinks towards t = 1 and must then give up
         let sys = F(|t: f64, _: &V1| V1::new((1.0 - t).sqrt()));
         for h_min in [1e-14, 0.0] {
-            let mut s = Dopri5::new(
-                &sys,
-                0.0,
-                V1::new(0.0),
-                Options {
-                    h_min,
-                    ..Options::default()
-                },
-            );
+            let mut s = Dopri5::new(&sys, 0.0, V1::new(0.0), Options { h_min, ..Options::default() });
             match run(&mut s, &sys, 2.0) {
                 Err(OdeError::StepSizeTooSmall { t, h }) => {
-                    println!(
-                        "NaN rhs, h_min {h_min:e}: stopped at t = {t}, h = {h:e}, {:?}",
-                        s.counters()
-                    );
+                    println!("NaN rhs, h_min {h_min:e}: stopped at t = {t}, h = {h:e}, {:?}", s.counters());
                     assert!((0.99..=1.0).contains(&t), "{t}");
                 }
                 other => panic!("expected StepSizeTooSmall, got {other:?}"),
@@ -749,19 +662,8 @@ mod tests {
 
     #[test]
     fn too_many_steps() {
-        let mut s = Dopri5::new(
-            &osc(),
-            0.0,
-            V2::new(1.0, 0.0),
-            Options {
-                max_steps: 10,
-                ..tol(1e-10)
-            },
-        );
-        assert!(matches!(
-            run(&mut s, &osc(), 100.0),
-            Err(OdeError::TooManySteps { max_steps: 10, .. })
-        ));
+        let mut s = Dopri5::new(&osc(), 0.0, V2::new(1.0, 0.0), Options { max_steps: 10, ..tol(1e-10) });
+        assert!(matches!(run(&mut s, &osc(), 100.0), Err(OdeError::TooManySteps { max_steps: 10, .. })));
         assert_eq!(s.counters().steps + s.counters().rejected, 10);
     }
 
@@ -772,10 +674,7 @@ mod tests {
             run(&mut s, &osc(), 10.0).unwrap();
             (s.y() - V2::new(10f64.cos(), -10f64.sin())).norm()
         });
-        println!(
-            "oscillator t=10, rtol 1e-5..1e-11: errors {:?}",
-            errs.map(|e| format!("{e:.2e}"))
-        );
+        println!("oscillator t=10, rtol 1e-5..1e-11: errors {:?}", errs.map(|e| format!("{e:.2e}")));
         for w in errs.windows(2) {
             assert!(w[1] < w[0] / 10.0, "{errs:?}");
         }

@@ -6,10 +6,7 @@ use clutch::*;
 
 fn launch(model: DrivelineModel) -> Launch {
     let nominal = Clutch::new(ClutchParams::default()).unwrap();
-    let d = Driveline {
-        model,
-        ..Driveline::default()
-    };
+    let d = Driveline { model, ..Driveline::default() };
     Launch {
         plant: nominal.clone(),
         driveline: d,
@@ -46,22 +43,11 @@ fn open_loop_reduced_model_matches_the_closed_form() {
     let k = tf / jv - (te - tf) / je; // slip deceleration
     let t_lock = we0 / k;
     let w_lock = tf / jv * t_lock;
-    assert!(
-        (o.metrics.lock_time_s - t_lock).abs() < 1e-9 * t_lock,
-        "{} vs {t_lock}",
-        o.metrics.lock_time_s
-    );
-    assert!(
-        (o.metrics.slip_time_s - t_lock).abs() < 1e-9 * t_lock,
-        "torque from t = 0"
-    );
+    assert!((o.metrics.lock_time_s - t_lock).abs() < 1e-9 * t_lock, "{} vs {t_lock}", o.metrics.lock_time_s);
+    assert!((o.metrics.slip_time_s - t_lock).abs() < 1e-9 * t_lock, "torque from t = 0");
     // Friction energy ∫ Tf s dt with s = we0 − k t.
     let e = tf * we0 * we0 / (2.0 * k);
-    assert!(
-        (o.metrics.friction_energy_j - e).abs() < 1e-7 * e,
-        "{} vs {e}",
-        o.metrics.friction_energy_j
-    );
+    assert!((o.metrics.friction_energy_j - e).abs() < 1e-7 * e, "{} vs {e}", o.metrics.friction_energy_j);
     // After lock-up: (Je + Jv) ω̇ = Te.
     let w_end = w_lock + te / (je + jv) * l.manoeuvre.settle;
     assert!((o.y_end[S::WE] - w_end).abs() < 1e-8 * w_end);
@@ -123,11 +109,7 @@ fn energy_balance_of_the_full_model() {
         let spring = 0.5 * (d.kds * y[S::TH_CM].powi(2) + d.kmw * y[S::TH_MW].powi(2));
         let out = y[S::E_FRIC] + (kinetic - kinetic0) + spring + y[S::W_BE] + y[S::W_BMW] + y[S::W_LOAD];
         let residual = (y[S::W_ENG] - out).abs() / y[S::W_ENG];
-        assert!(
-            residual < 1e-6,
-            "mu {mu}: residual {residual:e} of {} J",
-            y[S::W_ENG]
-        );
+        assert!(residual < 1e-6, "mu {mu}: residual {residual:e} of {} J", y[S::W_ENG]);
     }
 }
 
@@ -163,12 +145,7 @@ fn full_and_reduced_models_agree_on_slip_time() {
     assert_eq!(full.status, Status::Locked);
     assert_eq!(reduced.status, Status::Locked);
     let rel = (full.metrics.slip_time_s - reduced.metrics.slip_time_s).abs() / full.metrics.slip_time_s;
-    assert!(
-        rel < 0.03,
-        "full {} reduced {}",
-        full.metrics.slip_time_s,
-        reduced.metrics.slip_time_s
-    );
+    assert!(rel < 0.03, "full {} reduced {}", full.metrics.slip_time_s, reduced.metrics.slip_time_s);
 }
 
 #[test]
@@ -176,11 +153,7 @@ fn nominal_launch_is_smooth_and_locks_near_the_reference_crossing() {
     let l = launch(DrivelineModel::Full);
     let o = l.simulate(None, |_| {});
     assert_eq!(o.status, Status::Locked);
-    assert!(
-        o.metrics.lock_time_s > 1.8 && o.metrics.lock_time_s < 2.0,
-        "{}",
-        o.metrics.lock_time_s
-    );
+    assert!(o.metrics.lock_time_s > 1.8 && o.metrics.lock_time_s < 2.0, "{}", o.metrics.lock_time_s);
     assert!(o.metrics.jerk_peak_m_s3 > 0.5 && o.metrics.jerk_peak_m_s3 < 10.0);
     assert!(o.metrics.engine_dip_rpm < 50.0);
     assert!(o.metrics.min_engine_speed_rpm > 900.0);
@@ -202,12 +175,7 @@ fn break_away_is_located_where_capacity_meets_the_holding_torque() {
             at_switch.push(*s);
         }
     });
-    assert_eq!(
-        modes[..2],
-        [Mode::Locked, Mode::SlipForward],
-        "{modes:?} {}",
-        o.reason
-    );
+    assert_eq!(modes[..2], [Mode::Locked, Mode::SlipForward], "{modes:?} {}", o.reason);
     let s = at_switch[1];
     let d = l.driveline;
     let jv = d.jv();

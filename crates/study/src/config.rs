@@ -34,11 +34,7 @@ impl fmt::Display for FileError {
         if self.key.is_empty() {
             write!(f, "{}:{}:{}: {}", self.file, self.line, self.col, self.rule)
         } else {
-            write!(
-                f,
-                "{}:{}:{}: `{}`: {}",
-                self.file, self.line, self.col, self.key, self.rule
-            )
+            write!(f, "{}:{}:{}: `{}`: {}", self.file, self.line, self.col, self.key, self.rule)
         }
     }
 }
@@ -58,10 +54,7 @@ impl Source {
     pub fn read(path: &Path) -> anyhow::Result<Source> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| anyhow::anyhow!("{}: cannot read the study file: {e}", path.display()))?;
-        Ok(Source {
-            path: path.to_path_buf(),
-            text,
-        })
+        Ok(Source { path: path.to_path_buf(), text })
     }
 
     /// Folder relative paths in the file are resolved against.
@@ -109,9 +102,7 @@ impl Source {
         let mut table = Some(root.get_ref());
         for seg in key.split('.').filter(|s| !s.is_empty()) {
             let next = if let Some(t) = table {
-                t.iter()
-                    .find(|(k, _)| k.get_ref().as_ref() == seg)
-                    .map(|(k, v)| (k.span(), v))
+                t.iter().find(|(k, _)| k.get_ref().as_ref() == seg).map(|(k, v)| (k.span(), v))
             } else if let (Some(DeValue::Array(a)), Ok(i)) = (value, seg.parse::<usize>()) {
                 a.get(i).map(|v| (v.span(), v))
             } else {
@@ -144,9 +135,7 @@ impl Source {
         serde_path_to_error::deserialize(value).map_err(|e| {
             let mut path = join(prefix, &e.path().to_string());
             let msg = e.inner().message().trim().to_string();
-            if let Some(field) = msg
-                .strip_prefix("unknown field `")
-                .and_then(|r| r.split('`').next())
+            if let Some(field) = msg.strip_prefix("unknown field `").and_then(|r| r.split('`').next())
                 && path.rsplit('.').next() != Some(field)
             {
                 path = join(&path, field);
@@ -183,19 +172,14 @@ pub fn inline_csv_table(src: &Source, key: &str, table: &mut toml::Table) -> Res
     };
     for k in ["x", "closing", "opening"] {
         if table.contains_key(k) {
-            return Err(src.error(
-                &join(key, k),
-                "give the table either inline or as `csv`, not both",
-            ));
+            return Err(src.error(&join(key, k), "give the table either inline or as `csv`, not both"));
         }
     }
     let path = src.dir().join(rel);
     let text = std::fs::read_to_string(&path)
         .map_err(|e| src.error(&csv_key, format!("cannot read {}: {e}", path.display())))?;
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let mut lines =
+        text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
     let Some((_, header)) = lines.next() else {
         return Err(src.error(&csv_key, format!("{} is empty", path.display())));
     };
@@ -207,41 +191,26 @@ pub fn inline_csv_table(src: &Source, key: &str, table: &mut toml::Table) -> Res
         _ => {
             return Err(src.error(
                 &csv_key,
-                format!(
-                    "{}: the header needs exactly one of the columns x_mm, x_m",
-                    path.display()
-                ),
+                format!("{}: the header needs exactly one of the columns x_mm, x_m", path.display()),
             ));
         }
     };
     let (Some(ci), Some(oi)) = (col("closing_n"), col("opening_n")) else {
         return Err(src.error(
             &csv_key,
-            format!(
-                "{}: the header needs the columns closing_n and opening_n",
-                path.display()
-            ),
+            format!("{}: the header needs the columns closing_n and opening_n", path.display()),
         ));
     };
     let (mut x, mut c, mut o) = (Vec::new(), Vec::new(), Vec::new());
     for (n, line) in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         let get = |i: usize| -> Result<f64, FileError> {
-            cells
-                .get(i)
-                .and_then(|s| s.parse::<f64>().ok())
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    src.error(
-                        &csv_key,
-                        format!(
-                            "{}:{}: column {} is not a finite number",
-                            path.display(),
-                            n + 1,
-                            i + 1
-                        ),
-                    )
-                })
+            cells.get(i).and_then(|s| s.parse::<f64>().ok()).filter(|v| v.is_finite()).ok_or_else(|| {
+                src.error(
+                    &csv_key,
+                    format!("{}:{}: column {} is not a finite number", path.display(), n + 1, i + 1),
+                )
+            })
         };
         x.push(toml::Value::Float(get(xi)? * scale));
         c.push(toml::Value::Float(get(ci)?));
@@ -258,10 +227,7 @@ mod tests {
     use super::*;
 
     fn src(text: &str) -> Source {
-        Source {
-            path: "s.toml".into(),
-            text: text.into(),
-        }
+        Source { path: "s.toml".into(), text: text.into() }
     }
 
     #[test]
@@ -292,9 +258,7 @@ mod tests {
     fn unknown_keys_are_named_with_their_path() {
         let s = src("[pad]\nr9 = 1.0\n");
         let t = s.table().unwrap();
-        let e = s
-            .deserialize::<clutch::ClutchParams>("", toml::Value::Table(t))
-            .unwrap_err();
+        let e = s.deserialize::<clutch::ClutchParams>("", toml::Value::Table(t)).unwrap_err();
         assert_eq!(e.key, "pad.r9");
         assert_eq!(e.line, 2);
         assert!(e.rule.contains("unknown field"), "{}", e.rule);

@@ -159,10 +159,7 @@ impl fmt::Display for DesignError {
             Self::NoSamples => write!(f, "a design needs at least one sample (n = 0)"),
             Self::NoDimensions => write!(f, "a design needs at least one dimension"),
             Self::TooManyDims { dims, max } => {
-                write!(
-                    f,
-                    "Sobol design supports at most {max} dimensions, {dims} asked for"
-                )
+                write!(f, "Sobol design supports at most {max} dimensions, {dims} asked for")
             }
             Self::TooManySamples { n, max } => {
                 write!(f, "design supports at most {max} samples, {n} asked for")
@@ -327,10 +324,7 @@ impl Sampler {
             }
             Design::Sobol => {
                 if dims > SOBOL_MAX_DIMS {
-                    return Err(DesignError::TooManyDims {
-                        dims,
-                        max: SOBOL_MAX_DIMS,
-                    });
+                    return Err(DesignError::TooManyDims { dims, max: SOBOL_MAX_DIMS });
                 }
                 let v = (0..dims).map(direction_numbers).collect();
                 let keys = (0..dims as u64)
@@ -342,13 +336,7 @@ impl Sampler {
                 Tables::Sobol { v, keys }
             }
         };
-        Ok(Sampler {
-            design,
-            dims,
-            n,
-            seed,
-            tables,
-        })
+        Ok(Sampler { design, dims, n, seed, tables })
     }
 
     /// The design.
@@ -418,14 +406,8 @@ mod tests {
 
     #[test]
     fn errors() {
-        assert_eq!(
-            Sampler::new(Design::MonteCarlo, 3, 0, 1).unwrap_err(),
-            DesignError::NoSamples
-        );
-        assert_eq!(
-            Sampler::new(Design::Sobol, 0, 8, 1).unwrap_err(),
-            DesignError::NoDimensions
-        );
+        assert_eq!(Sampler::new(Design::MonteCarlo, 3, 0, 1).unwrap_err(), DesignError::NoSamples);
+        assert_eq!(Sampler::new(Design::Sobol, 0, 8, 1).unwrap_err(), DesignError::NoDimensions);
         assert!(matches!(
             Sampler::new(Design::Sobol, SOBOL_MAX_DIMS + 1, 8, 1),
             Err(DesignError::TooManyDims { .. })
@@ -437,10 +419,7 @@ mod tests {
         ));
         assert_eq!(
             Sampler::new(Design::LatinHypercube, 64, 1 << 25, 1).unwrap_err(),
-            DesignError::TooManySamples {
-                n: 1 << 25,
-                max: 1 << 24
-            }
+            DesignError::TooManySamples { n: 1 << 25, max: 1 << 24 }
         );
         assert!(!DesignError::NoSamples.to_string().is_empty());
     }
@@ -527,10 +506,7 @@ mod tests {
             let v = direction_numbers(d);
             let mut xs: Vec<u32> = (0..1024).map(|i| sobol_raw(&v, i) >> 22).collect();
             xs.sort_unstable();
-            assert!(
-                xs.iter().enumerate().all(|(k, &x)| x == k as u32),
-                "dimension {d}"
-            );
+            assert!(xs.iter().enumerate().all(|(k, &x)| x == k as u32), "dimension {d}");
         }
     }
 
@@ -546,8 +522,7 @@ mod tests {
         }
         // 2-D: first two dims of a (0, m, 2)-net: each 16 x 16 elementary box once.
         let mut hit = vec![0u32; 256];
-        pts.iter()
-            .for_each(|p| hit[(p[0] * 16.0) as usize * 16 + (p[1] * 16.0) as usize] += 1);
+        pts.iter().for_each(|p| hit[(p[0] * 16.0) as usize * 16 + (p[1] * 16.0) as usize] += 1);
         assert!(hit.iter().all(|&h| h == 1));
     }
 
@@ -573,10 +548,7 @@ mod tests {
         assert!(worst_qmc < 1e-4, "Sobol worst error {worst_qmc:e}");
         assert!(worst_qmc < mc_se / 10.0);
         // MC behaves like MC (sanity of the comparison).
-        assert!(
-            mc_rms > 0.3 * mc_se && mc_rms < 3.0 * mc_se,
-            "{mc_rms:e} vs {mc_se:e}"
-        );
+        assert!(mc_rms > 0.3 * mc_se && mc_rms < 3.0 * mc_se, "{mc_rms:e} vs {mc_se:e}");
     }
 
     #[test]

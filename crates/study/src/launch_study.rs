@@ -89,25 +89,39 @@ pub fn run(study: &Study, out: &OutDir) -> anyhow::Result<Vec<Case>> {
     let dt = study.launch.output_dt;
     let mut cases = Vec::new();
     let (o, t) = simulate(&study.nominal, dt);
-    cases.push(Case {
-        name: "nominal".into(),
-        set: Vec::new(),
-        outcome: o,
-        trajectory: t,
-    });
+    cases.push(Case { name: "nominal".into(), set: Vec::new(), outcome: o, trajectory: t });
     for p in &study.launch.perturbation {
         let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
-        let l = study
-            .with_overrides(&set)
-            .map_err(|e| anyhow::anyhow!("perturbation `{}`: {e}", p.name))?;
+        let l = study.with_overrides(&set).map_err(|e| anyhow::anyhow!("perturbation `{}`: {e}", p.name))?;
         let (o, t) = simulate(&l, dt);
-        cases.push(Case {
-            name: p.name.clone(),
-            set,
-            outcome: o,
-            trajectory: t,
-        });
+        cases.push(Case { name: p.name.clone(), set, outcome: o, trajectory: t });
     }
+    write(study, &cases, out)?;
+    Ok(cases)
+}
+
+/// One sample of a robustness study beside the nominal launch (`study replay`).
+pub fn replay(
+    study: &Study,
+    l: &Launch,
+    name: &str,
+    set: Vec<(String, f64)>,
+    out: &OutDir,
+) -> anyhow::Result<Vec<Case>> {
+    let dt = study.launch.output_dt;
+    let (o, t) = simulate(&study.nominal, dt);
+    let (o2, t2) = simulate(l, dt);
+    let cases = vec![
+        Case { name: "nominal".into(), set: Vec::new(), outcome: o, trajectory: t },
+        Case { name: name.into(), set, outcome: o2, trajectory: t2 },
+    ];
+    write(study, &cases, out)?;
+    // The replayed sample's own trajectory, beside the nominal one.
+    out.write("sample_trajectory.csv", trajectory_csv(&cases[1].trajectory))?;
+    Ok(cases)
+}
+
+fn write(study: &Study, cases: &[Case], out: &OutDir) -> anyhow::Result<()> {
     let json = json!({
         "study": study.name,
         "description": study.description,
@@ -116,8 +130,7 @@ pub fn run(study: &Study, out: &OutDir) -> anyhow::Result<Vec<Case>> {
     });
     out.write("metrics.json", serde_json::to_string_pretty(&json)? + "\n")?;
     out.write("trajectory.csv", trajectory_csv(&cases[0].trajectory))?;
-    charts(study, &cases, out)?;
-    Ok(cases)
+    charts(study, cases, out)
 }
 
 fn color(i: usize) -> plotters::style::RGBColor {
@@ -139,79 +152,36 @@ fn series(traj: &[Sample], f: impl Fn(&Sample) -> f64) -> Vec<(f64, f64)> {
 
 fn charts(study: &Study, cases: &[Case], out: &OutDir) -> anyhow::Result<()> {
     // Fig. 11: engine (solid) and clutch (dashed) speeds, every case.
-    let mut fig = LineChart::new(
-        "Fig. 11 — engine (solid) and clutch (dashed) speeds",
-        "time t [s]",
-        "speed [rpm]",
-    );
+    let mut fig =
+        LineChart::new("Fig. 11 — engine (solid) and clutch (dashed) speeds", "time t [s]", "speed [rpm]");
     fig.legend = plotters::chart::SeriesLabelPosition::LowerRight;
     for (i, c) in cases.iter().enumerate() {
-        fig = fig.with(Series::new(
-            c.name.clone(),
-            color(i),
-            series(&c.trajectory, |s| s.y[S::WE] / RPM),
-        ));
-        fig = fig.with(Series::dashed(
-            "",
-            color(i),
-            series(&c.trajectory, |s| s.y[S::WC] / RPM),
-        ));
+        fig = fig.with(Series::new(c.name.clone(), color(i), series(&c.trajectory, |s| s.y[S::WE] / RPM)));
+        fig = fig.with(Series::dashed("", color(i), series(&c.trajectory, |s| s.y[S::WC] / RPM)));
     }
     out.write("fig11_speeds.svg", fig.render()?)?;
 
     let nominal = &cases[0].trajectory;
     let torques = LineChart::new("Nominal launch — torques", "time t [s]", "torque [N m]")
-        .with(Series::new(
-            "engine torque Te",
-            Palette::RED,
-            series(nominal, |s| s.y[S::TE]),
-        ))
-        .with(Series::dashed(
-            "engine torque reference",
-            Palette::GREY,
-            series(nominal, |s| s.te_ref),
-        ))
-        .with(Series::new(
-            "clutch torque Tf",
-            Palette::BLUE,
-            series(nominal, |s| s.tf),
-        ));
+        .with(Series::new("engine torque Te", Palette::RED, series(nominal, |s| s.y[S::TE])))
+        .with(Series::dashed("engine torque reference", Palette::GREY, series(nominal, |s| s.te_ref)))
+        .with(Series::new("clutch torque Tf", Palette::BLUE, series(nominal, |s| s.tf)));
     out.write("torques.svg", torques.render()?)?;
 
     let kiss = study.nominal.nominal.kiss_point() * 1e3;
-    let x = LineChart::new(
-        "Nominal launch — throwout-bearing position",
-        "time t [s]",
-        "position x [mm]",
-    )
-    .with(Series::new(
-        "position x",
-        Palette::BLUE,
-        series(nominal, |s| s.y[S::X] * 1e3),
-    ))
-    .with(Series::dashed(
-        "reference x_ref",
-        Palette::GREY,
-        series(nominal, |s| s.x_ref * 1e3),
-    ))
-    .with(Series::dashed(
-        "nominal kiss point",
-        Palette::RED,
-        vec![(0.0, kiss), (nominal.last().map_or(1.0, |s| s.t), kiss)],
-    ));
+    let x = LineChart::new("Nominal launch — throwout-bearing position", "time t [s]", "position x [mm]")
+        .with(Series::new("position x", Palette::BLUE, series(nominal, |s| s.y[S::X] * 1e3)))
+        .with(Series::dashed("reference x_ref", Palette::GREY, series(nominal, |s| s.x_ref * 1e3)))
+        .with(Series::dashed(
+            "nominal kiss point",
+            Palette::RED,
+            vec![(0.0, kiss), (nominal.last().map_or(1.0, |s| s.t), kiss)],
+        ));
     out.write("position.svg", x.render()?)?;
 
-    let mut jerk = LineChart::new(
-        "Vehicle jerk, nominal and perturbed clutch",
-        "time t [s]",
-        "jerk [m/s³]",
-    );
+    let mut jerk = LineChart::new("Vehicle jerk, nominal and perturbed clutch", "time t [s]", "jerk [m/s³]");
     for (i, c) in cases.iter().enumerate() {
-        jerk = jerk.with(Series::new(
-            c.name.clone(),
-            color(i),
-            series(&c.trajectory, |s| s.jerk),
-        ));
+        jerk = jerk.with(Series::new(c.name.clone(), color(i), series(&c.trajectory, |s| s.jerk)));
     }
     out.write("jerk.svg", jerk.render()?)?;
     Ok(())

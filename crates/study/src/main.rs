@@ -6,14 +6,21 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use anyhow::{Context, bail};
 use clap::{Parser, Subcommand};
 
 mod config;
+mod design;
+mod dist;
 mod launch_study;
 mod output;
 mod plot;
+mod robust;
+mod runner;
 mod statics;
+mod stats;
 mod study;
+mod summary;
 
 use study::{Kind, Study};
 
@@ -34,12 +41,65 @@ enum Command {
         /// Output folder. Default: reports/<study name>/.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Sample count, overriding the file (robustness studies).
+        #[arg(long)]
+        samples: Option<u64>,
+        /// Seed, overriding the file (robustness studies).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Worker threads. Default: one per core.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Run shard K of N (0-based), e.g. `--shard 3/8`, writing partial output for `study merge`.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Continue an interrupted run from its journal in the output folder.
+        #[arg(long)]
+        resume: bool,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
     },
     /// Check a study file without running it.
     Check {
         /// The study file (TOML).
         file: PathBuf,
     },
+    /// Merge the output folders of the shards of one run into the unsharded outputs.
+    Merge {
+        /// Shard output folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Re-run one sample of a robustness study alone, with its trajectory and charts.
+    Replay {
+        /// The study file (TOML).
+        file: PathBuf,
+        /// Sample index.
+        #[arg(long)]
+        sample: u64,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Sample count of the run (if overridden there).
+        #[arg(long)]
+        samples: Option<u64>,
+        /// Seed of the run (if overridden there).
+        #[arg(long)]
+        seed: Option<u64>,
+    },
+}
+
+fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
+    let (k, n) = s.split_once('/').with_context(|| format!("--shard {s}: expected K/N, e.g. 0/4"))?;
+    let (k, n): (u64, u64) = (k.trim().parse()?, n.trim().parse()?);
+    if n == 0 || k >= n {
+        bail!("--shard {s}: need 0 <= K < N");
+    }
+    Ok((k, n))
 }
 
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
@@ -49,28 +109,69 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             println!("{}: ok ({:?} study `{}`)", file.display(), s.kind, s.name);
             Ok(ExitCode::SUCCESS)
         }
-        Command::Run { file, out } => {
+        Command::Run { file, out, samples, seed, threads, shard, resume, quiet } => {
             let s = Study::load(&file)?;
+            let shard = shard.as_deref().map(parse_shard).transpose()?;
+            let samples = samples.unwrap_or(s.robust.samples);
+            if samples == 0 || samples > robust::MAX_SAMPLES {
+                bail!("--samples {samples}: must lie in [1, {}]", robust::MAX_SAMPLES);
+            }
             let out = output::OutDir::create(&out.unwrap_or_else(|| PathBuf::from("reports").join(&s.name)))?;
-            match s.kind {
-                Kind::Characteristic => statics::run(&s, &out)?,
-                Kind::Launch => {
-                    for c in launch_study::run(&s, &out)? {
-                        let m = &c.outcome.metrics;
-                        eprintln!(
-                            "{:>24}: {:<10} slip {:.3} s, lock {:.3} s, jerk {:.2} m/s³, dip {:.0} rpm {}",
-                            c.name,
-                            c.outcome.status.name(),
-                            m.slip_time_s,
-                            m.lock_time_s,
-                            m.jerk_peak_m_s3,
-                            m.engine_dip_rpm,
-                            c.outcome.reason
-                        );
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
+            let code = pool.install(|| -> anyhow::Result<ExitCode> {
+                match s.kind {
+                    Kind::Characteristic => statics::run(&s, &out)?,
+                    Kind::Launch => {
+                        for c in launch_study::run(&s, &out)? {
+                            let m = &c.outcome.metrics;
+                            eprintln!(
+                                "{:>24}: {:<10} slip {:.3} s, lock {:.3} s, jerk {:.2} m/s³, dip {:.0} rpm {}",
+                                c.name,
+                                c.outcome.status.name(),
+                                m.slip_time_s,
+                                m.lock_time_s,
+                                m.jerk_peak_m_s3,
+                                m.engine_dip_rpm,
+                                c.outcome.reason
+                            );
+                        }
+                    }
+                    Kind::Robustness => {
+                        let opts = runner::RunOptions { samples, seed: seed.unwrap_or(s.robust.seed), shard, resume, quiet };
+                        if !runner::run(&s, &file, &out, &opts)? {
+                            eprintln!("{}: a gate failed; wrote {}", file.display(), out.path().display());
+                            return Ok(ExitCode::from(1));
+                        }
                     }
                 }
+                Ok(ExitCode::SUCCESS)
+            })?;
+            if code == ExitCode::SUCCESS {
+                eprintln!("{}: wrote {}", file.display(), out.path().display());
             }
-            eprintln!("{}: wrote {}", file.display(), out.path().display());
+            Ok(code)
+        }
+        Command::Merge { dirs, out } => {
+            let out = output::OutDir::create(&out)?;
+            Ok(if runner::merge(&dirs, &out)? { ExitCode::SUCCESS } else { ExitCode::from(1) })
+        }
+        Command::Replay { file, sample, out, samples, seed } => {
+            let s = Study::load(&file)?;
+            if s.kind != Kind::Robustness {
+                bail!("{}: replay needs a robustness study", file.display());
+            }
+            let n = samples.unwrap_or(s.robust.samples);
+            if sample >= n {
+                bail!("--sample {sample}: the study has {n} samples (0..{})", n - 1);
+            }
+            let sampler = s.robust.sampler(n, seed.unwrap_or(s.robust.seed))?;
+            let values = s.robust.values(&sampler, sample);
+            let l = s.robust.launch(&s, &values).map_err(|e| anyhow::anyhow!("sample {sample}: {e}"))?;
+            let out = output::OutDir::create(&out)?;
+            let set: Vec<(String, f64)> = s.robust.parameter_names().into_iter().zip(values).collect();
+            let cases = launch_study::replay(&s, &l, &format!("sample {sample}"), set, &out)?;
+            let o = &cases[1].outcome;
+            eprintln!("sample {sample}: {} {}; wrote {}", o.status.name(), o.reason, out.path().display());
             Ok(ExitCode::SUCCESS)
         }
     }

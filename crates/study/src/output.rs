@@ -15,9 +15,7 @@ impl OutDir {
     pub fn create(dir: &Path) -> anyhow::Result<OutDir> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create the output folder", dir.display()))?;
-        Ok(OutDir {
-            dir: dir.to_path_buf(),
-        })
+        Ok(OutDir { dir: dir.to_path_buf() })
     }
 
     /// The folder.

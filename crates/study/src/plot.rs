@@ -46,22 +46,12 @@ pub struct Series {
 impl Series {
     /// A solid series.
     pub fn new(label: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Series {
-        Series {
-            label: label.into(),
-            color,
-            points,
-            dashed: false,
-        }
+        Series { label: label.into(), color, points, dashed: false }
     }
 
     /// A dashed series.
     pub fn dashed(label: impl Into<String>, color: RGBColor, points: Vec<(f64, f64)>) -> Series {
-        Series {
-            label: label.into(),
-            color,
-            points,
-            dashed: true,
-        }
+        Series { label: label.into(), color, points, dashed: true }
     }
 }
 
@@ -85,10 +75,7 @@ pub const SIZE: (u32, u32) = (800, 500);
 fn bounds(series: &[Series]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
     let (mut x0, mut x1, mut y0, mut y1) =
         (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-    for (x, y) in series
-        .iter()
-        .flat_map(|s| s.points.iter())
-        .filter(|(x, y)| x.is_finite() && y.is_finite())
+    for (x, y) in series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite())
     {
         x0 = x0.min(*x);
         x1 = x1.max(*x);
@@ -99,11 +86,7 @@ fn bounds(series: &[Series]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
         return (0.0..1.0, 0.0..1.0);
     }
     let pad = |a: f64, b: f64, frac: f64| {
-        let d = if b > a {
-            (b - a) * frac
-        } else {
-            a.abs().max(1.0) * 0.05
-        };
+        let d = if b > a { (b - a) * frac } else { a.abs().max(1.0) * 0.05 };
         (a - d, b + d)
     };
     let (x0, x1) = if x1 > x0 { (x0, x1) } else { pad(x0, x1, 0.0) };
@@ -156,11 +139,7 @@ impl LineChart {
                 .draw()?;
             for s in &self.series {
                 let style = ShapeStyle::from(&s.color).stroke_width(2);
-                let pts = s
-                    .points
-                    .iter()
-                    .copied()
-                    .filter(|(x, y)| x.is_finite() && y.is_finite());
+                let pts = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite());
                 let color = s.color;
                 let drawn = if s.dashed {
                     chart.draw_series(DashedLineSeries::new(pts, 6, 4, style))?
@@ -196,16 +175,8 @@ mod tests {
     #[test]
     fn chart_has_title_labels_series_and_legend() {
         let c = LineChart::new("Torque", "x [mm]", "T [N m]")
-            .with(Series::new(
-                "uniform wear",
-                Palette::BLACK,
-                vec![(0.0, 1.0), (1.0, 2.0)],
-            ))
-            .with(Series::dashed(
-                "reference",
-                Palette::GREY,
-                vec![(0.0, 0.5), (1.0, 0.7)],
-            ));
+            .with(Series::new("uniform wear", Palette::BLACK, vec![(0.0, 1.0), (1.0, 2.0)]))
+            .with(Series::dashed("reference", Palette::GREY, vec![(0.0, 0.5), (1.0, 0.7)]));
         let svg = c.render().unwrap();
         for text in ["Torque", "x [mm]", "T [N m]", "uniform wear", "reference"] {
             assert!(svg.contains(text), "{text} missing");

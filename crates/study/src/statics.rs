@@ -12,20 +12,13 @@ use crate::study::Study;
 
 const CLOSING: f64 = -1.0;
 
-const UP: FrictionModel = FrictionModel {
-    pressure: PressureModel::UniformPressure,
-    contact: ContactEvolution::Classical,
-};
-const UW: FrictionModel = FrictionModel {
-    pressure: PressureModel::UniformWear,
-    contact: ContactEvolution::Classical,
-};
+const UP: FrictionModel =
+    FrictionModel { pressure: PressureModel::UniformPressure, contact: ContactEvolution::Classical };
+const UW: FrictionModel =
+    FrictionModel { pressure: PressureModel::UniformWear, contact: ContactEvolution::Classical };
 
 fn contact(e: ContactEvolution) -> FrictionModel {
-    FrictionModel {
-        pressure: PressureModel::Parabolic,
-        contact: e,
-    }
+    FrictionModel { pressure: PressureModel::Parabolic, contact: e }
 }
 
 fn evolution_color(e: ContactEvolution) -> plotters::style::RGBColor {
@@ -39,9 +32,7 @@ fn evolution_color(e: ContactEvolution) -> plotters::style::RGBColor {
 
 /// The CSV header, in order.
 pub fn header() -> Vec<String> {
-    let mut h: Vec<String> = ["x_mm", "bearing_load_n", "clamp_load_n"]
-        .map(String::from)
-        .into();
+    let mut h: Vec<String> = ["x_mm", "bearing_load_n", "clamp_load_n"].map(String::from).into();
     h.push("torque_uniform_pressure_nm".into());
     h.push("torque_uniform_wear_nm".into());
     for e in ContactEvolution::CONTACT {
@@ -81,9 +72,7 @@ pub fn run(study: &Study, out: &OutDir) -> anyhow::Result<()> {
     let c = &study.clutch;
     let s = &study.characteristic;
     let x_max = s.x_max.unwrap_or(1.25 * c.kiss_point());
-    let xs: Vec<f64> = (0..s.points)
-        .map(|i| x_max * i as f64 / (s.points - 1) as f64)
-        .collect();
+    let xs: Vec<f64> = (0..s.points).map(|i| x_max * i as f64 / (s.points - 1) as f64).collect();
     let rows: Vec<Vec<f64>> = xs.iter().map(|&x| row(c, x)).collect();
 
     let mut csv = header().join(",");
@@ -97,29 +86,19 @@ pub fn run(study: &Study, out: &OutDir) -> anyhow::Result<()> {
 
     let col = |j: usize| -> Vec<(f64, f64)> { rows.iter().map(|r| (r[0], r[j])).collect() };
     let engaged = |pts: Vec<(f64, f64)>| -> Vec<(f64, f64)> {
-        pts.into_iter()
-            .filter(|(x, _)| *x * 1e-3 < c.kiss_point())
-            .collect()
+        pts.into_iter().filter(|(x, _)| *x * 1e-3 < c.kiss_point()).collect()
     };
 
     // Fig. 5: both branches over the whole stroke, and one minor loop through the band.
     let stroke = c.spring().stroke().max(x_max);
     let n = 600;
     let branch = |z: f64| -> Vec<(f64, f64)> {
-        (0..=n)
-            .map(|i| stroke * i as f64 / n as f64)
-            .map(|x| (x * 1e3, c.bearing_load(x, z)))
-            .collect()
+        (0..=n).map(|i| stroke * i as f64 / n as f64).map(|x| (x * 1e3, c.bearing_load(x, z))).collect()
     };
     let mut loop_pts = Vec::new();
     let hy = c.params().spring.hysteresis;
     let (mut x, mut z) = (0.0, -1.0);
-    for &(target, steps) in &[
-        (0.8 * stroke, 400),
-        (0.45 * stroke, 200),
-        (0.65 * stroke, 150),
-        (0.0, 400),
-    ] {
+    for &(target, steps) in &[(0.8 * stroke, 400), (0.45 * stroke, 200), (0.65 * stroke, 150), (0.0, 400)] {
         let dx = (target - x) / steps as f64;
         for _ in 0..steps {
             z = hy.advance(z, dx);
@@ -134,11 +113,7 @@ pub fn run(study: &Study, out: &OutDir) -> anyhow::Result<()> {
     )
     .with(Series::new("closing branch", Palette::BLUE, branch(-1.0)))
     .with(Series::new("opening branch", Palette::RED, branch(1.0)))
-    .with(Series::dashed(
-        "path with reversals (hysteresis state)",
-        Palette::GREY,
-        loop_pts,
-    ));
+    .with(Series::dashed("path with reversals (hysteresis state)", Palette::GREY, loop_pts));
     out.write("fig5_belleville.svg", fig5.render()?)?;
 
     // Fig. 6: inner radius against clamp load.
@@ -150,10 +125,8 @@ pub fn run(study: &Study, out: &OutDir) -> anyhow::Result<()> {
         "inner radius ri [mm]",
     );
     for e in ContactEvolution::CONTACT {
-        let pts = (0..=400)
-            .map(|i| fmax * i as f64 / 400.0)
-            .map(|f| (f, pad.inner_radius(e, f) * 1e3))
-            .collect();
+        let pts =
+            (0..=400).map(|i| fmax * i as f64 / 400.0).map(|f| (f, pad.inner_radius(e, f) * 1e3)).collect();
         fig6 = fig6.with(Series::new(e.name(), evolution_color(e), pts));
     }
     out.write("fig6_inner_radius.svg", fig6.render()?)?;
@@ -170,28 +143,18 @@ pub fn run(study: &Study, out: &OutDir) -> anyhow::Result<()> {
     out.write("fig7_k.svg", fig7.render()?)?;
 
     // Fig. 8: torque of the five models.
-    let mut fig8 = LineChart::new(
-        "Fig. 8 — transmitted torque",
-        "throwout-bearing position x [mm]",
-        "torque Tf [N m]",
-    )
-    .with(Series::new("uniform pressure", Palette::RED, col(3)))
-    .with(Series::new("uniform wear", Palette::BLACK, col(4)));
+    let mut fig8 =
+        LineChart::new("Fig. 8 — transmitted torque", "throwout-bearing position x [mm]", "torque Tf [N m]")
+            .with(Series::new("uniform pressure", Palette::RED, col(3)))
+            .with(Series::new("uniform wear", Palette::BLACK, col(4)));
     for (i, e) in ContactEvolution::CONTACT.into_iter().enumerate() {
-        fig8 = fig8.with(Series::new(
-            format!("contact, {} ri", e.name()),
-            evolution_color(e),
-            col(5 + i),
-        ));
+        fig8 = fig8.with(Series::new(format!("contact, {} ri", e.name()), evolution_color(e), col(5 + i)));
     }
     out.write("fig8_torque.svg", fig8.render()?)?;
 
     // Fig. 9: relative difference against uniform wear.
     let rel = |j: usize| -> Vec<(f64, f64)> {
-        rows.iter()
-            .filter(|r| r[4] > 0.0)
-            .map(|r| (r[0], 100.0 * (r[j] - r[4]) / r[4]))
-            .collect()
+        rows.iter().filter(|r| r[4] > 0.0).map(|r| (r[0], 100.0 * (r[j] - r[4]) / r[4])).collect()
     };
     let mut fig9 = LineChart::new(
         "Fig. 9 — contact models relative to uniform wear",
@@ -200,11 +163,7 @@ pub fn run(study: &Study, out: &OutDir) -> anyhow::Result<()> {
     );
     fig9.legend = plotters::chart::SeriesLabelPosition::UpperLeft;
     for (i, e) in ContactEvolution::CONTACT.into_iter().enumerate() {
-        fig9 = fig9.with(Series::new(
-            format!("{} ri", e.name()),
-            evolution_color(e),
-            rel(5 + i),
-        ));
+        fig9 = fig9.with(Series::new(format!("{} ri", e.name()), evolution_color(e), rel(5 + i)));
     }
     out.write("fig9_relative_difference.svg", fig9.render()?)?;
 
@@ -227,12 +186,7 @@ pub fn run(study: &Study, out: &OutDir) -> anyhow::Result<()> {
             .filter_map(|&x| {
                 let fn_eff = c.clamp_load(x, CLOSING);
                 let uw = pad.torque(UW, 1.0, fn_eff);
-                (uw > 0.0).then(|| {
-                    (
-                        x * 1e3,
-                        100.0 * (p.torque(c.params().model, 1.0, fn_eff) - uw) / uw,
-                    )
-                })
+                (uw > 0.0).then(|| (x * 1e3, 100.0 * (p.torque(c.params().model, 1.0, fn_eff) - uw) / uw))
             })
             .collect();
         let label = format!("(R2 − R0) = {f:.2}·(R2 − R1), R0 = {:.2} mm", p.r0 * 1e3);

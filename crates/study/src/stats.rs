@@ -124,11 +124,7 @@ pub fn clopper_pearson(k: u64, n: u64, conf: f64) -> (f64, f64) {
     assert!(k <= n, "k = {k} successes exceed n = {n} trials");
     assert!(conf > 0.0 && conf < 1.0, "confidence must lie in (0, 1)");
     let alpha = 1.0 - conf;
-    let lower = if k == 0 {
-        0.0
-    } else {
-        beta_quantile(k as f64, (n - k + 1) as f64, alpha / 2.0)
-    };
+    let lower = if k == 0 { 0.0 } else { beta_quantile(k as f64, (n - k + 1) as f64, alpha / 2.0) };
     (lower, clopper_pearson_upper(k, n, 1.0 - alpha / 2.0))
 }
 
@@ -139,11 +135,7 @@ pub fn clopper_pearson(k: u64, n: u64, conf: f64) -> (f64, f64) {
 pub fn clopper_pearson_upper(k: u64, n: u64, conf: f64) -> f64 {
     assert!(k <= n, "k = {k} successes exceed n = {n} trials");
     assert!(conf > 0.0 && conf < 1.0, "confidence must lie in (0, 1)");
-    if k == n {
-        1.0
-    } else {
-        beta_quantile((k + 1) as f64, (n - k) as f64, conf)
-    }
+    if k == n { 1.0 } else { beta_quantile((k + 1) as f64, (n - k) as f64, conf) }
 }
 
 fn beta_quantile(a: f64, b: f64, p: f64) -> f64 {
@@ -250,21 +242,9 @@ mod tests {
         // sd of the p-quantile ≈ sqrt(p(1-p)/n) / φ(z_p); φ(1.6449) = 0.10314.
         let q_se = |p: f64, dens: f64| (p * (1.0 - p) / n as f64).sqrt() / dens;
         assert!(close(s.p50, 0.0, 4.0 * q_se(0.5, 0.398_942)), "p50 {}", s.p50);
-        assert!(
-            close(s.p95, 1.644_854, 4.0 * q_se(0.95, 0.103_136)),
-            "p95 {}",
-            s.p95
-        );
-        assert!(
-            close(s.p05, -1.644_854, 4.0 * q_se(0.05, 0.103_136)),
-            "p05 {}",
-            s.p05
-        );
-        assert!(
-            close(s.p99, 2.326_348, 4.0 * q_se(0.99, 0.026_652)),
-            "p99 {}",
-            s.p99
-        );
+        assert!(close(s.p95, 1.644_854, 4.0 * q_se(0.95, 0.103_136)), "p95 {}", s.p95);
+        assert!(close(s.p05, -1.644_854, 4.0 * q_se(0.05, 0.103_136)), "p05 {}", s.p05);
+        assert!(close(s.p99, 2.326_348, 4.0 * q_se(0.99, 0.026_652)), "p99 {}", s.p99);
         assert!(s.min < -3.5 && s.max > 3.5);
     }
 
@@ -272,10 +252,7 @@ mod tests {
     fn summary_small_and_deterministic() {
         assert!(summarize(&[]).is_none());
         let one = summarize(&[3.0]).unwrap();
-        assert_eq!(
-            (one.mean, one.min, one.max, one.p05, one.p99),
-            (3.0, 3.0, 3.0, 3.0, 3.0)
-        );
+        assert_eq!((one.mean, one.min, one.max, one.p05, one.p99), (3.0, 3.0, 3.0, 3.0, 3.0));
         assert!(one.std.is_nan());
         let s = summarize(&[4.0, 1.0, 3.0, 2.0]).unwrap();
         assert_eq!((s.mean, s.min, s.max, s.p50), (2.5, 1.0, 4.0, 2.5));
@@ -293,11 +270,7 @@ mod tests {
         assert_eq!(quantile_sorted(&x, 0.25), 1.75); // h = 0.75
         assert!(close(quantile_sorted(&x, 0.9), 3.7, 1e-12)); // h = 2.7
         // numpy.quantile([10, 20, 30, 40, 50], 0.3) = 22.0; ([1, 3], 0.25) = 1.5
-        assert!(close(
-            quantile_sorted(&[10.0, 20.0, 30.0, 40.0, 50.0], 0.3),
-            22.0,
-            1e-12
-        ));
+        assert!(close(quantile_sorted(&[10.0, 20.0, 30.0, 40.0, 50.0], 0.3), 22.0, 1e-12));
         assert_eq!(quantile_sorted(&[1.0, 3.0], 0.25), 1.5);
         assert_eq!(quantile_sorted(&[7.0], 0.99), 7.0);
         assert!(quantile_sorted(&[], 0.5).is_nan());
@@ -351,10 +324,7 @@ mod tests {
         assert_eq!(clopper_pearson(0, 0, 0.95), (0.0, 1.0));
         // R: binom.test(3, 50)$conf.int = 0.01254859 0.16548195
         let (lo, hi) = clopper_pearson(3, 50, 0.95);
-        assert!(
-            close(lo, 0.012_548_59, 1e-7) && close(hi, 0.165_481_95, 1e-7),
-            "{lo} {hi}"
-        );
+        assert!(close(lo, 0.012_548_59, 1e-7) && close(hi, 0.165_481_95, 1e-7), "{lo} {hi}");
     }
 
     #[test]
@@ -362,18 +332,11 @@ mod tests {
         for (n, conf) in [(10u64, 0.95f64), (100, 0.95), (1000, 0.99), (3, 0.5)] {
             let expect = 1.0 - (1.0 - conf).powf(1.0 / n as f64);
             let got = clopper_pearson_upper(0, n, conf);
-            assert!(
-                close(got, expect, 1e-10 * expect.max(1e-3)),
-                "n={n}: {got} vs {expect}"
-            );
+            assert!(close(got, expect, 1e-10 * expect.max(1e-3)), "n={n}: {got} vs {expect}");
         }
         assert_eq!(clopper_pearson_upper(7, 7, 0.95), 1.0);
         // One-sided 95 % bound equals the two-sided 90 % upper limit.
-        assert!(close(
-            clopper_pearson_upper(4, 40, 0.95),
-            clopper_pearson(4, 40, 0.90).1,
-            1e-12
-        ));
+        assert!(close(clopper_pearson_upper(4, 40, 0.95), clopper_pearson(4, 40, 0.90).1, 1e-12));
         assert!(clopper_pearson_upper(4, 40, 0.99) > clopper_pearson_upper(4, 40, 0.95));
     }
 

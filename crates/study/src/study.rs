@@ -16,6 +16,8 @@ pub enum Kind {
     Characteristic,
     /// One closed-loop launch, nominal and perturbed: `metrics.json`, `trajectory.csv`, Fig. 11.
     Launch,
+    /// Thousands of launches over sampled uncertain parameters, statistics and gates.
+    Robustness,
 }
 
 /// The named base parameter sets. Every parameter can be overridden on top.
@@ -42,11 +44,7 @@ pub struct CharacteristicSettings {
 
 impl Default for CharacteristicSettings {
     fn default() -> Self {
-        CharacteristicSettings {
-            points: 401,
-            x_max: None,
-            r0_fractions: vec![0.10, 0.25, 0.40],
-        }
+        CharacteristicSettings { points: 401, x_max: None, r0_fractions: vec![0.10, 0.25, 0.40] }
     }
 }
 
@@ -62,10 +60,7 @@ pub struct LaunchSettings {
 
 impl Default for LaunchSettings {
     fn default() -> Self {
-        LaunchSettings {
-            output_dt: 1e-3,
-            perturbation: Vec::new(),
-        }
+        LaunchSettings { output_dt: 1e-3, perturbation: Vec::new() }
     }
 }
 
@@ -104,6 +99,16 @@ struct StudyFile {
     characteristic: CharacteristicSettings,
     #[serde(default)]
     launch: LaunchSettings,
+    samples: Option<u64>,
+    seed: Option<u64>,
+    #[serde(default)]
+    design: crate::robust::DesignName,
+    #[serde(default)]
+    nominal_follows_plant: bool,
+    #[serde(default)]
+    uncertain: Vec<crate::robust::Uncertain>,
+    #[serde(default)]
+    gate: Vec<crate::robust::GateFile>,
 }
 
 /// The sections that define a launch, as they deserialize from a (possibly overridden) table.
@@ -143,6 +148,8 @@ pub struct Study {
     pub launch: LaunchSettings,
     /// The nominal launch (plant = the controller's nominal model).
     pub nominal: Launch,
+    /// Settings of a robustness study (defaults for the other kinds).
+    pub robust: crate::robust::Robust,
     /// The model sections of the file, for parameter overrides by path.
     model_table: toml::Table,
 }
@@ -168,16 +175,10 @@ impl Study {
             .collect();
         let file: StudyFile = source.deserialize("", toml::Value::Table(root))?;
         if file.name.is_empty()
-            || !file
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+            || !file.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
         {
             return Err(source
-                .error(
-                    "name",
-                    "must be non-empty and use only letters, digits, '-' and '_'",
-                )
+                .error("name", "must be non-empty and use only letters, digits, '-' and '_'")
                 .into());
         }
         let clutch = clutch_from(&source, "clutch", file.clutch.clone())?;
@@ -190,9 +191,7 @@ impl Study {
         if let Some(x) = c.x_max
             && !(x > 0.0 && x.is_finite())
         {
-            return Err(source
-                .error("characteristic.x_max", "must be finite and > 0 (metres)")
-                .into());
+            return Err(source.error("characteristic.x_max", "must be finite and > 0 (metres)").into());
         }
         for (i, f) in c.r0_fractions.iter().enumerate() {
             if !(*f > 0.0 && *f < 1.0) {
@@ -217,11 +216,25 @@ impl Study {
         )?;
         let l = &file.launch;
         if !(l.output_dt > 0.0 && l.output_dt.is_finite()) {
-            return Err(source
-                .error("launch.output_dt", "must be finite and > 0 (seconds)")
-                .into());
+            return Err(source.error("launch.output_dt", "must be finite and > 0 (seconds)").into());
         }
-        let study = Study {
+        let robust_file = crate::robust::RobustFile {
+            samples: file.samples,
+            seed: file.seed,
+            design: file.design,
+            nominal_follows_plant: file.nominal_follows_plant,
+            uncertain: file.uncertain,
+            gate: file.gate,
+        };
+        let mut study = Study {
+            robust: crate::robust::Robust {
+                samples: 0,
+                seed: 0,
+                design: Default::default(),
+                nominal_follows_plant: false,
+                uncertain: Vec::new(),
+                gates: Vec::new(),
+            },
             name: file.name,
             description: file.description,
             kind: file.kind,
@@ -235,10 +248,9 @@ impl Study {
         for (i, p) in study.launch.perturbation.iter().enumerate() {
             let key = format!("launch.perturbation.{i}.set");
             let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
-            study
-                .with_overrides(&set)
-                .map_err(|e| study.source.error(&key, e))?;
+            study.with_overrides(&set).map_err(|e| study.source.error(&key, e))?;
         }
+        study.robust = robust_file.check(&study.source, &study, study.kind == Kind::Robustness)?;
         Ok(study)
     }
 
@@ -263,8 +275,7 @@ impl Study {
             manoeuvre: file.manoeuvre,
             solver: file.solver,
         };
-        l.validate()
-            .map_err(|e| format!("`{}`: {} (got {})", e.field, e.rule, e.value))?;
+        l.validate().map_err(|e| format!("`{}`: {} (got {})", e.field, e.rule, e.value))?;
         Ok(l)
     }
 }
@@ -281,9 +292,7 @@ pub fn set_path(table: &mut toml::Table, path: &str, value: f64) -> Result<(), S
     }
     let mut t = table;
     for seg in &segs[..segs.len() - 1] {
-        let entry = t
-            .entry(seg.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = t.entry(seg.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
         t = match entry {
             toml::Value::Table(inner) => inner,
             _ => return Err(format!("`{path}`: `{seg}` is not a table")),
@@ -304,17 +313,12 @@ fn launch_from(source: &Source, nominal: Clutch, f: ModelFile) -> Result<Launch,
         manoeuvre: f.manoeuvre,
         solver: f.solver,
     };
-    l.validate()
-        .map_err(|e| source.error(&e.field, format!("{} (got {})", e.rule, e.value)))?;
+    l.validate().map_err(|e| source.error(&e.field, format!("{} (got {})", e.rule, e.value)))?;
     Ok(l)
 }
 
 /// Checks clutch parameters, reporting a broken rule at its key under `prefix`.
 pub fn clutch_from(source: &Source, prefix: &str, params: ClutchParams) -> Result<Clutch, FileError> {
-    Clutch::new(params).map_err(|e| {
-        source.error(
-            &format!("{prefix}.{}", e.field),
-            format!("{} (got {})", e.rule, e.value),
-        )
-    })
+    Clutch::new(params)
+        .map_err(|e| source.error(&format!("{prefix}.{}", e.field), format!("{} (got {})", e.rule, e.value)))
 }

@@ -1,0 +1,240 @@
+//! Distributions of uncertain parameters, applied by inverse CDF to a design point u ∈ (0, 1).
+
+use serde::Deserialize;
+use statrs::distribution::{ContinuousCDF, Normal};
+
+/// A distribution as written in a study file: `{ kind = "uniform", low = 0.25, high = 0.32 }`.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum Dist {
+    /// Uniform on [low, high].
+    Uniform {
+        /// Lower end.
+        low: f64,
+        /// Upper end (> low).
+        high: f64,
+    },
+    /// Normal with mean and standard deviation.
+    Normal {
+        /// Mean.
+        mean: f64,
+        /// Standard deviation (> 0).
+        sd: f64,
+    },
+    /// Normal(mean, sd) restricted to [low, high].
+    TruncatedNormal {
+        /// Mean of the parent normal.
+        mean: f64,
+        /// Standard deviation of the parent normal (> 0).
+        sd: f64,
+        /// Lower end.
+        low: f64,
+        /// Upper end (> low).
+        high: f64,
+    },
+    /// exp(N(mu, sigma)): `mu` and `sigma` of the logarithm.
+    Lognormal {
+        /// Mean of ln X.
+        mu: f64,
+        /// Standard deviation of ln X (> 0).
+        sigma: f64,
+    },
+    /// Triangular on [low, high] with its mode.
+    Triangular {
+        /// Lower end.
+        low: f64,
+        /// Mode, in [low, high].
+        mode: f64,
+        /// Upper end (> low).
+        high: f64,
+    },
+    /// A list of values, equally likely unless weights are given.
+    Discrete {
+        /// The values.
+        values: Vec<f64>,
+        /// Relative weights (≥ 0, not all 0), one per value. Default equal.
+        #[serde(default)]
+        weights: Option<Vec<f64>>,
+    },
+}
+
+fn finite(xs: &[(&str, f64)]) -> Result<(), (String, String)> {
+    for (k, v) in xs {
+        if !v.is_finite() {
+            return Err((k.to_string(), "must be a finite number".into()));
+        }
+    }
+    Ok(())
+}
+
+fn std_normal() -> Normal {
+    Normal::standard()
+}
+
+impl Dist {
+    /// Checks the parameters. Error: (key inside the distribution, rule).
+    pub fn validate(&self) -> Result<(), (String, String)> {
+        let order = |low: f64, high: f64| {
+            if high > low { Ok(()) } else { Err(("high".to_string(), "must exceed low".to_string())) }
+        };
+        match *self {
+            Dist::Uniform { low, high } => {
+                finite(&[("low", low), ("high", high)])?;
+                order(low, high)
+            }
+            Dist::Normal { mean, sd } => {
+                finite(&[("mean", mean), ("sd", sd)])?;
+                if sd > 0.0 { Ok(()) } else { Err(("sd".into(), "must be > 0".into())) }
+            }
+            Dist::TruncatedNormal { mean, sd, low, high } => {
+                finite(&[("mean", mean), ("sd", sd), ("low", low), ("high", high)])?;
+                if !(sd > 0.0) {
+                    return Err(("sd".into(), "must be > 0".into()));
+                }
+                order(low, high)?;
+                let n = std_normal();
+                if n.cdf((high - mean) / sd) - n.cdf((low - mean) / sd) < 1e-12 {
+                    return Err((
+                        "low".into(),
+                        "the interval [low, high] holds no probability of the normal".into(),
+                    ));
+                }
+                Ok(())
+            }
+            Dist::Lognormal { mu, sigma } => {
+                finite(&[("mu", mu), ("sigma", sigma)])?;
+                if sigma > 0.0 { Ok(()) } else { Err(("sigma".into(), "must be > 0".into())) }
+            }
+            Dist::Triangular { low, mode, high } => {
+                finite(&[("low", low), ("mode", mode), ("high", high)])?;
+                order(low, high)?;
+                if mode >= low && mode <= high {
+                    Ok(())
+                } else {
+                    Err(("mode".into(), "must lie in [low, high]".into()))
+                }
+            }
+            Dist::Discrete { ref values, ref weights } => {
+                if values.is_empty() {
+                    return Err(("values".into(), "must hold at least one value".into()));
+                }
+                if values.iter().any(|v| !v.is_finite()) {
+                    return Err(("values".into(), "must be finite numbers".into()));
+                }
+                if let Some(w) = weights {
+                    if w.len() != values.len() {
+                        return Err(("weights".into(), "must have one weight per value".into()));
+                    }
+                    if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) || w.iter().sum::<f64>() <= 0.0 {
+                        return Err(("weights".into(), "must be finite, >= 0 and not all 0".into()));
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The value at design point u ∈ (0, 1) (inverse CDF).
+    pub fn quantile(&self, u: f64) -> f64 {
+        match *self {
+            Dist::Uniform { low, high } => low + (high - low) * u,
+            Dist::Normal { mean, sd } => mean + sd * std_normal().inverse_cdf(u),
+            Dist::TruncatedNormal { mean, sd, low, high } => {
+                let n = std_normal();
+                let (a, b) = (n.cdf((low - mean) / sd), n.cdf((high - mean) / sd));
+                (mean + sd * n.inverse_cdf(a + u * (b - a))).clamp(low, high)
+            }
+            Dist::Lognormal { mu, sigma } => (mu + sigma * std_normal().inverse_cdf(u)).exp(),
+            Dist::Triangular { low, mode, high } => {
+                let f = (mode - low) / (high - low);
+                if u < f {
+                    low + ((high - low) * (mode - low) * u).sqrt()
+                } else {
+                    high - ((high - low) * (high - mode) * (1.0 - u)).sqrt()
+                }
+            }
+            Dist::Discrete { ref values, ref weights } => {
+                let total: f64 = weights.as_ref().map_or(values.len() as f64, |w| w.iter().sum());
+                let mut acc = 0.0;
+                for (i, v) in values.iter().enumerate() {
+                    acc += weights.as_ref().map_or(1.0, |w| w[i]) / total;
+                    if u < acc {
+                        return *v;
+                    }
+                }
+                *values.last().expect("validated non-empty")
+            }
+        }
+    }
+
+    /// The values a bounded distribution can reach at its ends (or every value of a list), to be
+    /// checked against the model's rules before a study runs; empty for unbounded distributions.
+    pub fn extremes(&self) -> Vec<f64> {
+        match *self {
+            Dist::Uniform { low, high }
+            | Dist::TruncatedNormal { low, high, .. }
+            | Dist::Triangular { low, high, .. } => {
+                vec![low, high]
+            }
+            Dist::Discrete { ref values, .. } => values.clone(),
+            Dist::Normal { .. } | Dist::Lognormal { .. } => Vec::new(),
+        }
+    }
+
+    /// Short description for reports.
+    pub fn describe(&self) -> String {
+        match self {
+            Dist::Uniform { low, high } => format!("uniform [{low}, {high}]"),
+            Dist::Normal { mean, sd } => format!("normal (mean {mean}, sd {sd})"),
+            Dist::TruncatedNormal { mean, sd, low, high } => {
+                format!("truncated normal (mean {mean}, sd {sd}) on [{low}, {high}]")
+            }
+            Dist::Lognormal { mu, sigma } => format!("lognormal (mu {mu}, sigma {sigma} of ln x)"),
+            Dist::Triangular { low, mode, high } => format!("triangular [{low}, {high}], mode {mode}"),
+            Dist::Discrete { values, weights } => match weights {
+                None => format!("one of {values:?}"),
+                Some(w) => format!("one of {values:?}, weights {w:?}"),
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantiles_match_closed_forms() {
+        let u = Dist::Uniform { low: 2.0, high: 4.0 };
+        assert_eq!(u.quantile(0.25), 2.5);
+        let n = Dist::Normal { mean: 1.0, sd: 2.0 };
+        assert!((n.quantile(0.975) - (1.0 + 2.0 * 1.959963984540054)).abs() < 1e-9);
+        let t = Dist::TruncatedNormal { mean: 0.0, sd: 1.0, low: 0.0, high: 10.0 };
+        // Half-normal median: Φ⁻¹(0.75).
+        assert!((t.quantile(0.5) - 0.6744897501960817).abs() < 1e-9);
+        let l = Dist::Lognormal { mu: 0.0, sigma: 0.5 };
+        assert!((l.quantile(0.5) - 1.0).abs() < 1e-12);
+        let tri = Dist::Triangular { low: 0.0, mode: 1.0, high: 2.0 };
+        assert!((tri.quantile(0.5) - 1.0).abs() < 1e-12);
+        assert!((tri.quantile(0.125) - 0.5).abs() < 1e-12);
+        let d = Dist::Discrete { values: vec![1.0, 2.0, 3.0], weights: Some(vec![1.0, 0.0, 1.0]) };
+        assert_eq!(d.quantile(0.49), 1.0);
+        assert_eq!(d.quantile(0.51), 3.0);
+        let d = Dist::Discrete { values: vec![1.0, 2.0], weights: None };
+        assert_eq!(d.quantile(0.4), 1.0);
+        assert_eq!(d.quantile(0.6), 2.0);
+    }
+
+    #[test]
+    fn invalid_parameters_are_named() {
+        assert_eq!(Dist::Uniform { low: 1.0, high: 1.0 }.validate().unwrap_err().0, "high");
+        assert_eq!(Dist::Normal { mean: 0.0, sd: 0.0 }.validate().unwrap_err().0, "sd");
+        assert_eq!(Dist::Triangular { low: 0.0, mode: 3.0, high: 2.0 }.validate().unwrap_err().0, "mode");
+        assert_eq!(Dist::Lognormal { mu: 0.0, sigma: -1.0 }.validate().unwrap_err().0, "sigma");
+        let far = Dist::TruncatedNormal { mean: 0.0, sd: 1.0, low: 50.0, high: 60.0 };
+        assert_eq!(far.validate().unwrap_err().0, "low");
+        assert_eq!(Dist::Discrete { values: vec![], weights: None }.validate().unwrap_err().0, "values");
+        let w = Dist::Discrete { values: vec![1.0], weights: Some(vec![0.0]) };
+        assert_eq!(w.validate().unwrap_err().0, "weights");
+    }
+}

@@ -1,0 +1,329 @@
+//! Running a robustness study: samples in parallel, a journal for `--resume`, shards and merge.
+//!
+//! Sample i's parameters come from point i of the design (its own stream of the study seed), so
+//! a sample's result does not depend on which thread, chunk or shard computed it. Chunks of
+//! samples run in parallel on rayon and are appended, in index order, to the journal
+//! `samples.journal.csv` in the output folder, flushed after every chunk. A killed run leaves the
+//! journal; `--resume` reads the complete rows back (a torn last row is dropped and recomputed)
+//! and computes only what is missing. At the end `samples.csv`, `summary.json` and `junit.xml` are
+//! written atomically and the journal is removed.
+//!
+//! A shard K/N runs the contiguous index block [K·n/N, (K+1)·n/N) and writes its `samples.csv` and
+//! `shard.json`; `study merge` checks that the shards come from the same study file, seed and
+//! sample count and cover every index once, and writes exactly the unsharded outputs.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde_json::json;
+
+use clutch::Metrics;
+
+use crate::output::OutDir;
+use crate::study::Study;
+use crate::summary::{self, SampleResult};
+
+/// Samples per chunk between journal flushes.
+const CHUNK: u64 = 256;
+
+/// Journal file name.
+pub const JOURNAL: &str = "samples.journal.csv";
+
+/// Command-line choices of a run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Sample count (overrides the file).
+    pub samples: u64,
+    /// Seed (overrides the file).
+    pub seed: u64,
+    /// Shard (k, n).
+    pub shard: Option<(u64, u64)>,
+    /// Continue from the journal.
+    pub resume: bool,
+    /// No progress bar.
+    pub quiet: bool,
+}
+
+/// FNV-1a 64 of the study text: identifies a study file in journals and shards.
+pub fn fingerprint(text: &str) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The samples.csv header for these parameter names.
+pub fn header(params: &[String]) -> Vec<String> {
+    let mut h = vec!["index".to_string()];
+    h.extend(params.iter().cloned());
+    h.extend(Metrics::NAMES.iter().map(|s| s.to_string()));
+    h.push("status".into());
+    h.push("reason".into());
+    h
+}
+
+fn fmt(v: f64) -> String {
+    if v.is_nan() { String::new() } else { format!("{v}") }
+}
+
+/// One CSV record of a result.
+fn record(r: &SampleResult) -> Vec<String> {
+    let mut rec = vec![r.index.to_string()];
+    rec.extend(r.values.iter().map(|v| fmt(*v)));
+    rec.extend(r.metrics.iter().map(|v| fmt(*v)));
+    rec.push(r.status.clone());
+    rec.push(r.reason.clone());
+    rec
+}
+
+fn to_csv(header: &[String], results: &[SampleResult]) -> anyhow::Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header)?;
+    for r in results {
+        w.write_record(record(r))?;
+    }
+    Ok(w.into_inner()?)
+}
+
+/// Parses result rows (after the header); rows that do not parse are dropped (a torn last row).
+fn parse_rows(text: &str, params: usize) -> (Vec<String>, Vec<SampleResult>) {
+    let mut rdr = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
+    let header: Vec<String> = rdr.headers().map(|h| h.iter().map(String::from).collect()).unwrap_or_default();
+    let mut out = Vec::new();
+    let want = 1 + params + 9 + 2;
+    for rec in rdr.records() {
+        let Ok(rec) = rec else { break };
+        if rec.len() != want {
+            continue;
+        }
+        let f = |s: &str| if s.is_empty() { Some(f64::NAN) } else { s.parse::<f64>().ok() };
+        let Ok(index) = rec[0].parse::<u64>() else { continue };
+        let values: Option<Vec<f64>> = (1..1 + params).map(|i| f(&rec[i])).collect();
+        let metrics: Option<Vec<f64>> = (1 + params..1 + params + 9).map(|i| f(&rec[i])).collect();
+        let (Some(values), Some(metrics)) = (values, metrics) else { continue };
+        let status = rec[want - 2].to_string();
+        if status.is_empty() {
+            continue;
+        }
+        out.push(SampleResult {
+            index,
+            values,
+            status,
+            reason: rec[want - 1].to_string(),
+            metrics: metrics.try_into().expect("nine metrics"),
+        });
+    }
+    (header, out)
+}
+
+/// Runs sample i.
+pub fn run_sample(study: &Study, sampler: &crate::design::Sampler, i: u64) -> SampleResult {
+    let r = &study.robust;
+    let values = r.values(sampler, i);
+    match r.launch(study, &values) {
+        Err(e) => SampleResult {
+            index: i,
+            values,
+            status: "failed".into(),
+            reason: format!("invalid parameters: {e}"),
+            metrics: [f64::NAN; 9],
+        },
+        Ok(l) => {
+            // A panic inside the model must not abort the study: it becomes this sample's failure.
+            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| l.simulate(None, |_| {}))) {
+                Ok(o) => SampleResult {
+                    index: i,
+                    values,
+                    status: o.status.name().into(),
+                    reason: o.reason,
+                    metrics: o.metrics.values(),
+                },
+                Err(_) => SampleResult {
+                    index: i,
+                    values,
+                    status: "failed".into(),
+                    reason: "the simulation panicked".into(),
+                    metrics: [f64::NAN; 9],
+                },
+            }
+        }
+    }
+}
+
+/// The meta data that a journal and a shard record.
+fn meta(study: &Study, opts: &RunOptions, path: &Path) -> serde_json::Value {
+    json!({
+        "study": study.name,
+        "file": std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
+        "fingerprint": fingerprint(&study.source.text),
+        "samples": opts.samples,
+        "seed": opts.seed,
+        "shard": opts.shard.map(|(k, n)| json!([k, n])),
+    })
+}
+
+/// Runs a robustness study. Returns whether every gate passed (always true for a shard).
+pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) -> anyhow::Result<bool> {
+    let n = opts.samples;
+    let (lo, hi) = match opts.shard {
+        None => (0, n),
+        Some((k, m)) => (k * n / m, (k + 1) * n / m),
+    };
+    let sampler = study.robust.sampler(n, opts.seed)?;
+    let params = study.robust.parameter_names();
+    let header = header(&params);
+    let meta = meta(study, opts, study_path);
+    let journal = out.file(JOURNAL);
+    let meta_file = out.file("samples.journal.json");
+
+    let mut done: Vec<SampleResult> = Vec::new();
+    if opts.resume && journal.exists() {
+        let m: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(&meta_file).unwrap_or_default(),
+        )
+        .context("the journal's samples.journal.json is missing or unreadable: run without --resume")?;
+        if m != meta {
+            bail!(
+                "{}: the journal was written for another run (study file, samples, seed or shard differ): run without --resume",
+                journal.display()
+            );
+        }
+        let text = std::fs::read_to_string(&journal)
+            .with_context(|| format!("{}: cannot read", journal.display()))?;
+        let (h, rows) = parse_rows(&text, params.len());
+        if h != header {
+            bail!("{}: unexpected header: run without --resume", journal.display());
+        }
+        done = rows.into_iter().filter(|r| r.index >= lo && r.index < hi).collect();
+        done.sort_by_key(|r| r.index);
+        done.dedup_by_key(|r| r.index);
+    } else if journal.exists() && !opts.resume {
+        // A fresh run replaces an earlier, unfinished one.
+        std::fs::remove_file(&journal).ok();
+    }
+    // Rewrite the journal with exactly the complete rows, then append.
+    std::fs::write(&meta_file, serde_json::to_string_pretty(&meta)?)
+        .with_context(|| format!("{}: cannot write", meta_file.display()))?;
+    std::fs::write(&journal, to_csv(&header, &done)?)
+        .with_context(|| format!("{}: cannot write", journal.display()))?;
+    let mut jf = std::fs::OpenOptions::new().append(true).open(&journal)?;
+
+    let have: std::collections::HashSet<u64> = done.iter().map(|r| r.index).collect();
+    let todo: Vec<u64> = (lo..hi).filter(|i| !have.contains(i)).collect();
+    let bar = if opts.quiet || !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(hi - lo)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} launches  {per_sec}  eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(done.len() as u64);
+    for chunk in todo.chunks(CHUNK as usize) {
+        let rows: Vec<SampleResult> = chunk.par_iter().map(|&i| run_sample(study, &sampler, i)).collect();
+        let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+        for r in &rows {
+            w.write_record(record(r))?;
+        }
+        jf.write_all(&w.into_inner()?).with_context(|| format!("{}: cannot append", journal.display()))?;
+        jf.flush()?;
+        bar.inc(rows.len() as u64);
+        done.extend(rows);
+    }
+    bar.finish_and_clear();
+    done.sort_by_key(|r| r.index);
+
+    out.write("samples.csv", to_csv(&header, &done)?)?;
+    let passed = match opts.shard {
+        Some(_) => {
+            out.write("shard.json", serde_json::to_string_pretty(&meta)? + "\n")?;
+            true
+        }
+        None => finish(study, &done, out)?,
+    };
+    std::fs::remove_file(&journal).ok();
+    std::fs::remove_file(&meta_file).ok();
+    Ok(passed)
+}
+
+/// Writes summary.json and junit.xml from complete results; returns whether all gates passed.
+pub fn finish(study: &Study, results: &[SampleResult], out: &OutDir) -> anyhow::Result<bool> {
+    let verdicts = summary::verdicts(&study.robust, results);
+    let json = summary::summary_json(&study.name, &study.robust, results, &verdicts);
+    out.write("summary.json", serde_json::to_string_pretty(&json)? + "\n")?;
+    out.write("junit.xml", summary::junit_xml(&study.name, &verdicts))?;
+    for v in &verdicts {
+        eprintln!("{} gate: {} — {}", if v.passed { "PASS" } else { "FAIL" }, v.name, v.detail);
+    }
+    let failed = results.iter().filter(|r| r.failed()).count();
+    eprintln!("{} samples, {} failed", results.len(), failed);
+    Ok(verdicts.iter().all(|v| v.passed))
+}
+
+/// Merges shard folders into `out`. Returns the study (for reports) and whether all gates passed.
+pub fn merge(dirs: &[PathBuf], out: &OutDir) -> anyhow::Result<bool> {
+    if dirs.is_empty() {
+        bail!("merge needs at least one shard folder");
+    }
+    let mut metas = Vec::new();
+    for d in dirs {
+        let p = d.join("shard.json");
+        let m: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(&p)
+                .with_context(|| format!("{}: cannot read (is this a shard folder?)", p.display()))?,
+        )
+        .with_context(|| format!("{}: not valid JSON", p.display()))?;
+        metas.push(m);
+    }
+    let first = &metas[0];
+    let file = PathBuf::from(first["file"].as_str().unwrap_or_default());
+    let shards = first["shard"][1].as_u64().unwrap_or(0);
+    for (d, m) in dirs.iter().zip(&metas) {
+        for key in ["fingerprint", "samples", "seed", "file"] {
+            if m[key] != first[key] {
+                bail!(
+                    "{}: `{key}` differs from {}: the shards are not of one run",
+                    d.display(),
+                    dirs[0].display()
+                );
+            }
+        }
+        if m["shard"][1].as_u64() != Some(shards) {
+            bail!("{}: shard count differs from {}", d.display(), dirs[0].display());
+        }
+    }
+    let mut ks: Vec<u64> = metas.iter().filter_map(|m| m["shard"][0].as_u64()).collect();
+    ks.sort();
+    if ks != (0..shards).collect::<Vec<_>>() {
+        bail!("the shards given are {ks:?}; a merge needs every shard 0..{shards} exactly once");
+    }
+    let study = Study::load(&file).with_context(|| format!("{}: the shards' study file", file.display()))?;
+    if fingerprint(&study.source.text) != first["fingerprint"].as_str().unwrap_or_default() {
+        bail!("{}: the study file changed since the shards ran", file.display());
+    }
+    let params = study.robust.parameter_names();
+    let header = header(&params);
+    let mut all = Vec::new();
+    for d in dirs {
+        let p = d.join("samples.csv");
+        let text = std::fs::read_to_string(&p).with_context(|| format!("{}: cannot read", p.display()))?;
+        let (h, rows) = parse_rows(&text, params.len());
+        if h != header {
+            bail!("{}: unexpected header", p.display());
+        }
+        all.extend(rows);
+    }
+    all.sort_by_key(|r| r.index);
+    let n = first["samples"].as_u64().unwrap_or(0);
+    if all.len() as u64 != n || all.iter().enumerate().any(|(i, r)| r.index != i as u64) {
+        bail!("the shards hold {} rows for {n} samples: some samples are missing or repeated", all.len());
+    }
+    out.write("samples.csv", to_csv(&header, &all)?)?;
+    finish(&study, &all, out)
+}
