@@ -15,6 +15,7 @@ mod dist;
 mod launch_study;
 mod output;
 mod plot;
+mod report;
 mod robust;
 mod runner;
 mod statics;

@@ -23,6 +23,7 @@ use serde_json::json;
 use clutch::Metrics;
 
 use crate::output::OutDir;
+use crate::report::{FAN_DT, Fan};
 use crate::study::Study;
 use crate::summary::{self, SampleResult};
 
@@ -31,6 +32,14 @@ const CHUNK: u64 = 256;
 
 /// Journal file name.
 pub const JOURNAL: &str = "samples.journal.csv";
+/// The fan-chart counts of the journal's rows.
+const JOURNAL_FAN: &str = "samples.journal.fan";
+
+/// The fan grid of a study: from 0 to the nominal horizon plus settling window.
+fn new_fan(study: &Study) -> Fan {
+    let m = &study.nominal.manoeuvre;
+    Fan::new(m.horizon + m.settle)
+}
 
 /// Command-line choices of a run.
 #[derive(Clone, Debug)]
@@ -121,11 +130,17 @@ fn parse_rows(text: &str, params: usize) -> (Vec<String>, Vec<SampleResult>) {
     (header, out)
 }
 
-/// Runs sample i.
-pub fn run_sample(study: &Study, sampler: &crate::design::Sampler, i: u64) -> SampleResult {
+/// Runs sample i: its result, and its values on the fan-chart grid.
+pub fn run_sample(
+    study: &Study,
+    sampler: &crate::design::Sampler,
+    i: u64,
+    fan: &Fan,
+) -> (SampleResult, Vec<[f64; 4]>) {
     let r = &study.robust;
     let values = r.values(sampler, i);
-    match r.launch(study, &values) {
+    let mut traj = Vec::new();
+    let res = match r.launch(study, &values) {
         Err(e) => SampleResult {
             index: i,
             values,
@@ -135,7 +150,8 @@ pub fn run_sample(study: &Study, sampler: &crate::design::Sampler, i: u64) -> Sa
         },
         Ok(l) => {
             // A panic inside the model must not abort the study: it becomes this sample's failure.
-            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| l.simulate(None, |_| {}))) {
+            let sim = || l.simulate(Some(FAN_DT), |s| traj.push(*s));
+            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(sim)) {
                 Ok(o) => SampleResult {
                     index: i,
                     values,
@@ -152,7 +168,8 @@ pub fn run_sample(study: &Study, sampler: &crate::design::Sampler, i: u64) -> Sa
                 },
             }
         }
-    }
+    };
+    (res, fan.grid_values(&traj))
 }
 
 /// The meta data that a journal and a shard record.
@@ -180,6 +197,8 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
     let meta = meta(study, opts, study_path);
     let journal = out.file(JOURNAL);
     let meta_file = out.file("samples.journal.json");
+    let fan_file = out.file(JOURNAL_FAN);
+    let mut fan = new_fan(study);
 
     let mut done: Vec<SampleResult> = Vec::new();
     if opts.resume && journal.exists() {
@@ -195,9 +214,17 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
         }
         let text = std::fs::read_to_string(&journal)
             .with_context(|| format!("{}: cannot read", journal.display()))?;
-        let (h, rows) = parse_rows(&text, params.len());
+        let (h, mut rows) = parse_rows(&text, params.len());
         if h != header {
             bail!("{}: unexpected header: run without --resume", journal.display());
+        }
+        // Keep the rows whose fan counts were saved (the fan is written after each append).
+        match std::fs::read(&fan_file).ok().and_then(|b| Fan::from_bytes(&b, fan.points)) {
+            Some((n_rows, f)) if n_rows as usize <= rows.len() => {
+                rows.truncate(n_rows as usize);
+                fan = f;
+            }
+            _ => rows.clear(),
         }
         done = rows.into_iter().filter(|r| r.index >= lo && r.index < hi).collect();
         done.sort_by_key(|r| r.index);
@@ -225,16 +252,24 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_position(done.len() as u64);
+    let fan_tmp = out.file(".samples.journal.fan.tmp");
+    std::fs::write(&fan_tmp, fan.to_bytes(done.len() as u64))?;
+    std::fs::rename(&fan_tmp, &fan_file)?;
     for chunk in todo.chunks(CHUNK as usize) {
-        let rows: Vec<SampleResult> = chunk.par_iter().map(|&i| run_sample(study, &sampler, i)).collect();
+        let rows: Vec<(SampleResult, Vec<[f64; 4]>)> =
+            chunk.par_iter().map(|&i| run_sample(study, &sampler, i, &fan)).collect();
         let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
-        for r in &rows {
+        for (r, grid) in &rows {
             w.write_record(record(r))?;
+            fan.add_values(grid);
         }
         jf.write_all(&w.into_inner()?).with_context(|| format!("{}: cannot append", journal.display()))?;
         jf.flush()?;
         bar.inc(rows.len() as u64);
-        done.extend(rows);
+        done.extend(rows.into_iter().map(|(r, _)| r));
+        std::fs::write(&fan_tmp, fan.to_bytes(done.len() as u64))
+            .with_context(|| format!("{}: cannot write", fan_tmp.display()))?;
+        std::fs::rename(&fan_tmp, &fan_file)?;
     }
     bar.finish_and_clear();
     done.sort_by_key(|r| r.index);
@@ -242,22 +277,35 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
     out.write("samples.csv", to_csv(&header, &done)?)?;
     let passed = match opts.shard {
         Some(_) => {
+            out.write("fan.bin", fan.to_bytes(done.len() as u64))?;
             out.write("shard.json", serde_json::to_string_pretty(&meta)? + "\n")?;
             true
         }
-        None => finish(study, &done, out)?,
+        None => finish(study, study_path, &done, &fan, out)?,
     };
-    std::fs::remove_file(&journal).ok();
-    std::fs::remove_file(&meta_file).ok();
+    for f in [&journal, &meta_file, &fan_file] {
+        std::fs::remove_file(f).ok();
+    }
     Ok(passed)
 }
 
-/// Writes summary.json and junit.xml from complete results; returns whether all gates passed.
-pub fn finish(study: &Study, results: &[SampleResult], out: &OutDir) -> anyhow::Result<bool> {
+/// Writes summary.json, junit.xml and the report from complete results; returns whether all
+/// gates passed.
+pub fn finish(
+    study: &Study,
+    study_path: &Path,
+    results: &[SampleResult],
+    fan: &Fan,
+    out: &OutDir,
+) -> anyhow::Result<bool> {
     let verdicts = summary::verdicts(&study.robust, results);
     let json = summary::summary_json(&study.name, &study.robust, results, &verdicts);
     out.write("summary.json", serde_json::to_string_pretty(&json)? + "\n")?;
     out.write("junit.xml", summary::junit_xml(&study.name, &verdicts))?;
+    let mut nominal = Vec::new();
+    study.nominal.simulate(Some(FAN_DT), |s| nominal.push(*s));
+    let path = study_path.display().to_string();
+    crate::report::write(study, &path, results, &verdicts, &json, Some((fan, &nominal)), out)?;
     for v in &verdicts {
         eprintln!("{} gate: {} — {}", if v.passed { "PASS" } else { "FAIL" }, v.name, v.detail);
     }
@@ -310,7 +358,13 @@ pub fn merge(dirs: &[PathBuf], out: &OutDir) -> anyhow::Result<bool> {
     let params = study.robust.parameter_names();
     let header = header(&params);
     let mut all = Vec::new();
+    let mut fan = new_fan(&study);
     for d in dirs {
+        let fp = d.join("fan.bin");
+        let bytes = std::fs::read(&fp).with_context(|| format!("{}: cannot read", fp.display()))?;
+        let (_, f) = Fan::from_bytes(&bytes, fan.points)
+            .with_context(|| format!("{}: not a fan file of this study", fp.display()))?;
+        fan.merge(&f);
         let p = d.join("samples.csv");
         let text = std::fs::read_to_string(&p).with_context(|| format!("{}: cannot read", p.display()))?;
         let (h, rows) = parse_rows(&text, params.len());
@@ -325,5 +379,5 @@ pub fn merge(dirs: &[PathBuf], out: &OutDir) -> anyhow::Result<bool> {
         bail!("the shards hold {} rows for {n} samples: some samples are missing or repeated", all.len());
     }
     out.write("samples.csv", to_csv(&header, &all)?)?;
-    finish(&study, &all, out)
+    finish(&study, &file, &all, &fan, out)
 }

@@ -1,0 +1,668 @@
+//! The report of a robustness study: SVG charts of the statistics and one `index.html` that
+//! opens from the file system with no network.
+//!
+//! Charts: per metric a histogram with its gate limits, the empirical CDF with the p05/p50/p95
+//! markers and a 95 % Dvoretzky–Kiefer–Wolfowitz band (ε = √(ln(2/0.05)/(2n))), a tornado chart of
+//! the Spearman rank correlations, a scatter against each uncertain parameter; fan charts of the
+//! launch signals (median, 25–75 % and 5–95 % bands, nominal drawn over them, see [`Fan`]); and a
+//! breakdown of the samples by status.
+//!
+//! Colours: blue = the sample population, black = the nominal launch, red = limits and failures,
+//! grey = confidence bands and markers.
+
+use plotters::prelude::*;
+
+use clutch::controller::RPM;
+use clutch::launch::LaunchState as S;
+use clutch::{Metrics, Sample};
+
+use crate::output::OutDir;
+use crate::plot::{Palette, SIZE};
+use crate::robust::Rule;
+use crate::study::Study;
+use crate::summary::{SampleResult, Verdict};
+
+/// The signals drawn as fan charts: name, unit label, file stem, value of a sample, bin range.
+pub const FAN_SIGNALS: [(&str, &str, &str, f64, f64); 4] = [
+    ("engine speed", "speed [rpm]", "fan_engine_speed", 0.0, 2500.0),
+    ("clutch speed", "speed [rpm]", "fan_clutch_speed", 0.0, 2500.0),
+    ("clutch torque", "torque [N m]", "fan_clutch_torque", -100.0, 250.0),
+    ("vehicle jerk", "jerk [m/s³]", "fan_vehicle_jerk", -30.0, 30.0),
+];
+
+/// Bins per grid point and signal.
+pub const FAN_BINS: usize = 400;
+/// Fan chart grid spacing \[s\].
+pub const FAN_DT: f64 = 0.01;
+
+fn fan_value(k: usize, s: &Sample) -> f64 {
+    match k {
+        0 => s.y[S::WE] / RPM,
+        1 => s.y[S::WC] / RPM,
+        2 => s.tf,
+        _ => s.jerk,
+    }
+}
+
+/// Streaming fan-chart bands: for each signal and each point of a fixed time grid, a histogram of
+/// fixed bins over the signal's range (values outside go to the end bins). Memory is bounded
+/// (signals × grid points × bins counters, whatever the sample count); counts add, so the result
+/// does not depend on the order the samples arrive in. A quantile read from it is exact to within
+/// one bin width: (range)/FAN_BINS, 6.25 rpm for the speeds, 0.875 N m for the torque and
+/// 0.15 m/s³ for the jerk. A launch that ended early holds its last value for the rest of the grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fan {
+    /// Grid points.
+    pub points: usize,
+    /// counts[signal][point * FAN_BINS + bin].
+    pub counts: Vec<Vec<u32>>,
+}
+
+impl Fan {
+    /// An empty fan over `[0, t_end]`.
+    pub fn new(t_end: f64) -> Fan {
+        let points = (t_end / FAN_DT + 1e-9).floor() as usize + 1;
+        Fan { points, counts: vec![vec![0; points * FAN_BINS]; FAN_SIGNALS.len()] }
+    }
+
+    fn bin(k: usize, v: f64) -> usize {
+        let (_, _, _, lo, hi) = FAN_SIGNALS[k];
+        let b = ((v - lo) / (hi - lo) * FAN_BINS as f64).floor();
+        if b.is_nan() { 0 } else { (b.max(0.0) as usize).min(FAN_BINS - 1) }
+    }
+
+    /// Adds one launch's grid samples (as recorded with spacing FAN_DT).
+    pub fn add(&mut self, traj: &[Sample]) {
+        let v = self.grid_values(traj);
+        self.add_values(&v);
+    }
+
+    /// The grid values of one launch: for each grid point, the four signals (held after the end).
+    pub fn grid_values(&self, traj: &[Sample]) -> Vec<[f64; 4]> {
+        let grid: Vec<&Sample> =
+            traj.iter().filter(|s| ((s.t / FAN_DT).round() * FAN_DT - s.t).abs() < 1e-9).collect();
+        let Some(last) = grid.last() else { return Vec::new() };
+        (0..self.points)
+            .map(|p| {
+                let s = grid.get(p).copied().unwrap_or(last);
+                [fan_value(0, s), fan_value(1, s), fan_value(2, s), fan_value(3, s)]
+            })
+            .collect()
+    }
+
+    /// Adds one launch's grid values (from [`Fan::grid_values`]).
+    pub fn add_values(&mut self, vals: &[[f64; 4]]) {
+        for (p, v) in vals.iter().enumerate().take(self.points) {
+            for (k, x) in v.iter().enumerate() {
+                self.counts[k][p * FAN_BINS + Fan::bin(k, *x)] += 1;
+            }
+        }
+    }
+
+    /// Little-endian bytes: points, then every count.
+    pub fn to_bytes(&self, rows: u64) -> Vec<u8> {
+        let mut b = Vec::with_capacity(16 + self.counts.len() * self.points * FAN_BINS * 4);
+        b.extend_from_slice(&rows.to_le_bytes());
+        b.extend_from_slice(&(self.points as u64).to_le_bytes());
+        for c in &self.counts {
+            for x in c {
+                b.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        b
+    }
+
+    /// Reads [`Fan::to_bytes`]: (rows counted, fan), or None if the bytes do not fit.
+    pub fn from_bytes(b: &[u8], points: usize) -> Option<(u64, Fan)> {
+        let want = 16 + FAN_SIGNALS.len() * points * FAN_BINS * 4;
+        if b.len() != want || u64::from_le_bytes(b[8..16].try_into().ok()?) != points as u64 {
+            return None;
+        }
+        let rows = u64::from_le_bytes(b[..8].try_into().ok()?);
+        let mut fan = Fan::new((points - 1) as f64 * FAN_DT);
+        let mut off = 16;
+        for c in fan.counts.iter_mut() {
+            for x in c.iter_mut() {
+                *x = u32::from_le_bytes(b[off..off + 4].try_into().ok()?);
+                off += 4;
+            }
+        }
+        Some((rows, fan))
+    }
+
+    /// Adds another fan's counts.
+    pub fn merge(&mut self, other: &Fan) {
+        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+        }
+    }
+
+    /// The q-quantile of signal k at grid point p (bin centre).
+    pub fn quantile(&self, k: usize, p: usize, q: f64) -> f64 {
+        let (_, _, _, lo, hi) = FAN_SIGNALS[k];
+        let bins = &self.counts[k][p * FAN_BINS..(p + 1) * FAN_BINS];
+        let total: u64 = bins.iter().map(|&c| c as u64).sum();
+        if total == 0 {
+            return f64::NAN;
+        }
+        let target = q * total as f64;
+        let mut acc = 0u64;
+        for (b, &c) in bins.iter().enumerate() {
+            acc += c as u64;
+            if acc as f64 >= target {
+                return lo + (b as f64 + 0.5) * (hi - lo) / FAN_BINS as f64;
+            }
+        }
+        hi
+    }
+}
+
+fn svg(
+    draw: impl FnOnce(DrawingArea<SVGBackend, plotters::coord::Shift>) -> anyhow::Result<()>,
+) -> anyhow::Result<String> {
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, SIZE).into_drawing_area();
+        root.fill(&WHITE)?;
+        draw(root.clone())?;
+        root.present()?;
+    }
+    Ok(s)
+}
+
+fn range(vals: &[f64], extra: &[f64]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals.iter().chain(extra).filter(|v| v.is_finite()) {
+        lo = lo.min(*v);
+        hi = hi.max(*v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = if hi > lo { 0.05 * (hi - lo) } else { lo.abs().max(1.0) * 0.05 };
+    (lo - pad, hi + pad)
+}
+
+/// Gate limits drawn on a metric's axis: (value, label).
+pub fn gate_lines(study: &Study, m: usize) -> Vec<(f64, String)> {
+    study
+        .robust
+        .gates
+        .iter()
+        .filter_map(|g| match &g.rule {
+            Rule::Statistic { metric, limit, .. } if *metric == m => Some((*limit, g.name.clone())),
+            Rule::Exceedance { metric, threshold, .. } if *metric == m => Some((*threshold, g.name.clone())),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Histogram of one metric with gate lines.
+pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> anyhow::Result<String> {
+    let lines: Vec<f64> = gates.iter().map(|g| g.0).collect();
+    let (lo, hi) = range(vals, &lines);
+    let bins = 40usize;
+    let w = (hi - lo) / bins as f64;
+    let mut counts = vec![0u32; bins];
+    for v in vals.iter().filter(|v| v.is_finite()) {
+        counts[(((v - lo) / w) as usize).min(bins - 1)] += 1;
+    }
+    let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.1 + 1.0;
+    svg(|root| {
+        let mut c = ChartBuilder::on(&root)
+            .caption(format!("Histogram — {name}"), ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(lo..hi, 0.0..top)?;
+        c.configure_mesh().x_desc(name).y_desc("samples").label_style(("sans-serif", 14)).draw()?;
+        c.draw_series(counts.iter().enumerate().map(|(i, &n)| {
+            let x0 = lo + i as f64 * w;
+            Rectangle::new([(x0, 0.0), (x0 + w, n as f64)], Palette::BLUE.mix(0.7).filled())
+        }))?
+        .label(format!("{} samples", vals.iter().filter(|v| v.is_finite()).count()))
+        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], Palette::BLUE.filled()));
+        for (v, label) in gates {
+            c.draw_series(LineSeries::new(vec![(*v, 0.0), (*v, top)], Palette::RED.stroke_width(2)))?
+                .label(format!("gate: {label}"))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::RED.stroke_width(2)));
+        }
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font(("sans-serif", 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(Palette::GREY)
+            .draw()?;
+        Ok(())
+    })
+}
+
+/// Empirical CDF with p05/p50/p95 markers and the 95 % DKW band.
+pub fn ecdf(name: &str, vals: &[f64]) -> anyhow::Result<String> {
+    let mut sorted: Vec<f64> = vals.iter().copied().filter(|v| v.is_finite()).collect();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len().max(1) as f64;
+    let eps = ((2.0f64 / 0.05).ln() / (2.0 * n)).sqrt();
+    let (lo, hi) = range(&sorted, &[]);
+    svg(|root| {
+        let mut c = ChartBuilder::on(&root)
+            .caption(format!("Empirical CDF — {name}"), ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(lo..hi, 0.0..1.0)?;
+        c.configure_mesh()
+            .x_desc(name)
+            .y_desc("fraction of samples ≤ x")
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        let step = |off: f64| -> Vec<(f64, f64)> {
+            sorted.iter().enumerate().map(|(i, &v)| (v, ((i + 1) as f64 / n + off).clamp(0.0, 1.0))).collect()
+        };
+        c.draw_series(LineSeries::new(step(eps), Palette::GREY.stroke_width(1)))?
+            .label("95 % confidence band (DKW)")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::GREY.stroke_width(1)));
+        c.draw_series(LineSeries::new(step(-eps), Palette::GREY.stroke_width(1)))?;
+        c.draw_series(LineSeries::new(step(0.0), Palette::BLUE.stroke_width(2)))?
+            .label("empirical CDF")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::BLUE.stroke_width(2)));
+        for (p, label) in [(0.05, "p05"), (0.5, "p50"), (0.95, "p95")] {
+            if sorted.is_empty() {
+                break;
+            }
+            let q = crate::stats::quantile_sorted(&sorted, p);
+            c.draw_series(std::iter::once(Circle::new((q, p), 5, Palette::BLACK.filled())))?;
+            c.draw_series(std::iter::once(Text::new(
+                format!("{label} = {q:.4}"),
+                (q, p - 0.06),
+                ("sans-serif", 13),
+            )))?;
+        }
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font(("sans-serif", 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(Palette::GREY)
+            .draw()?;
+        Ok(())
+    })
+}
+
+/// Scatter of a metric against a parameter, with its rank correlation in the title.
+pub fn scatter(metric: &str, param: &str, xs: &[f64], ys: &[f64]) -> anyhow::Result<String> {
+    let pts: Vec<(f64, f64)> =
+        xs.iter().zip(ys).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
+    let (px, py): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
+    let rho = crate::stats::spearman(&px, &py);
+    let (x0, x1) = range(&px, &[]);
+    let (y0, y1) = range(&py, &[]);
+    svg(|root| {
+        let mut c = ChartBuilder::on(&root)
+            .caption(
+                format!(
+                    "{metric} against {param} — Spearman ρ = {}",
+                    rho.map_or("n/a".into(), |r| format!("{r:.3}"))
+                ),
+                ("sans-serif", 20),
+            )
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)?;
+        c.configure_mesh().x_desc(param).y_desc(metric).label_style(("sans-serif", 14)).draw()?;
+        c.draw_series(pts.iter().map(|&p| Circle::new(p, 2, Palette::BLUE.mix(0.5).filled())))?;
+        Ok(())
+    })
+}
+
+/// Tornado chart: Spearman correlation of each parameter with one metric, largest first.
+pub fn tornado(metric: &str, params: &[String], rho: &[Option<f64>]) -> anyhow::Result<String> {
+    let mut rows: Vec<(String, f64)> =
+        params.iter().zip(rho).map(|(p, r)| (p.clone(), r.unwrap_or(0.0))).collect();
+    rows.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+    let n = rows.len();
+    svg(|root| {
+        let mut c = ChartBuilder::on(&root)
+            .caption(format!("Sensitivity of {metric} (Spearman rank correlation)"), ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(230)
+            .build_cartesian_2d(-1.0..1.0, -0.5..(n as f64 - 0.5))?;
+        let labels: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
+        c.configure_mesh()
+            .x_desc("rank correlation ρ")
+            .y_labels(n)
+            .y_label_formatter(&|y: &f64| {
+                let k = y.round();
+                if (y - k).abs() > 1e-6 || k < 0.0 {
+                    return String::new();
+                }
+                labels.get(n.saturating_sub(1 + k as usize)).cloned().unwrap_or_default()
+            })
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        c.draw_series(rows.iter().enumerate().map(|(i, (_, r))| {
+            let y = (n - 1 - i) as f64;
+            let col = if *r >= 0.0 { Palette::BLUE } else { Palette::ORANGE };
+            Rectangle::new([(0.0, y - 0.35), (*r, y + 0.35)], col.filled())
+        }))?;
+        Ok(())
+    })
+}
+
+/// Samples by status.
+pub fn status_chart(results: &[SampleResult]) -> anyhow::Result<String> {
+    let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    for s in ["locked", "no-lock-up", "stalled", "failed"] {
+        counts.insert(s.into(), 0);
+    }
+    for r in results {
+        *counts.entry(r.status.clone()).or_default() += 1;
+    }
+    let rows: Vec<(String, usize)> = counts.into_iter().collect();
+    let top = rows.iter().map(|r| r.1).max().unwrap_or(1) as f64 * 1.15 + 1.0;
+    let n = rows.len();
+    svg(|root| {
+        let mut c = ChartBuilder::on(&root)
+            .caption("Samples by status", ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d((0..n).into_segmented(), 0.0..top)?;
+        let labels: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
+        c.configure_mesh()
+            .x_desc("status")
+            .y_desc("samples")
+            .x_labels(n)
+            .x_label_formatter(&|seg| match seg {
+                SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
+                    labels.get(*i).cloned().unwrap_or_default()
+                }
+                _ => String::new(),
+            })
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        c.draw_series(rows.iter().enumerate().map(|(i, (s, k))| {
+            let col = if s == "locked" { Palette::BLUE } else { Palette::RED };
+            Rectangle::new(
+                [(SegmentValue::Exact(i), 0.0), (SegmentValue::Exact(i + 1), *k as f64)],
+                col.filled(),
+            )
+        }))?;
+        c.draw_series(rows.iter().enumerate().map(|(i, (_, k))| {
+            Text::new(k.to_string(), (SegmentValue::CenterOf(i), *k as f64 + top * 0.02), ("sans-serif", 14))
+        }))?;
+        Ok(())
+    })
+}
+
+/// Fan chart of signal k with the nominal launch over it.
+pub fn fan_chart(fan: &Fan, k: usize, nominal: &[Sample]) -> anyhow::Result<String> {
+    let (title, unit, _, _, _) = FAN_SIGNALS[k];
+    let t = |p: usize| p as f64 * FAN_DT;
+    let band =
+        |q: f64| -> Vec<(f64, f64)> { (0..fan.points).map(|p| (t(p), fan.quantile(k, p, q))).collect() };
+    let nom: Vec<(f64, f64)> = nominal.iter().map(|s| (s.t, fan_value(k, s))).collect();
+    let all: Vec<f64> = band(0.05).iter().chain(band(0.95).iter()).chain(nom.iter()).map(|p| p.1).collect();
+    let (lo, hi) = range(&all, &[]);
+    svg(|root| {
+        let mut c = ChartBuilder::on(&root)
+            .caption(format!("Fan chart — {title}"), ("sans-serif", 22))
+            .margin(15)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..t(fan.points - 1), lo..hi)?;
+        c.configure_mesh().x_desc("time t [s]").y_desc(unit).label_style(("sans-serif", 14)).draw()?;
+        let area = |a: f64, b: f64| -> Vec<(f64, f64)> {
+            let mut v = band(a);
+            v.extend(band(b).into_iter().rev());
+            v
+        };
+        c.draw_series(std::iter::once(Polygon::new(area(0.05, 0.95), Palette::BLUE.mix(0.18).filled())))?
+            .label("5–95 % of samples")
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], Palette::BLUE.mix(0.18).filled()));
+        c.draw_series(std::iter::once(Polygon::new(area(0.25, 0.75), Palette::BLUE.mix(0.4).filled())))?
+            .label("25–75 %")
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], Palette::BLUE.mix(0.4).filled()));
+        c.draw_series(LineSeries::new(band(0.5), Palette::BLUE.stroke_width(2)))?
+            .label("median")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::BLUE.stroke_width(2)));
+        c.draw_series(LineSeries::new(nom, Palette::BLACK.stroke_width(2)))?
+            .label("nominal launch")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::BLACK.stroke_width(2)));
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font(("sans-serif", 13))
+            .background_style(WHITE.mix(0.85))
+            .border_style(Palette::GREY)
+            .draw()?;
+        Ok(())
+    })
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+fn slug(s: &str) -> String {
+    s.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect()
+}
+
+/// Writes every chart and index.html.
+pub fn write(
+    study: &Study,
+    study_path: &str,
+    results: &[SampleResult],
+    verdicts: &[Verdict],
+    summary: &serde_json::Value,
+    fan: Option<(&Fan, &[Sample])>,
+    out: &OutDir,
+) -> anyhow::Result<()> {
+    let params = study.robust.parameter_names();
+    let mut body = String::new();
+    let title = esc(&study.name);
+    body.push_str(&format!("<h1>Robustness study — {title}</h1>\n<p>{}</p>\n", esc(&study.description)));
+    let failed = results.iter().filter(|r| r.failed()).count();
+    body.push_str(&format!(
+        "<p>{} samples ({} design, seed {}), {} failed. Controller nominal characteristic: {}.</p>\n",
+        results.len(),
+        study.robust.design.name(),
+        study.robust.seed,
+        failed,
+        if study.robust.nominal_follows_plant { "follows the sampled plant" } else { "stays nominal" }
+    ));
+    body.push_str("<h2>Gates</h2>\n<table><tr><th>gate</th><th>verdict</th><th>value</th><th>limit</th><th>detail</th></tr>\n");
+    for v in verdicts {
+        body.push_str(&format!(
+            "<tr><td>{}</td><td class=\"{}\">{}</td><td>{:.6}</td><td>{}</td><td>{}</td></tr>\n",
+            esc(&v.name),
+            if v.passed { "pass" } else { "fail" },
+            if v.passed { "PASS" } else { "FAIL" },
+            v.value,
+            v.limit,
+            esc(&v.detail)
+        ));
+    }
+    body.push_str("</table>\n<h2>Worst samples of the gated metrics</h2>\n<ul>\n");
+    let mut gated: Vec<usize> = study
+        .robust
+        .gates
+        .iter()
+        .filter_map(|g| match g.rule {
+            Rule::Statistic { metric, .. } | Rule::Exceedance { metric, .. } => Some(metric),
+            Rule::Failure { .. } => None,
+        })
+        .collect();
+    gated.sort();
+    gated.dedup();
+    for m in gated {
+        let lower_is_better = Metrics::NAMES[m] != "min_engine_speed_rpm";
+        let worst = results.iter().filter(|r| r.metrics[m].is_finite()).max_by(|a, b| {
+            let (x, y) = (a.metrics[m], b.metrics[m]);
+            if lower_is_better { x.total_cmp(&y) } else { y.total_cmp(&x) }
+        });
+        if let Some(w) = worst {
+            body.push_str(&format!(
+                "<li>{}: sample {} ({} = {:.6}) — <code>study replay {} --sample {} --out reports/{}-sample-{}</code> (<a href=\"samples.csv\">samples.csv</a>, row {})</li>\n",
+                Metrics::NAMES[m],
+                w.index,
+                Metrics::NAMES[m],
+                w.metrics[m],
+                esc(study_path),
+                w.index,
+                title,
+                w.index,
+                w.index + 1
+            ));
+        }
+    }
+    if let Some(f) = results.iter().find(|r| r.failed()) {
+        body.push_str(&format!(
+            "<li>first failed sample: {} ({}: {}) — <code>study replay {} --sample {} --out reports/{}-sample-{}</code></li>\n",
+            f.index,
+            esc(&f.status),
+            esc(&f.reason),
+            esc(study_path),
+            f.index,
+            title,
+            f.index
+        ));
+    }
+    body.push_str("</ul>\n<h2>Uncertain parameters</h2>\n<table><tr><th>path</th><th>also sets</th><th>distribution</th></tr>\n");
+    for u in &study.robust.uncertain {
+        body.push_str(&format!(
+            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td></tr>\n",
+            esc(&u.path),
+            esc(&u.also.join(", ")),
+            esc(&u.dist.describe())
+        ));
+    }
+    body.push_str("</table>\n<h2>Base parameters</h2>\n<pre>");
+    body.push_str(&esc(&study.source.text));
+    body.push_str("</pre>\n<p>Every parameter not in the file takes the <code>paper</code> preset (Table I and MODEL.md defaults; see studies/README.md).</p>\n");
+    body.push_str("<h2>Statistics</h2>\n<table><tr><th>metric</th><th>n</th><th>mean</th><th>std</th><th>min</th><th>p05</th><th>p50</th><th>p95</th><th>p99</th><th>max</th><th>p95 95 % CI</th></tr>\n");
+    for name in Metrics::NAMES {
+        let s = &summary["metrics"][name];
+        let f = |k: &str| s[k].as_f64().map_or("—".into(), |v| format!("{v:.4}"));
+        let ci = s["ci95"]["p95"].as_array().map_or("—".into(), |a| {
+            format!("[{:.4}, {:.4}]", a[0].as_f64().unwrap_or(f64::NAN), a[1].as_f64().unwrap_or(f64::NAN))
+        });
+        body.push_str(&format!(
+            "<tr><td>{name}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{ci}</td></tr>\n",
+            s["n"], f("mean"), f("std"), f("min"), f("p05"), f("p50"), f("p95"), f("p99"), f("max")
+        ));
+    }
+    body.push_str("</table>\n<h2>Samples by status</h2>\n");
+    out.write("status.svg", status_chart(results)?)?;
+    body.push_str("<img src=\"status.svg\" alt=\"samples by status\">\n");
+    if let Some((fan, nominal)) = fan {
+        body.push_str("<h2>Launch signals over all samples</h2>\n");
+        for k in 0..FAN_SIGNALS.len() {
+            let file = format!("{}.svg", FAN_SIGNALS[k].2);
+            out.write(&file, fan_chart(fan, k, nominal)?)?;
+            body.push_str(&format!("<img src=\"{file}\" alt=\"{}\">\n", FAN_SIGNALS[k].0));
+        }
+    }
+    body.push_str("<h2>Metrics</h2>\n");
+    for (m, name) in Metrics::NAMES.iter().enumerate() {
+        let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
+        let (h, e, t) =
+            (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
+        out.write(&h, histogram(name, &col, &gate_lines(study, m))?)?;
+        out.write(&e, ecdf(name, &col)?)?;
+        let rho: Vec<Option<f64>> = params.iter().map(|p| summary["sensitivity"][name][p].as_f64()).collect();
+        out.write(&t, tornado(name, &params, &rho)?)?;
+        body.push_str(&format!("<h3>{name}</h3>\n<img src=\"{h}\" alt=\"histogram\"><img src=\"{e}\" alt=\"ECDF\"><img src=\"{t}\" alt=\"sensitivity\">\n"));
+        for (j, p) in params.iter().enumerate() {
+            let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
+            let f = format!("scatter_{name}_{}.svg", slug(p));
+            out.write(&f, scatter(name, p, &xs, &col)?)?;
+            body.push_str(&format!("<img class=\"small\" src=\"{f}\" alt=\"{name} against {}\">\n", esc(p)));
+        }
+    }
+    let html = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{title}</title>\n<style>\
+body{{font-family:sans-serif;max-width:1700px;margin:2em auto;padding:0 1em;color:#222}}\
+table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:4px 8px;text-align:left;font-size:14px}}\
+td.pass{{background:#d8f0d8;font-weight:bold}}td.fail{{background:#f6d0d0;font-weight:bold;color:#a00}}\
+img{{width:800px;max-width:100%;margin:4px}}img.small{{width:400px}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}\
+</style></head><body>\n{body}</body></html>\n"
+    );
+    out.write("index.html", html)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn histogram_shows_gate_lines_and_labels() {
+        let vals: Vec<f64> = (0..100).map(|i| i as f64 / 10.0).collect();
+        let s = histogram("slip_time_s", &vals, &[(8.5, "p95 of slip_time_s at most 8.5".into())]).unwrap();
+        assert!(s.contains("Histogram — slip_time_s"));
+        assert!(s.contains("gate: p95 of slip_time_s at most 8.5"));
+        assert!(s.contains("#D62728") || s.contains("#d62728"), "the gate line is drawn in red");
+        assert!(s.contains("100 samples"));
+    }
+
+    #[test]
+    fn ecdf_has_markers_and_band() {
+        let vals: Vec<f64> = (0..200).map(|i| i as f64).collect();
+        let s = ecdf("jerk_peak_m_s3", &vals).unwrap();
+        assert!(s.contains("p50 = 99.5"), "type-7 median of 0..199");
+        assert!(s.contains("95 % confidence band (DKW)"));
+    }
+
+    #[test]
+    fn fan_quantiles_are_within_a_bin() {
+        let mut fan = Fan::new(0.02);
+        let mut a = Fan::new(0.02);
+        // 1000 launches with engine speed i rpm at every grid point.
+        for i in 0..1000 {
+            let mut s = Sample {
+                t: 0.0,
+                y: nalgebra::SVector::zeros(),
+                mode: clutch::Mode::Locked,
+                tf: 0.0,
+                te_ref: 0.0,
+                x_ref: 0.0,
+                we_ref: 0.0,
+                wc_ref: 0.0,
+                accel: 0.0,
+                jerk: 0.0,
+            };
+            s.y[S::WE] = (i as f64 + 0.5) * RPM;
+            let traj: Vec<Sample> = (0..3).map(|p| Sample { t: p as f64 * FAN_DT, ..s }).collect();
+            if i % 2 == 0 { fan.add(&traj) } else { a.add(&traj) }
+        }
+        fan.merge(&a);
+        let width = 2500.0 / FAN_BINS as f64;
+        for q in [0.05, 0.25, 0.5, 0.75, 0.95] {
+            let exact = q * 1000.0;
+            assert!((fan.quantile(0, 1, q) - exact).abs() <= width, "q {q}: {}", fan.quantile(0, 1, q));
+        }
+        let svg = fan_chart(&fan, 0, &[]).unwrap();
+        assert!(
+            svg.contains("5–95 % of samples") && svg.contains("median") && svg.contains("nominal launch")
+        );
+    }
+
+    #[test]
+    fn tornado_and_status_render_labels() {
+        let s =
+            tornado("slip_time_s", &["clutch.mu".into(), "clutch.pad.r0".into()], &[Some(-0.8), Some(0.1)])
+                .unwrap();
+        assert!(s.contains("clutch.mu") && s.contains("clutch.pad.r0"));
+        let r = SampleResult {
+            index: 0,
+            values: vec![],
+            status: "stalled".into(),
+            reason: String::new(),
+            metrics: [f64::NAN; 9],
+        };
+        let s = status_chart(&[r]).unwrap();
+        assert!(s.contains("stalled") && s.contains("no-lock-up"));
+    }
+}
