@@ -263,8 +263,9 @@ impl Diaphragm {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "source", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum Bearing {
-    /// The parametric diaphragm spring of [`Spring::diaphragm`].
-    Diaphragm,
+    /// The parametric diaphragm spring of [`Spring::diaphragm`] (a struct variant so that stray
+    /// keys next to `source = "diaphragm"` are rejected, not ignored).
+    Diaphragm {},
     /// A measured table.
     Table(Table),
 }
@@ -350,7 +351,7 @@ impl Default for Spring {
     fn default() -> Self {
         Spring {
             diaphragm: Diaphragm::default(),
-            bearing: Bearing::Diaphragm,
+            bearing: Bearing::Diaphragm {},
             hysteresis: Hysteresis::default(),
             wear: Wear::default(),
         }
@@ -392,7 +393,7 @@ impl SpringModel {
         }
         let precharge_ratio = d.spring_load(s_inst - w.wear) / d.spring_load(s_inst);
         let slopes = match &spring.bearing {
-            Bearing::Diaphragm => Vec::new(),
+            Bearing::Diaphragm {} => Vec::new(),
             Bearing::Table(t) => {
                 t.validate().map_err(|e| e.within("bearing"))?;
                 t.slopes()
@@ -416,7 +417,7 @@ impl SpringModel {
         let x = x + self.shift;
         let width = self.spring.hysteresis.width;
         match &self.spring.bearing {
-            Bearing::Diaphragm => {
+            Bearing::Diaphragm {} => {
                 let m = self.spring.diaphragm.bearing_load(x);
                 (m, width * self.spring.diaphragm.band * m)
             }
@@ -437,7 +438,7 @@ impl SpringModel {
     /// bearing position of twice the cone height of spring deflection (well past the load minimum).
     pub fn stroke(&self) -> f64 {
         match &self.spring.bearing {
-            Bearing::Diaphragm => {
+            Bearing::Diaphragm {} => {
                 2.0 * self.spring.diaphragm.cone_height * self.spring.diaphragm.finger_ratio
             }
             Bearing::Table(t) => t.x[t.x.len() - 1],
@@ -537,7 +538,7 @@ mod tests {
 
     #[test]
     fn hysteresis_reversals_stay_inside_the_band() {
-        let m = model(Bearing::Diaphragm);
+        let m = model(Bearing::Diaphragm {});
         let hy = m.spring().hysteresis;
         let mut z = -1.0;
         let mut x = 3e-3;

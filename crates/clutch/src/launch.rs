@@ -483,6 +483,15 @@ impl Launch {
         self.controller.validate().map_err(|e| e.within("controller"))?;
         self.manoeuvre.validate().map_err(|e| e.within("manoeuvre"))?;
         self.solver.validate().map_err(|e| e.within("solver"))?;
+        if let Some(ol) = self.manoeuvre.open_loop
+            && !(ol.x >= self.controller.x_min && ol.x <= self.controller.x_max)
+        {
+            return Err(ParamError::new(
+                "manoeuvre.open_loop.x",
+                ol.x,
+                "must lie within [controller.x_min, controller.x_max]",
+            ));
+        }
         if let Some(x) = self.manoeuvre.x_start
             && !(x >= self.controller.x_min && x <= self.controller.x_max)
         {

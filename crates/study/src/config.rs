@@ -100,7 +100,9 @@ impl Source {
         let mut offset = 0;
         let mut value: Option<&DeValue> = None;
         let mut table = Some(root.get_ref());
-        for seg in key.split('.').filter(|s| !s.is_empty()) {
+        // Segments: `a.b[2].c` and `a.b.2.c` both give a, b, 2, c.
+        let segs: Vec<&str> = key.split(['.', '[', ']']).filter(|s| !s.is_empty()).collect();
+        for seg in segs {
             let next = if let Some(t) = table {
                 t.iter().find(|(k, _)| k.get_ref().as_ref() == seg).map(|(k, v)| (k.span(), v))
             } else if let (Some(DeValue::Array(a)), Ok(i)) = (value, seg.parse::<usize>()) {
@@ -163,9 +165,11 @@ pub fn join(prefix: &str, rest: &str) -> String {
 /// (`x` in m, `closing` and `opening` in N). The CSV has a header with the columns `x_mm` (or
 /// `x_m`), `closing_n`, `opening_n`, in any order; `#` starts a comment line.
 pub fn inline_csv_table(src: &Source, key: &str, table: &mut toml::Table) -> Result<(), FileError> {
-    let Some(csv) = table.remove("csv") else {
+    // Only a table source takes rows; elsewhere `csv` stays and is rejected as an unknown key.
+    if table.get("source").and_then(|v| v.as_str()) != Some("table") {
         return Ok(());
-    };
+    }
+    let Some(csv) = table.remove("csv") else { return Ok(()) };
     let csv_key = join(key, "csv");
     let Some(rel) = csv.as_str() else {
         return Err(src.error(&csv_key, "must be a string: the path of a CSV file"));
@@ -238,8 +242,9 @@ mod tests {
         let e = s.error("clutch.pad.r0", "bad");
         assert_eq!((e.line, e.col), (4, 1));
         assert_eq!(e.to_string(), "s.toml:4:1: `clutch.pad.r0`: bad");
-        let e = s.error("gate.1.metric", "bad");
+        let e = s.error("gate[1].metric", "bad");
         assert_eq!(e.line, 8);
+        assert_eq!(s.error("gate.1.metric", "bad").line, 8);
         // A key left to its default is reported at its table.
         let e = s.error("clutch.pad.r1", "bad");
         assert_eq!(e.line, 3);

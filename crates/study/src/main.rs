@@ -111,10 +111,14 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Run { file, out, samples, seed, threads, shard, resume, quiet } => {
-            let s = Study::load(&file)?;
+            let mut s = Study::load(&file)?;
             let shard = shard.as_deref().map(parse_shard).transpose()?;
             let samples = samples.unwrap_or(s.robust.samples);
-            if samples == 0 || samples > robust::MAX_SAMPLES {
+            let seed = seed.unwrap_or(s.robust.seed);
+            // The run's values, for every output that names them.
+            s.robust.samples = samples;
+            s.robust.seed = seed;
+            if s.kind == Kind::Robustness && (samples == 0 || samples > robust::MAX_SAMPLES) {
                 bail!("--samples {samples}: must lie in [1, {}]", robust::MAX_SAMPLES);
             }
             let out = output::OutDir::create(&out.unwrap_or_else(|| PathBuf::from("reports").join(&s.name)))?;
@@ -138,7 +142,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                         }
                     }
                     Kind::Robustness => {
-                        let opts = runner::RunOptions { samples, seed: seed.unwrap_or(s.robust.seed), shard, resume, quiet };
+                        let opts = runner::RunOptions { samples, seed, shard, resume, quiet };
                         if !runner::run(&s, &file, &out, &opts)? {
                             eprintln!("{}: a gate failed; wrote {}", file.display(), out.path().display());
                             return Ok(ExitCode::from(1));

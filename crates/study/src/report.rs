@@ -505,13 +505,15 @@ pub fn write(
         });
         if let Some(w) = worst {
             body.push_str(&format!(
-                "<li>{}: sample {} ({} = {:.6}) — <code>study replay {} --sample {} --out reports/{}-sample-{}</code> (<a href=\"samples.csv\">samples.csv</a>, row {})</li>\n",
+                "<li>{}: sample {} ({} = {:.6}) — <code>study replay {} --sample {} --samples {} --seed {} --out reports/{}-sample-{}</code> (<a href=\"samples.csv\">samples.csv</a>, row {})</li>\n",
                 Metrics::NAMES[m],
                 w.index,
                 Metrics::NAMES[m],
                 w.metrics[m],
                 esc(study_path),
                 w.index,
+                study.robust.samples,
+                study.robust.seed,
                 title,
                 w.index,
                 w.index + 1
@@ -520,12 +522,14 @@ pub fn write(
     }
     if let Some(f) = results.iter().find(|r| r.failed()) {
         body.push_str(&format!(
-            "<li>first failed sample: {} ({}: {}) — <code>study replay {} --sample {} --out reports/{}-sample-{}</code></li>\n",
+            "<li>first failed sample: {} ({}: {}) — <code>study replay {} --sample {} --samples {} --seed {} --out reports/{}-sample-{}</code></li>\n",
             f.index,
             esc(&f.status),
             esc(&f.reason),
             esc(study_path),
             f.index,
+            study.robust.samples,
+            study.robust.seed,
             title,
             f.index
         ));
@@ -634,7 +638,13 @@ mod tests {
                 jerk: 0.0,
             };
             s.y[S::WE] = (i as f64 + 0.5) * RPM;
-            let traj: Vec<Sample> = (0..3).map(|p| Sample { t: p as f64 * FAN_DT, ..s }).collect();
+            let traj: Vec<Sample> = (0..3)
+                .map(|p| {
+                    let mut x = s;
+                    x.t = p as f64 * FAN_DT;
+                    x
+                })
+                .collect();
             if i % 2 == 0 { fan.add(&traj) } else { a.add(&traj) }
         }
         fan.merge(&a);

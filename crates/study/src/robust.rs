@@ -198,13 +198,18 @@ impl RobustFile {
             }
         }
         for (i, u) in self.uncertain.iter().enumerate() {
-            let key = format!("uncertain.{i}");
+            let key = format!("uncertain[{i}]");
             u.dist.validate().map_err(|(k, rule)| src.error(&format!("{key}.dist.{k}"), rule))?;
             for (j, path) in std::iter::once(&u.path).chain(&u.also).enumerate() {
-                let pkey = if j == 0 { format!("{key}.path") } else { format!("{key}.also.{}", j - 1) };
+                let pkey = if j == 0 { format!("{key}.path") } else { format!("{key}.also[{}]", j - 1) };
+                if std::iter::once(&u.path).chain(&u.also).take(j).any(|p| p == path) {
+                    return Err(src.error(&pkey, format!("`{path}` appears twice in this parameter")));
+                }
                 for (k, other) in self.uncertain.iter().enumerate().take(i) {
                     if other.path == *path || other.also.contains(path) {
-                        return Err(src.error(&pkey, format!("`{path}` is already sampled by uncertain.{k}")));
+                        return Err(
+                            src.error(&pkey, format!("`{path}` is already sampled by uncertain[{k}]"))
+                        );
                     }
                 }
                 // The path must name a numeric parameter: setting the nominal value must work.
@@ -226,7 +231,7 @@ impl RobustFile {
         }
         let mut gates = Vec::new();
         for (i, g) in self.gate.iter().enumerate() {
-            let key = format!("gate.{i}");
+            let key = format!("gate[{i}]");
             let metric = match &g.metric {
                 Some(m) => Some(metric_index(m).ok_or_else(|| {
                     src.error(
@@ -267,6 +272,14 @@ impl RobustFile {
                         ));
                     }
                     Rule::Statistic { metric: m, statistic: stat.clone(), limit, upper }
+                }
+                (Some(_), None, Some(_), None) | (None, None, None, Some(true))
+                    if g.at_most.is_some() || g.at_least.is_some() =>
+                {
+                    return Err(src.error(
+                        &key,
+                        "at_most and at_least belong to statistic gates; exceedance and failure gates take probability_at_most",
+                    ));
                 }
                 (Some(m), None, Some(threshold), None) => {
                     let limit = g

@@ -351,7 +351,10 @@ pub fn merge(dirs: &[PathBuf], out: &OutDir) -> anyhow::Result<bool> {
     if ks != (0..shards).collect::<Vec<_>>() {
         bail!("the shards given are {ks:?}; a merge needs every shard 0..{shards} exactly once");
     }
-    let study = Study::load(&file).with_context(|| format!("{}: the shards' study file", file.display()))?;
+    let mut study =
+        Study::load(&file).with_context(|| format!("{}: the shards' study file", file.display()))?;
+    study.robust.samples = first["samples"].as_u64().unwrap_or(0);
+    study.robust.seed = first["seed"].as_u64().unwrap_or(0);
     if fingerprint(&study.source.text) != first["fingerprint"].as_str().unwrap_or_default() {
         bail!("{}: the study file changed since the shards ran", file.display());
     }

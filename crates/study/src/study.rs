@@ -197,7 +197,7 @@ impl Study {
             if !(*f > 0.0 && *f < 1.0) {
                 return Err(source
                     .error(
-                        &format!("characteristic.r0_fractions.{i}"),
+                        &format!("characteristic.r0_fractions[{i}]"),
                         "must lie in (0, 1): R0 strictly between R1 and R2",
                     )
                     .into());
@@ -246,7 +246,7 @@ impl Study {
             source,
         };
         for (i, p) in study.launch.perturbation.iter().enumerate() {
-            let key = format!("launch.perturbation.{i}.set");
+            let key = format!("launch.perturbation[{i}].set");
             let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
             study.with_overrides(&set).map_err(|e| study.source.error(&key, e))?;
         }
