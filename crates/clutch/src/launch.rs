@@ -630,27 +630,39 @@ impl<'a> Sim<'a> {
     }
 
     /// Updates the running metrics at one point, and records it on the grid.
-    fn probe(&mut self, t: f64, y: &SVector<f64, N>, observe: &mut impl FnMut(&Sample), force: bool) {
+    ///
+    /// `metrics`: update the running metrics (dense points and events; grid points only record, so
+    /// the metrics do not depend on the output grid). `record`: pass the point to `observe`.
+    fn probe(
+        &mut self,
+        t: f64,
+        y: &SVector<f64, N>,
+        observe: &mut impl FnMut(&Sample),
+        record: bool,
+        metrics: bool,
+    ) {
         let r = self.rhs();
         let mut dy = SVector::<f64, N>::zeros();
         let aux = r.eval(t, y, &mut dy);
         let (accel, jerk) = r.accel_jerk(y, &dy);
-        if jerk.is_finite() {
-            self.jerk_peak = self.jerk_peak.max(jerk.abs());
-        }
-        let we = y[S::WE];
-        self.min_we = self.min_we.min(we);
-        match self.phase {
-            Phase::Slip => {
-                self.over = self.over.max(we - aux.we_ref);
-                self.dip = self.dip.max(aux.we_ref - we);
+        if metrics {
+            if jerk.is_finite() {
+                self.jerk_peak = self.jerk_peak.max(jerk.abs());
             }
-            Phase::PostLock => {
-                let wf = self.l.manoeuvre.final_rpm * RPM;
-                self.drive_over = self.drive_over.max((y[S::WC] - wf) / wf);
+            let we = y[S::WE];
+            self.min_we = self.min_we.min(we);
+            match self.phase {
+                Phase::Slip => {
+                    self.over = self.over.max(we - aux.we_ref);
+                    self.dip = self.dip.max(aux.we_ref - we);
+                }
+                Phase::PostLock => {
+                    let wf = self.l.manoeuvre.final_rpm * RPM;
+                    self.drive_over = self.drive_over.max((y[S::WC] - wf) / wf);
+                }
             }
         }
-        if force {
+        if record {
             observe(&Sample {
                 t,
                 y: *y,
@@ -671,7 +683,7 @@ impl<'a> Sim<'a> {
         let m = self.l.manoeuvre;
         let tol = self.l.solver.event_tol;
         let y0 = *self.ode.y();
-        self.probe(0.0, &y0, observe, grid.is_some());
+        self.probe(0.0, &y0, observe, grid.is_some(), true);
         if let Some(dt) = grid {
             self.next_grid = dt;
         }
@@ -736,7 +748,7 @@ impl<'a> Sim<'a> {
                     continue;
                 }
                 2 => {
-                    self.probe(te, &ye, observe, grid.is_some());
+                    self.probe(te, &ye, observe, grid.is_some(), true);
                     return Err((
                         Status::Stalled,
                         format!("engine speed fell below {} rpm at t = {te:.4} s", m.stall_rpm),
@@ -789,7 +801,7 @@ impl<'a> Sim<'a> {
             }
             let rhs = self.rhs();
             self.ode.reset(&rhs, te, y);
-            self.probe(te, &y, observe, grid.is_some());
+            self.probe(te, &y, observe, grid.is_some(), true);
             g_prev = self.guards(te, &y);
             // Just after a switch the guard sits at its root: nudge it to the new mode's side.
             if g_prev.mode <= 0.0 {
@@ -831,13 +843,13 @@ impl<'a> Sim<'a> {
         for k in 1..=3 {
             let t = t0 + (t1 - t0) * k as f64 / 3.0;
             let y = self.ode.interpolate(t);
-            self.probe(t, &y, observe, false);
+            self.probe(t, &y, observe, false, true);
         }
         if let Some(dt) = grid {
             while self.next_grid <= t1 {
                 let t = self.next_grid;
                 let y = self.ode.interpolate(t);
-                self.probe(t, &y, observe, true);
+                self.probe(t, &y, observe, true, false);
                 self.next_grid += dt;
             }
         }

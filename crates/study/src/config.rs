@@ -86,7 +86,8 @@ impl Source {
     pub fn error(&self, key: &str, rule: impl Into<String>) -> FileError {
         let mut rule = rule.into();
         let (offset, found) = self.locate(key);
-        if !found && !key.is_empty() {
+        let model_key = crate::study::MODEL_SECTIONS.iter().any(|m| key.split('.').next() == Some(m));
+        if !found && model_key {
             rule.push_str(" (the key is not in the file: this is its default or preset value)");
         }
         self.error_at(offset, key, rule)
@@ -136,12 +137,24 @@ impl Source {
     pub fn deserialize<T: DeserializeOwned>(&self, prefix: &str, value: toml::Value) -> Result<T, FileError> {
         serde_path_to_error::deserialize(value).map_err(|e| {
             let mut path = join(prefix, &e.path().to_string());
-            let msg = e.inner().message().trim().to_string();
-            if let Some(field) = msg.strip_prefix("unknown field `").and_then(|r| r.split('`').next())
-                && path.rsplit('.').next() != Some(field)
-            {
-                path = join(&path, field);
+            let mut msg = e.inner().message().trim().to_string();
+            for (pre, named) in [("unknown field `", true), ("missing field `", false)] {
+                if let Some(field) = msg.strip_prefix(pre).and_then(|r| r.split('`').next())
+                    && (!named || path.rsplit('.').next() != Some(field))
+                {
+                    path = join(&path, field);
+                }
             }
+            if msg.starts_with("missing field") {
+                msg = "this key is required".into();
+            }
+            // serde's words, in an engineer's.
+            msg = msg
+                .replace(", there are no fields", ": this table takes no other keys here")
+                .replace("expected u64", "expected a whole number >= 0")
+                .replace("expected u32", "expected a whole number >= 0")
+                .replace("expected usize", "expected a whole number >= 0")
+                .replace("expected f64", "expected a number");
             self.error(&path, msg)
         })
     }

@@ -157,7 +157,6 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             Ok(code)
         }
         Command::Merge { dirs, out } => {
-            let out = output::OutDir::create(&out)?;
             Ok(if runner::merge(&dirs, &out)? { ExitCode::SUCCESS } else { ExitCode::from(1) })
         }
         Command::Replay { file, sample, out, samples, seed } => {

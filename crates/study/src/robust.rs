@@ -276,8 +276,9 @@ impl RobustFile {
                 (Some(_), None, Some(_), None) | (None, None, None, Some(true))
                     if g.at_most.is_some() || g.at_least.is_some() =>
                 {
+                    let which = if g.at_most.is_some() { "at_most" } else { "at_least" };
                     return Err(src.error(
-                        &key,
+                        &format!("{key}.{which}"),
                         "at_most and at_least belong to statistic gates; exceedance and failure gates take probability_at_most",
                     ));
                 }

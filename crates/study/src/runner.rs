@@ -212,8 +212,10 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
                 journal.display()
             );
         }
-        let text = std::fs::read_to_string(&journal)
+        let mut text = std::fs::read_to_string(&journal)
             .with_context(|| format!("{}: cannot read", journal.display()))?;
+        // Rows are appended whole: anything after the last newline is a row torn by the kill.
+        text.truncate(text.rfind('\n').map_or(0, |i| i + 1));
         let (h, mut rows) = parse_rows(&text, params.len());
         if h != header {
             bail!("{}: unexpected header: run without --resume", journal.display());
@@ -315,7 +317,7 @@ pub fn finish(
 }
 
 /// Merges shard folders into `out`. Returns the study (for reports) and whether all gates passed.
-pub fn merge(dirs: &[PathBuf], out: &OutDir) -> anyhow::Result<bool> {
+pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<bool> {
     if dirs.is_empty() {
         bail!("merge needs at least one shard folder");
     }
@@ -381,6 +383,8 @@ pub fn merge(dirs: &[PathBuf], out: &OutDir) -> anyhow::Result<bool> {
     if all.len() as u64 != n || all.iter().enumerate().any(|(i, r)| r.index != i as u64) {
         bail!("the shards hold {} rows for {n} samples: some samples are missing or repeated", all.len());
     }
+    // The output folder is made only once the shards are known to be complete and consistent.
+    let out = OutDir::create(out)?;
     out.write("samples.csv", to_csv(&header, &all)?)?;
-    finish(&study, &file, &all, &fan, out)
+    finish(&study, &file, &all, &fan, &out)
 }

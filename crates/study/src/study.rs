@@ -162,10 +162,12 @@ impl Study {
     pub fn load(path: &Path) -> anyhow::Result<Study> {
         let source = Source::read(path)?;
         let mut root = source.table()?;
+        let mut csv_table: Option<String> = None;
         if let Some(toml::Value::Table(clutch)) = root.get_mut("clutch")
             && let Some(toml::Value::Table(spring)) = clutch.get_mut("spring")
             && let Some(toml::Value::Table(bearing)) = spring.get_mut("bearing")
         {
+            csv_table = bearing.get("csv").and_then(|v| v.as_str()).map(String::from);
             inline_csv_table(&source, "clutch.spring.bearing", bearing)?;
         }
         let model_table: toml::Table = root
@@ -181,7 +183,14 @@ impl Study {
                 .error("name", "must be non-empty and use only letters, digits, '-' and '_'")
                 .into());
         }
-        let clutch = clutch_from(&source, "clutch", file.clutch.clone())?;
+        let clutch = clutch_from(&source, "clutch", file.clutch.clone()).map_err(|mut e| {
+            if let Some(csv) = &csv_table
+                && e.key.starts_with("clutch.spring.bearing.")
+            {
+                e.rule = format!("{} — in the rows read from {csv}", e.rule);
+            }
+            e
+        })?;
         let c = &file.characteristic;
         if !(2..=MAX_POINTS).contains(&c.points) {
             return Err(source
