@@ -79,12 +79,14 @@ impl Table {
         if n < TABLE_MIN_ROWS {
             return Err(ParamError::new("x", n as f64, "table needs at least 3 rows"));
         }
-        if self.closing.len() != n || self.opening.len() != n {
-            return Err(ParamError::new(
-                "closing",
-                self.closing.len() as f64,
-                "closing and opening must have as many rows as x",
-            ));
+        for (field, len) in [("closing", self.closing.len()), ("opening", self.opening.len())] {
+            if len != n {
+                return Err(ParamError::new(
+                    field,
+                    len as f64,
+                    &format!("must have as many rows as x ({n})"),
+                ));
+            }
         }
         if self.x[0] != 0.0 {
             return Err(ParamError::new("x", self.x[0], "table must start at x = 0 (the closed position)"));
@@ -109,25 +111,32 @@ impl Table {
         Ok(())
     }
 
-    /// Closing and opening loads at x \[N\]; constant outside the table.
-    fn branches(&self, slopes: &[[f64; 2]], x: f64) -> (f64, f64) {
+    /// Closing and opening loads at x \[N\] with their slopes d/dx \[N/m\]; constant outside the
+    /// table: ((closing, slope), (opening, slope)).
+    fn branches(&self, slopes: &[[f64; 2]], x: f64) -> ((f64, f64), (f64, f64)) {
         let n = self.x.len();
         if x <= self.x[0] {
-            return (self.closing[0], self.opening[0]);
+            return ((self.closing[0], 0.0), (self.opening[0], 0.0));
         }
         if x >= self.x[n - 1] {
-            return (self.closing[n - 1], self.opening[n - 1]);
+            return ((self.closing[n - 1], 0.0), (self.opening[n - 1], 0.0));
         }
         let i = self.x.partition_point(|&xi| xi <= x) - 1;
         let (x0, x1) = (self.x[i], self.x[i + 1]);
         let h = x1 - x0;
         let t = (x - x0) / h;
         let seg = |y: &[f64], j: usize| match self.interp {
-            Interp::Linear => y[i] + t * (y[i + 1] - y[i]),
+            Interp::Linear => (y[i] + t * (y[i + 1] - y[i]), (y[i + 1] - y[i]) / h),
             Interp::MonotoneCubic => {
                 let (h00, h10) = ((1.0 + 2.0 * t) * (1.0 - t).powi(2), t * (1.0 - t).powi(2));
                 let (h01, h11) = (t * t * (3.0 - 2.0 * t), t * t * (t - 1.0));
-                h00 * y[i] + h10 * h * slopes[i][j] + h01 * y[i + 1] + h11 * h * slopes[i + 1][j]
+                let (d00, d10) = (6.0 * t * (t - 1.0), (1.0 - t) * (1.0 - 3.0 * t));
+                let (d01, d11) = (6.0 * t * (1.0 - t), t * (3.0 * t - 2.0));
+                let (m0, m1) = (slopes[i][j], slopes[i + 1][j]);
+                (
+                    h00 * y[i] + h10 * h * m0 + h01 * y[i + 1] + h11 * h * m1,
+                    (d00 * y[i] + d01 * y[i + 1]) / h + d10 * m0 + d11 * m1,
+                )
             }
         };
         (seg(&self.closing, 0), seg(&self.opening, 1))
@@ -235,19 +244,35 @@ impl Diaphragm {
         Ok(())
     }
 
-    /// Almen–László load F(s) \[N\] at the spring deflection s \[m\].
-    pub fn spring_load(&self, s: f64) -> f64 {
+    /// The Almen–László coefficient 4E / ((1 − ν²) K1 De²) \[N/m⁴\].
+    fn coefficient(&self) -> f64 {
         let d = self.outer_diameter / self.inner_diameter;
         let k1 = ((d - 1.0) / d).powi(2) / ((d + 1.0) / (d - 1.0) - 2.0 / d.ln()) / std::f64::consts::PI;
-        let (t, h0) = (self.thickness, self.cone_height);
-        let c = 4.0 * self.youngs_modulus
-            / ((1.0 - self.poisson * self.poisson) * k1 * self.outer_diameter.powi(2));
-        c * (t * s * (h0 - s) * (h0 - 0.5 * s) + t.powi(3) * s)
+        4.0 * self.youngs_modulus / ((1.0 - self.poisson * self.poisson) * k1 * self.outer_diameter.powi(2))
     }
 
-    /// Bearing load on the mid line \[N\] at bearing position x \[m\].
-    fn bearing_load(&self, x: f64) -> f64 {
-        self.spring_load(x.max(0.0) / self.finger_ratio) / self.finger_ratio
+    /// Almen–László load F(s) \[N\] at the spring deflection s \[m\].
+    pub fn spring_load(&self, s: f64) -> f64 {
+        self.load_and_rate(self.coefficient(), s).0
+    }
+
+    /// F(s) and dF/ds with the coefficient `c` given.
+    fn load_and_rate(&self, c: f64, s: f64) -> (f64, f64) {
+        let (t, h0) = (self.thickness, self.cone_height);
+        let t3 = t * t * t;
+        (
+            c * (t * s * (h0 - s) * (h0 - 0.5 * s) + t3 * s),
+            c * (t * (h0 * h0 - 3.0 * h0 * s + 1.5 * s * s) + t3),
+        )
+    }
+
+    /// Bearing load on the mid line \[N\] at bearing position x \[m\], and its slope \[N/m\].
+    fn bearing_load(&self, c: f64, x: f64) -> (f64, f64) {
+        if x <= 0.0 {
+            return (0.0, 0.0);
+        }
+        let (f, df) = self.load_and_rate(c, x / self.finger_ratio);
+        (f / self.finger_ratio, df / (self.finger_ratio * self.finger_ratio))
     }
 
     /// Deflection of the first load maximum \[m\] (where dF/ds = 0 below h0), if the law has one.
@@ -367,6 +392,8 @@ pub struct SpringModel {
     shift: f64,
     /// Pre-charge ratio Fn0(w)/Fn0 \[-\].
     precharge_ratio: f64,
+    /// Almen–László coefficient of the diaphragm, computed once \[N/m⁴\].
+    coefficient: f64,
 }
 
 impl SpringModel {
@@ -399,7 +426,14 @@ impl SpringModel {
                 t.slopes()
             }
         };
-        Ok(SpringModel { shift: w.bearing_shift_ratio * w.wear, spring, slopes, precharge_ratio })
+        let coefficient = spring.diaphragm.coefficient();
+        Ok(SpringModel {
+            shift: w.bearing_shift_ratio * w.wear,
+            spring,
+            slopes,
+            precharge_ratio,
+            coefficient,
+        })
     }
 
     /// The spring parameters.
@@ -414,24 +448,36 @@ impl SpringModel {
 
     /// Mid line m(x) and half band d(x) of the bearing load at x \[m\], in N.
     pub fn mid_and_half_band(&self, x: f64) -> (f64, f64) {
+        let ((m, _), (d, _)) = self.mid_and_half_band_slopes(x);
+        (m, d)
+    }
+
+    /// ((m, dm/dx), (d, dd/dx)) at x \[m\]: N and N/m.
+    fn mid_and_half_band_slopes(&self, x: f64) -> ((f64, f64), (f64, f64)) {
         let x = x + self.shift;
         let width = self.spring.hysteresis.width;
         match &self.spring.bearing {
             Bearing::Diaphragm {} => {
-                let m = self.spring.diaphragm.bearing_load(x);
-                (m, width * self.spring.diaphragm.band * m)
+                let (m, dm) = self.spring.diaphragm.bearing_load(self.coefficient, x);
+                let k = width * self.spring.diaphragm.band;
+                ((m, dm), (k * m, k * dm))
             }
             Bearing::Table(t) => {
-                let (c, o) = t.branches(&self.slopes, x);
-                (0.5 * (o + c), width * 0.5 * (o - c))
+                let ((c, dc), (o, d_o)) = t.branches(&self.slopes, x);
+                ((0.5 * (o + c), 0.5 * (d_o + dc)), (width * 0.5 * (o - c), width * 0.5 * (d_o - dc)))
             }
         }
     }
 
     /// Bearing load Fto(x, z) \[N\] at position x \[m\] and hysteresis state z ∈ [−1, 1].
     pub fn bearing_load(&self, x: f64, z: f64) -> f64 {
-        let (m, d) = self.mid_and_half_band(x);
-        m + z * d
+        self.bearing_load_and_slope(x, z).0
+    }
+
+    /// Fto(x, z) \[N\] and ∂Fto/∂x \[N/m\].
+    pub fn bearing_load_and_slope(&self, x: f64, z: f64) -> (f64, f64) {
+        let ((m, dm), (d, dd)) = self.mid_and_half_band_slopes(x);
+        (m + z * d, dm + z * dd)
     }
 
     /// End of the characteristic's stroke \[m\]: the table's last row, or for the diaphragm the

@@ -187,58 +187,56 @@ impl Clutch {
     /// even x = 0 gives less than F̂.
     pub fn full_contact_position(&self, z: f64) -> Option<f64> {
         let f_full = self.params.pad.f_full;
-        (self.clamp_load(0.0, z) >= f_full)
-            .then(|| self.solve(|x| self.clamp_load(x, z) - f_full, 1e-12 * f_full))
+        (self.clamp_load(0.0, z) >= f_full).then(|| self.position_for_load(f_full, z, None))
     }
 
     /// Position x \[m\] whose slipping torque on state z equals `torque` \[N m\]: the inverse of
     /// [`Clutch::torque`], clipped to [0, x̄] (`torque ≤ 0` gives x̄, a torque above Tf(0, z) gives 0).
+    ///
+    /// The torque depends on (x, z) only through the clamp load, so the inverse is two
+    /// one-dimensional ones, both by safeguarded Newton on exact derivatives: the load F̃n of the
+    /// torque ([`Pad::load_for_torque`](crate::Pad::load_for_torque)), then the position of the
+    /// bearing load (Fn0(w) − F̃n)/ρB on the spring.
     pub fn position_for_torque(&self, torque: f64, z: f64) -> f64 {
+        self.position_for_torque_from(torque, z, &std::cell::Cell::new(None))
+    }
+
+    /// [`Clutch::position_for_torque`] starting its Newton iterations from the (load, position)
+    /// of an earlier call, and leaving this call's there: along a trajectory consecutive calls
+    /// are close, so each inverse takes one or two iterations. The result is the same root to
+    /// the solver's tolerance whatever the start.
+    pub fn position_for_torque_from(
+        &self,
+        torque: f64,
+        z: f64,
+        warm: &std::cell::Cell<Option<(f64, f64)>>,
+    ) -> f64 {
         if torque <= 0.0 {
             return self.kiss;
         }
-        let t0 = self.torque(0.0, z);
-        if torque >= t0 {
+        let p = &self.params;
+        let start = warm.get();
+        let f = p.pad.load_for_torque_from(p.model, p.mu, torque, start.map(|w| w.0));
+        if f >= self.clamp_load(0.0, z) {
             return 0.0;
         }
-        self.solve(|x| self.torque(x, z) - torque, 1e-12 * torque)
+        let x = self.position_for_load(f, z, start.map(|w| w.1));
+        warm.set(Some((f, x)));
+        x
     }
 
-    /// Root of a function decreasing through zero on [0, x̄], by Illinois iteration.
-    fn solve(&self, f: impl Fn(f64) -> f64, ftol: f64) -> f64 {
-        let (mut a, mut b) = (0.0, self.kiss);
-        let (mut fa, mut fb) = (f(a), f(b));
-        if fa <= 0.0 {
-            return a;
-        }
-        if fb >= 0.0 {
-            return b;
-        }
-        let mut side = 0;
-        for _ in 0..200 {
-            let c = (a * fb - b * fa) / (fb - fa);
-            let c = if c > a && c < b { c } else { 0.5 * (a + b) };
-            let fc = f(c);
-            if fc.abs() <= ftol || (b - a) <= 4.0 * f64::EPSILON * b {
-                return c;
-            }
-            if (fc > 0.0) == (fa > 0.0) {
-                a = c;
-                fa = fc;
-                if side == -1 {
-                    fb *= 0.5;
-                }
-                side = -1;
-            } else {
-                b = c;
-                fb = fc;
-                if side == 1 {
-                    fa *= 0.5;
-                }
-                side = 1;
-            }
-        }
-        0.5 * (a + b)
+    /// The smallest position in [0, x̄] with clamp load `f` \[N\] on state z (0 < f < F̃n(0, z)).
+    fn position_for_load(&self, f: f64, z: f64, guess: Option<f64>) -> f64 {
+        let target = (self.fn0_w - f) / self.params.rho_b;
+        let g = |x: f64| {
+            let (l, dl) = self.spring.bearing_load_and_slope(x, z);
+            (l - target, dl)
+        };
+        // First guess: the secant between x = 0 and the kiss point of the closing branch.
+        let l0 = self.spring.bearing_load(0.0, z);
+        let lk = self.fn0_w / self.params.rho_b;
+        let guess = guess.unwrap_or(self.kiss * ((target - l0) / (lk - l0)).clamp(0.0, 1.0));
+        crate::newton_bracketed(g, 0.0, self.kiss, guess, 1e-13 * self.kiss)
     }
 }
 

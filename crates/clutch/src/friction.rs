@@ -145,6 +145,15 @@ pub fn friction_radius(pressure: PressureModel, a: f64, r2: f64) -> f64 {
     }
 }
 
+/// dRµ/da \[-\] of a pressure model at inner radius a (derivative of [`friction_radius`]).
+pub fn friction_radius_slope(pressure: PressureModel, a: f64, r2: f64) -> f64 {
+    match pressure {
+        PressureModel::UniformPressure => 2.0 / 3.0 * (a * a + 2.0 * a * r2) / (r2 + a).powi(2),
+        PressureModel::UniformWear => 0.5,
+        PressureModel::Parabolic => (r2 * r2 + 6.0 * a * r2 + 3.0 * a * a) / (5.0 * (a + r2).powi(2)),
+    }
+}
+
 /// Coefficient k \[N/m⁴\] of the parabolic distribution (24) from the equilibrium (13):
 /// `F̃n = 2π k ∫_a^R2 (R2 − ρ)(ρ − a) ρ dρ = π k (R2 − a)³ (R2 + a) / 6`.
 pub fn parabolic_k(fn_eff: f64, a: f64, r2: f64) -> f64 {
@@ -182,6 +191,57 @@ impl Pad {
             ContactEvolution::Convex => self.r1 + span * (1.0 - s).powi(3),
             ContactEvolution::Concave => self.r0 - span * s.powi(3),
         }
+    }
+
+    /// d ri / d F̃n \[m/N\] (0 outside (0, F̂), where ri is constant).
+    fn inner_radius_slope(&self, contact: ContactEvolution, fn_eff: f64) -> f64 {
+        let s = fn_eff / self.f_full;
+        if !(s > 0.0 && s < 1.0) {
+            return 0.0;
+        }
+        let span = (self.r0 - self.r1) / self.f_full;
+        match contact {
+            ContactEvolution::Classical => 0.0,
+            ContactEvolution::Linear => -span,
+            ContactEvolution::Convex => -3.0 * span * (1.0 - s).powi(2),
+            ContactEvolution::Concave => -3.0 * span * s * s,
+        }
+    }
+
+    /// The clamp load F̃n \[N\] at which a model transmits `torque` \[N m\] with friction
+    /// coefficient `mu`: the inverse of [`Pad::torque`] in the load, which is strictly increasing
+    /// in it (Rµ + F̃n dRµ/dF̃n > 0 for every model here). Safeguarded Newton on the exact
+    /// derivative; at and above F̂ the map is linear and inverted in closed form.
+    pub fn load_for_torque(&self, model: FrictionModel, mu: f64, torque: f64) -> f64 {
+        self.load_for_torque_from(model, mu, torque, None)
+    }
+
+    /// [`Pad::load_for_torque`] starting Newton from `guess` \[N\] (a nearby earlier solution).
+    pub fn load_for_torque_from(
+        &self,
+        model: FrictionModel,
+        mu: f64,
+        torque: f64,
+        guess: Option<f64>,
+    ) -> f64 {
+        if torque <= 0.0 {
+            return 0.0;
+        }
+        let g = |f: f64| {
+            let a = self.inner_radius(model.contact, f);
+            let r = friction_radius(model.pressure, a, self.r2);
+            let dr =
+                friction_radius_slope(model.pressure, a, self.r2) * self.inner_radius_slope(model.contact, f);
+            (self.faces * mu * r * f - torque, self.faces * mu * (r + f * dr))
+        };
+        let full = self.faces * mu * self.friction_radius(model, self.f_full) * self.f_full;
+        if torque >= full {
+            return torque / (self.faces * mu * self.friction_radius(model, self.f_full));
+        }
+        // First guess: the torque over the mean of the end radii's torque rates.
+        let (r_lo, r_hi) = (self.friction_radius(model, 0.0), self.friction_radius(model, self.f_full));
+        let guess = guess.unwrap_or(torque / (self.faces * mu * 0.5 * (r_lo + r_hi)));
+        crate::newton_bracketed(g, 0.0, self.f_full, guess, 1e-13 * self.f_full)
     }
 
     /// Friction radius Rµ(F̃n) \[m\] of a friction model.

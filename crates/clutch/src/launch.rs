@@ -300,14 +300,14 @@ struct Rhs<'a> {
     l: &'a Launch,
     mode: Mode,
     phase: Phase,
+    /// Warm start of the controller's inverse characteristic (last load and position).
+    warm: &'a std::cell::Cell<Option<(f64, f64)>>,
 }
 
 /// Everything the right-hand side computes besides the derivative.
 #[derive(Clone, Copy, Default)]
 struct Aux {
     tf: f64,
-    capacity: f64,
-    hold: f64,
     te_ref: f64,
     x_ref: f64,
     we_ref: f64,
@@ -349,9 +349,14 @@ impl Rhs<'_> {
                 let ec = wc_ref - wc;
                 let uc = nd.jv() * dwc_ref + nd.tl / nd.ratio() + c.clutch_kp * ec + y[S::IC];
                 let zh = y[S::Z_HAT];
-                let uc_sat = uc.clamp(0.0, l.nominal.torque(c.x_min, zh));
+                // The torque command saturates at [0, T̂f(x_min)], the range of the clipped nominal
+                // inverse; T̂f is decreasing in x, so the upper bound is only needed (and only
+                // evaluated) when the inverse lands at or below x_min.
+                let uc_pos = uc.max(0.0);
+                let x_inv = l.nominal.position_for_torque_from(uc_pos, zh, self.warm);
+                x_ref = x_inv.clamp(c.x_min, c.x_max);
+                let uc_sat = if x_inv > c.x_min { uc_pos } else { uc_pos.min(l.nominal.torque(c.x_min, zh)) };
                 dic = c.clutch_ki * ec + (uc_sat - uc) / c.antiwindup_time;
-                x_ref = l.nominal.position_for_torque(uc_sat, zh).clamp(c.x_min, c.x_max);
                 let delta = nd.je * dwe_ref + nd.beta_e * we + c.engine_kp * ee + y[S::IE];
                 te_ref_raw = l.nominal.torque(x, zh) + delta;
             }
@@ -371,7 +376,6 @@ impl Rhs<'_> {
 
         // Plant.
         let tf_mag = l.plant.torque(x, z);
-        let capacity = l.plant.capacity(x, z);
         let (g, ww) = (d.ratio(), y[S::WW]);
         let tl = d.road_load(ww);
         let hold = self.holding(y, te);
@@ -429,7 +433,7 @@ impl Rhs<'_> {
         dy[S::W_ENG] = te * we;
         dy[S::W_BE] = d.beta_e * we * we;
         dy[S::W_LOAD] = tl * ww;
-        Aux { tf, capacity, hold, te_ref, x_ref, we_ref, wc_ref }
+        Aux { tf, te_ref, x_ref, we_ref, wc_ref }
     }
 
     /// The post-lock engine feed-forward `(Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe` (nominal model).
@@ -530,7 +534,8 @@ impl Launch {
     /// spacing \[s\] (from t = 0, dense output), plus once at every event; pass `None` and a no-op to
     /// skip all recording.
     pub fn simulate(&self, grid: Option<f64>, mut observe: impl FnMut(&Sample)) -> Outcome {
-        let mut sim = Sim::new(self);
+        let warm = std::cell::Cell::new(None);
+        let mut sim = Sim::new(self, &warm);
         let result = sim.run(grid, &mut observe);
         sim.finish(result)
     }
@@ -539,6 +544,7 @@ impl Launch {
 /// The running simulation.
 struct Sim<'a> {
     l: &'a Launch,
+    warm: &'a std::cell::Cell<Option<(f64, f64)>>,
     ode: Dopri5<N>,
     mode: Mode,
     phase: Phase,
@@ -569,7 +575,7 @@ struct Guards {
 }
 
 impl<'a> Sim<'a> {
-    fn new(l: &'a Launch) -> Sim<'a> {
+    fn new(l: &'a Launch, warm: &'a std::cell::Cell<Option<(f64, f64)>>) -> Sim<'a> {
         let y0 = l.initial_state();
         let opts = Options {
             rtol: l.solver.rtol,
@@ -583,7 +589,7 @@ impl<'a> Sim<'a> {
         } else if y0[S::WE] < y0[S::WC] {
             Mode::SlipBackward
         } else {
-            let r = Rhs { l, mode: Mode::Locked, phase: Phase::Slip };
+            let r = Rhs { l, mode: Mode::Locked, phase: Phase::Slip, warm };
             let hold = r.holding(&y0, y0[S::TE]);
             if hold.abs() <= l.plant.capacity(y0[S::X], y0[S::Z]) {
                 Mode::Locked
@@ -593,9 +599,10 @@ impl<'a> Sim<'a> {
                 Mode::SlipBackward
             }
         };
-        let rhs = Rhs { l, mode, phase: Phase::Slip };
+        let rhs = Rhs { l, mode, phase: Phase::Slip, warm };
         Sim {
             l,
+            warm,
             ode: Dopri5::new(&rhs, 0.0, y0, opts),
             mode,
             phase: Phase::Slip,
@@ -613,7 +620,7 @@ impl<'a> Sim<'a> {
     }
 
     fn rhs(&self) -> Rhs<'a> {
-        Rhs { l: self.l, mode: self.mode, phase: self.phase }
+        Rhs { l: self.l, mode: self.mode, phase: self.phase, warm: self.warm }
     }
 
     fn guards(&self, t: f64, y: &SVector<f64, N>) -> Guards {
@@ -641,7 +648,10 @@ impl<'a> Sim<'a> {
         record: bool,
         metrics: bool,
     ) {
-        let r = self.rhs();
+        // Probes start the inverse cold: the integrator's warm start must not depend on which
+        // points are probed or recorded, or the output grid would move the integration path.
+        let cold = std::cell::Cell::new(None);
+        let r = Rhs { warm: &cold, ..self.rhs() };
         let mut dy = SVector::<f64, N>::zeros();
         let aux = r.eval(t, y, &mut dy);
         let (accel, jerk) = r.accel_jerk(y, &dy);
@@ -676,7 +686,6 @@ impl<'a> Sim<'a> {
                 jerk,
             });
         }
-        let _ = (aux.capacity, aux.hold);
     }
 
     fn run(&mut self, grid: Option<f64>, observe: &mut impl FnMut(&Sample)) -> RunEnd {

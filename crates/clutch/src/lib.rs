@@ -63,3 +63,41 @@ impl ParamError {
         self
     }
 }
+
+/// Root of an increasing function on [lo, hi] that brackets it (f(lo) ≤ 0 ≤ f(hi)): Newton steps
+/// on the exact derivative, bisection whenever a step would leave the bracket. Returns once a
+/// Newton step is below `xtol` (the error is then of the order of its square) or the bracket is.
+/// `f` returns (value, derivative); `x0` is the first guess (clamped into the bracket).
+pub(crate) fn newton_bracketed(
+    f: impl Fn(f64) -> (f64, f64),
+    mut lo: f64,
+    mut hi: f64,
+    x0: f64,
+    xtol: f64,
+) -> f64 {
+    let mut x = if x0 > lo && x0 < hi { x0 } else { 0.5 * (lo + hi) };
+    for _ in 0..200 {
+        let (v, dv) = f(x);
+        if v == 0.0 {
+            return x;
+        }
+        if v < 0.0 {
+            lo = x;
+        } else {
+            hi = x;
+        }
+        let newton = if dv > 0.0 { x - v / dv } else { f64::NAN };
+        if newton > lo && newton < hi {
+            if (newton - x).abs() <= xtol {
+                return newton;
+            }
+            x = newton;
+        } else {
+            x = 0.5 * (lo + hi);
+        }
+        if hi - lo <= xtol {
+            return x;
+        }
+    }
+    x
+}

@@ -87,7 +87,7 @@ impl Source {
         let mut rule = rule.into();
         let (offset, found) = self.locate(key);
         let model_key = crate::study::MODEL_SECTIONS.iter().any(|m| key.split('.').next() == Some(m));
-        if !found && model_key {
+        if !found && model_key && !rule.starts_with("this key is required") {
             rule.push_str(" (the key is not in the file: this is its default or preset value)");
         }
         self.error_at(offset, key, rule)

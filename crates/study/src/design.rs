@@ -276,7 +276,6 @@ enum Tables {
 /// index with [`Sampler::point`]. Cheap to share between threads (`Sync`).
 #[derive(Debug, Clone)]
 pub struct Sampler {
-    design: Design,
     dims: usize,
     n: u64,
     seed: u64,
@@ -336,12 +335,7 @@ impl Sampler {
                 Tables::Sobol { v, keys }
             }
         };
-        Ok(Sampler { design, dims, n, seed, tables })
-    }
-
-    /// The design.
-    pub fn design(&self) -> Design {
-        self.design
+        Ok(Sampler { dims, n, seed, tables })
     }
 
     /// Number of dimensions.
@@ -350,13 +344,9 @@ impl Sampler {
     }
 
     /// Total number of samples.
+    #[cfg(test)]
     pub fn n(&self) -> u64 {
         self.n
-    }
-
-    /// The seed.
-    pub fn seed(&self) -> u64 {
-        self.seed
     }
 
     /// Writes point `i` (0-based) into `out`; every coordinate lies in the open

@@ -72,6 +72,7 @@ impl Fan {
     }
 
     /// Adds one launch's grid samples (as recorded with spacing FAN_DT).
+    #[cfg(test)]
     pub fn add(&mut self, traj: &[Sample]) {
         let v = self.grid_values(traj);
         self.add_values(&v);

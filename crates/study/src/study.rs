@@ -183,13 +183,16 @@ impl Study {
                 .error("name", "must be non-empty and use only letters, digits, '-' and '_'")
                 .into());
         }
-        let clutch = clutch_from(&source, "clutch", file.clutch.clone()).map_err(|mut e| {
-            if let Some(csv) = &csv_table
-                && e.key.starts_with("clutch.spring.bearing.")
-            {
-                e.rule = format!("{} — in the rows read from {csv}", e.rule);
+        let clutch = Clutch::new(file.clutch.clone()).map_err(|e| {
+            let rule = format!("{} (got {})", e.rule, e.value);
+            match &csv_table {
+                // The rows came from the CSV file: say so, at the `csv` key.
+                Some(csv) if e.field.starts_with("spring.bearing.") => source.error(
+                    "clutch.spring.bearing.csv",
+                    format!("column `{}` of {csv}: {rule}", e.field.trim_start_matches("spring.bearing.")),
+                ),
+                _ => source.error(&format!("clutch.{}", e.field), rule),
             }
-            e
         })?;
         let c = &file.characteristic;
         if !(2..=MAX_POINTS).contains(&c.points) {
@@ -324,10 +327,4 @@ fn launch_from(source: &Source, nominal: Clutch, f: ModelFile) -> Result<Launch,
     };
     l.validate().map_err(|e| source.error(&e.field, format!("{} (got {})", e.rule, e.value)))?;
     Ok(l)
-}
-
-/// Checks clutch parameters, reporting a broken rule at its key under `prefix`.
-pub fn clutch_from(source: &Source, prefix: &str, params: ClutchParams) -> Result<Clutch, FileError> {
-    Clutch::new(params)
-        .map_err(|e| source.error(&format!("{prefix}.{}", e.field), format!("{} (got {})", e.rule, e.value)))
 }
