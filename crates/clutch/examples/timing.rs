@@ -24,7 +24,14 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     let o = o.unwrap();
-    println!("median {:.1} µs, {:?}", times[100] * 1e6, o.counters);
+    println!(
+        "median {:.1} µs, {:?} lock {} jerk {} dip {}",
+        times[100] * 1e6,
+        o.counters,
+        o.metrics.lock_time_s,
+        o.metrics.jerk_peak_m_s3,
+        o.metrics.engine_dip_rpm
+    );
     if only {
         return;
     }

@@ -508,6 +508,15 @@ impl Launch {
         Ok(())
     }
 
+    /// The right-hand side at (t, y) in forward slip and the slip phase, cold-started (one
+    /// evaluation as the integrator sees it; for benchmarks and checks).
+    pub fn derivative(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
+        let cold = std::cell::Cell::new(None);
+        let mut dy = SVector::<f64, N>::zeros();
+        Rhs { l: self, mode: Mode::SlipForward, phase: Phase::Slip, warm: &cold }.eval(t, y, &mut dy);
+        dy
+    }
+
     /// The initial state: engine at its start speed, driveline at rest (or at the clutch start
     /// speed), actuator at x_start, hysteresis on the closing branch, engine torque at its
     /// steady-state value βe ωe0, integrators at zero.
@@ -656,21 +665,7 @@ impl<'a> Sim<'a> {
         let aux = r.eval(t, y, &mut dy);
         let (accel, jerk) = r.accel_jerk(y, &dy);
         if metrics {
-            if jerk.is_finite() {
-                self.jerk_peak = self.jerk_peak.max(jerk.abs());
-            }
-            let we = y[S::WE];
-            self.min_we = self.min_we.min(we);
-            match self.phase {
-                Phase::Slip => {
-                    self.over = self.over.max(we - aux.we_ref);
-                    self.dip = self.dip.max(aux.we_ref - we);
-                }
-                Phase::PostLock => {
-                    let wf = self.l.manoeuvre.final_rpm * RPM;
-                    self.drive_over = self.drive_over.max((y[S::WC] - wf) / wf);
-                }
-            }
+            self.update_metrics(y, jerk, aux.we_ref);
         }
         if record {
             observe(&Sample {
@@ -685,6 +680,25 @@ impl<'a> Sim<'a> {
                 accel,
                 jerk,
             });
+        }
+    }
+
+    /// Running maxima and minima at a point with its jerk and engine speed reference.
+    fn update_metrics(&mut self, y: &SVector<f64, N>, jerk: f64, we_ref: f64) {
+        if jerk.is_finite() {
+            self.jerk_peak = self.jerk_peak.max(jerk.abs());
+        }
+        let we = y[S::WE];
+        self.min_we = self.min_we.min(we);
+        match self.phase {
+            Phase::Slip => {
+                self.over = self.over.max(we - we_ref);
+                self.dip = self.dip.max(we_ref - we);
+            }
+            Phase::PostLock => {
+                let wf = self.l.manoeuvre.final_rpm * RPM;
+                self.drive_over = self.drive_over.max((y[S::WC] - wf) / wf);
+            }
         }
     }
 
@@ -851,8 +865,10 @@ impl<'a> Sim<'a> {
     fn sample_step(&mut self, t0: f64, t1: f64, grid: Option<f64>, observe: &mut impl FnMut(&Sample)) {
         for k in 1..=3 {
             let t = t0 + (t1 - t0) * k as f64 / 3.0;
-            let y = self.ode.interpolate(t);
-            self.probe(t, &y, observe, false, true);
+            // Inside a step the dense output gives the state and its derivative: no evaluation.
+            let (y, dy) = (self.ode.interpolate(t), self.ode.interpolate_derivative(t));
+            let (_, jerk) = self.rhs().accel_jerk(&y, &dy);
+            self.update_metrics(&y, jerk, self.l.manoeuvre.references(t)[0]);
         }
         if let Some(dt) = grid {
             while self.next_grid <= t1 {

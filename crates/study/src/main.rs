@@ -61,6 +61,18 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Time a robustness study: launches per second, evaluations per launch, peak memory and
+    /// where the time goes. Writes its outputs to a temporary folder.
+    Bench {
+        /// The study file (TOML).
+        file: PathBuf,
+        /// Sample count, overriding the file.
+        #[arg(long)]
+        samples: Option<u64>,
+        /// Worker threads. Default: one per core.
+        #[arg(long)]
+        threads: Option<usize>,
+    },
     /// Check a study file without running it.
     Check {
         /// The study file (TOML).
@@ -155,6 +167,60 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 eprintln!("{}: wrote {}", file.display(), out.path().display());
             }
             Ok(code)
+        }
+        Command::Bench { file, samples, threads } => {
+            use std::sync::atomic::Ordering::Relaxed;
+            let mut s = Study::load(&file)?;
+            if s.kind != Kind::Robustness {
+                bail!("{}: bench needs a robustness study", file.display());
+            }
+            let n = samples.unwrap_or(s.robust.samples);
+            s.robust.samples = n;
+            let dir = std::env::temp_dir().join(format!("study-bench-{}", std::process::id()));
+            let out = output::OutDir::create(&dir)?;
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
+            let threads = pool.current_num_threads();
+            let t0 = std::time::Instant::now();
+            let sampler = s.robust.sampler(n, s.robust.seed)?;
+            for i in 0..n {
+                std::hint::black_box(s.robust.values(&sampler, i));
+            }
+            let sampling = t0.elapsed().as_secs_f64();
+            let opts = runner::RunOptions {
+                samples: n,
+                seed: s.robust.seed,
+                shard: None,
+                resume: false,
+                quiet: true,
+            };
+            let t1 = std::time::Instant::now();
+            pool.install(|| runner::run(&s, &file, &out, &opts))?;
+            let wall = t1.elapsed().as_secs_f64();
+            std::fs::remove_dir_all(&dir).ok();
+            let secs = |p: &std::sync::atomic::AtomicU64| p.load(Relaxed) as f64 * 1e-9;
+            let sim = secs(&runner::phase::SIMULATE);
+            let evals = runner::phase::RHS_EVALS.load(Relaxed) as f64 / n as f64;
+            let peak = std::fs::read_to_string("/proc/self/status")
+                .ok()
+                .and_then(|t| {
+                    t.lines()
+                        .find(|l| l.starts_with("VmHWM"))
+                        .map(|l| l.split_whitespace().nth(1).unwrap_or("?").to_string())
+                })
+                .unwrap_or_else(|| "?".into());
+            println!("study            {}", s.name);
+            println!("samples          {n}  threads {threads}");
+            println!("wall (run)       {wall:.3} s   {:.0} launches/s (report included)", n as f64 / wall);
+            println!("simulation       {sim:.3} s   {:.0} launches/s", n as f64 / sim);
+            println!("evaluations      {evals:.0} right-hand sides per launch");
+            println!("peak memory      {peak} kB (VmHWM)");
+            println!(
+                "phases           sampling {sampling:.3} s (again inside simulation), simulation {sim:.3} s, journal {:.3} s, statistics {:.3} s, report {:.3} s",
+                secs(&runner::phase::JOURNAL),
+                secs(&runner::phase::STATISTICS),
+                secs(&runner::phase::REPORT)
+            );
+            Ok(ExitCode::SUCCESS)
         }
         Command::Merge { dirs, out } => {
             Ok(if runner::merge(&dirs, &out)? { ExitCode::SUCCESS } else { ExitCode::from(1) })

@@ -27,6 +27,26 @@ use crate::report::{FAN_DT, Fan};
 use crate::study::Study;
 use crate::summary::{self, SampleResult};
 
+/// Time spent per phase \[ns\] and right-hand-side evaluations, summed over a process (for
+/// `study bench`; they never enter a result).
+pub mod phase {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    /// Simulating the launches (wall time of the parallel chunks).
+    pub static SIMULATE: AtomicU64 = AtomicU64::new(0);
+    /// Appending the journal and saving the fan counts.
+    pub static JOURNAL: AtomicU64 = AtomicU64::new(0);
+    /// Statistics and gates.
+    pub static STATISTICS: AtomicU64 = AtomicU64::new(0);
+    /// Writing samples.csv, summary.json, junit.xml, charts and index.html.
+    pub static REPORT: AtomicU64 = AtomicU64::new(0);
+    /// Right-hand-side evaluations of all launches.
+    pub static RHS_EVALS: AtomicU64 = AtomicU64::new(0);
+    /// Adds the time since `t0` to a phase.
+    pub fn add(p: &AtomicU64, t0: std::time::Instant) {
+        p.fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+    }
+}
+
 /// Samples per chunk between journal flushes.
 const CHUNK: u64 = 256;
 
@@ -155,7 +175,11 @@ pub fn run_sample(
                 Ok(o) => SampleResult {
                     index: i,
                     values,
-                    status: o.status.name().into(),
+                    status: {
+                        phase::RHS_EVALS
+                            .fetch_add(o.counters.rhs_evals, std::sync::atomic::Ordering::Relaxed);
+                        o.status.name().into()
+                    },
                     reason: o.reason,
                     metrics: o.metrics.values(),
                 },
@@ -258,8 +282,11 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
     std::fs::write(&fan_tmp, fan.to_bytes(done.len() as u64))?;
     std::fs::rename(&fan_tmp, &fan_file)?;
     for chunk in todo.chunks(CHUNK as usize) {
+        let t0 = std::time::Instant::now();
         let rows: Vec<(SampleResult, Vec<[f64; 4]>)> =
             chunk.par_iter().map(|&i| run_sample(study, &sampler, i, &fan)).collect();
+        phase::add(&phase::SIMULATE, t0);
+        let t0 = std::time::Instant::now();
         let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
         for (r, grid) in &rows {
             w.write_record(record(r))?;
@@ -272,6 +299,7 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
         std::fs::write(&fan_tmp, fan.to_bytes(done.len() as u64))
             .with_context(|| format!("{}: cannot write", fan_tmp.display()))?;
         std::fs::rename(&fan_tmp, &fan_file)?;
+        phase::add(&phase::JOURNAL, t0);
     }
     bar.finish_and_clear();
     done.sort_by_key(|r| r.index);
@@ -300,14 +328,18 @@ pub fn finish(
     fan: &Fan,
     out: &OutDir,
 ) -> anyhow::Result<bool> {
+    let t0 = std::time::Instant::now();
     let verdicts = summary::verdicts(&study.robust, results);
     let json = summary::summary_json(&study.name, &study.robust, results, &verdicts);
+    phase::add(&phase::STATISTICS, t0);
+    let t0 = std::time::Instant::now();
     out.write("summary.json", serde_json::to_string_pretty(&json)? + "\n")?;
     out.write("junit.xml", summary::junit_xml(&study.name, &verdicts))?;
     let mut nominal = Vec::new();
     study.nominal.simulate(Some(FAN_DT), |s| nominal.push(*s));
     let path = study_path.display().to_string();
     crate::report::write(study, &path, results, &verdicts, &json, Some((fan, &nominal)), out)?;
+    phase::add(&phase::REPORT, t0);
     for v in &verdicts {
         eprintln!("{} gate: {} — {}", if v.passed { "PASS" } else { "FAIL" }, v.name, v.detail);
     }
