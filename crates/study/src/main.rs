@@ -134,6 +134,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
                 bail!("--samples {samples}: must lie in [1, {}]", robust::MAX_SAMPLES);
             }
             let out = output::OutDir::create(&out.unwrap_or_else(|| PathBuf::from("reports").join(&s.name)))?;
+            let _lock = out.lock()?;
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
             let code = pool.install(|| -> anyhow::Result<ExitCode> {
                 match s.kind {

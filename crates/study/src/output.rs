@@ -18,6 +18,37 @@ impl OutDir {
         Ok(OutDir { dir: dir.to_path_buf() })
     }
 
+    /// Takes the folder for this process: `.study.lock` holds the writer's pid, created
+    /// exclusively. A second run on the same folder is refused while the first lives; a lock left
+    /// by a killed run (its pid gone) is taken over. Released when the guard drops.
+    pub fn lock(&self) -> anyhow::Result<Lock> {
+        let path = self.dir.join(".study.lock");
+        for _ in 0..2 {
+            match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+                Ok(mut f) => {
+                    use std::io::Write;
+                    write!(f, "{}", std::process::id())?;
+                    return Ok(Lock { path });
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                    let pid = std::fs::read_to_string(&path).unwrap_or_default();
+                    let pid = pid.trim();
+                    let alive = !pid.is_empty() && Path::new("/proc").join(pid).exists();
+                    if alive {
+                        anyhow::bail!(
+                            "{}: another study run (pid {pid}) is writing this folder; wait for it or choose another --out",
+                            self.dir.display()
+                        );
+                    }
+                    // Stale: its writer is gone.
+                    std::fs::remove_file(&path).ok();
+                }
+                Err(e) => return Err(e).with_context(|| format!("{}: cannot create", path.display())),
+            }
+        }
+        anyhow::bail!("{}: cannot take the output folder's lock", self.dir.display())
+    }
+
     /// The folder.
     pub fn path(&self) -> &Path {
         &self.dir
@@ -36,5 +67,16 @@ impl OutDir {
         std::fs::rename(&tmp, &path)
             .with_context(|| format!("{}: cannot rename into place", path.display()))?;
         Ok(())
+    }
+}
+
+/// The output folder's lock; removed on drop.
+pub struct Lock {
+    path: PathBuf,
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        std::fs::remove_file(&self.path).ok();
     }
 }

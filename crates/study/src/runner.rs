@@ -47,6 +47,9 @@ pub mod phase {
     }
 }
 
+/// Wall time between saves of the journal's fan counts.
+const FAN_SAVE: std::time::Duration = std::time::Duration::from_secs(2);
+
 /// Samples per chunk between journal flushes.
 const CHUNK: u64 = 256;
 
@@ -281,6 +284,7 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
     let fan_tmp = out.file(".samples.journal.fan.tmp");
     std::fs::write(&fan_tmp, fan.to_bytes(done.len() as u64))?;
     std::fs::rename(&fan_tmp, &fan_file)?;
+    let mut last_fan_save = std::time::Instant::now();
     for chunk in todo.chunks(CHUNK as usize) {
         let t0 = std::time::Instant::now();
         let rows: Vec<(SampleResult, Vec<[f64; 4]>)> =
@@ -296,9 +300,15 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
         jf.flush()?;
         bar.inc(rows.len() as u64);
         done.extend(rows.into_iter().map(|(r, _)| r));
-        std::fs::write(&fan_tmp, fan.to_bytes(done.len() as u64))
-            .with_context(|| format!("{}: cannot write", fan_tmp.display()))?;
-        std::fs::rename(&fan_tmp, &fan_file)?;
+        // The fan counts (2–3 MB) are saved every FAN_SAVE of wall time, not every chunk; a resume
+        // keeps the journal rows the saved counts include and recomputes the rest, so a kill
+        // costs at most that much work.
+        if last_fan_save.elapsed() >= FAN_SAVE {
+            std::fs::write(&fan_tmp, fan.to_bytes(done.len() as u64))
+                .with_context(|| format!("{}: cannot write", fan_tmp.display()))?;
+            std::fs::rename(&fan_tmp, &fan_file)?;
+            last_fan_save = std::time::Instant::now();
+        }
         phase::add(&phase::JOURNAL, t0);
     }
     bar.finish_and_clear();
@@ -417,6 +427,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<bool> {
     }
     // The output folder is made only once the shards are known to be complete and consistent.
     let out = OutDir::create(out)?;
+    let _lock = out.lock()?;
     out.write("samples.csv", to_csv(&header, &all)?)?;
     finish(&study, &file, &all, &fan, &out)
 }

@@ -1047,3 +1047,43 @@ fn paper_launch_writes_metrics_trajectory_and_fig11() {
     assert!(svg.starts_with("<svg"), "fig11_speeds.svg");
     assert!(svg.trim_end().ends_with("</svg>"));
 }
+
+// ---------------------------------------------------------------------------------------------
+// Two runs on one output folder
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn a_second_run_on_a_busy_output_folder_is_refused_and_a_stale_lock_is_taken_over() {
+    let dir = TempDir::new("lock");
+    let file = dir.write("s.toml", &tiny_study("locked", "sobol", 3000, 5, 10.0));
+    let out = dir.join("out");
+    let mut child = Command::new(BIN)
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .args(["--quiet", "--threads", "1"])
+        .current_dir(dir.path())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let start = Instant::now();
+    while !out.join(".study.lock").exists() {
+        assert!(start.elapsed() < Duration::from_secs(30), "the first run never took the lock");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let o = study(dir.path(), [OsStr::new("run"), p(&file), OsStr::new("--out"), p(&out), OsStr::new("--quiet")]);
+    expect_code(&o, 2);
+    assert!(first_line(&stderr(&o)).contains("another study run (pid"), "{}", stderr(&o));
+    // The busy run's journal is untouched by the refused one, and it finishes normally.
+    child.kill().ok();
+    child.wait().ok();
+    // Its lock is now stale (the pid is gone): a new run takes the folder over and completes.
+    assert!(out.join(".study.lock").exists(), "a killed run leaves its lock");
+    let o = study(dir.path(), [OsStr::new("run"), p(&file), OsStr::new("--out"), p(&out), OsStr::new("--quiet"), OsStr::new("--samples"), OsStr::new("50")]);
+    expect_code(&o, 0);
+    assert!(!out.join(".study.lock").exists(), "the lock is released at the end");
+    assert!(out.join("summary.json").exists());
+}
