@@ -128,6 +128,9 @@ impl Default for Pad {
     }
 }
 
+/// Largest pad radius accepted \[m\]: a guard against values given in mm.
+pub const MAX_RADIUS: f64 = 1.0;
+
 /// The inner radius R0 at which the outer annulus [R0, R2] covers `area_fraction` of the pad.
 pub fn first_contact_radius(r1: f64, r2: f64, area_fraction: f64) -> f64 {
     (r2 * r2 - area_fraction * (r2 * r2 - r1 * r1)).sqrt()
@@ -167,6 +170,10 @@ impl Pad {
     /// Checks the rules of (20): 0 < R1 < R0 < R2, F̂ > 0, faces a whole number ≥ 1.
     pub fn validate(&self) -> Result<(), ParamError> {
         ParamError::positive("r1", self.r1)?;
+        ParamError::positive("r2", self.r2)?;
+        if !(self.r2 <= MAX_RADIUS) {
+            return Err(ParamError::new("r2", self.r2, "must be at most 1 m (radii are in metres)"));
+        }
         if !(self.r2 > self.r1) {
             return Err(ParamError::new("r2", self.r2, "must exceed r1"));
         }

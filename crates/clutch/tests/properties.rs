@@ -174,3 +174,50 @@ fn energy_balance_holds_for_random_parameters() {
     }
 }
 
+
+/// Arbitrary parameter values (NaN, infinities, zero, negative, huge) never panic the model:
+/// `Clutch::new` accepts or rejects them, and an accepted clutch evaluates to finite numbers.
+#[test]
+fn arbitrary_parameters_are_accepted_or_rejected_never_a_panic() {
+    const ODD: [f64; 10] = [f64::NAN, f64::INFINITY, -f64::INFINITY, 0.0, -1.0, 1e-300, 1e300, 0.5, 1.0, 2.0];
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let (mut accepted, mut rejected) = (0, 0);
+    for case in 0..20_000 {
+        let mut p = random_clutch(&mut rng);
+        let fields: [&mut f64; 12] = [
+            &mut p.pad.r1,
+            &mut p.pad.r2,
+            &mut p.pad.r0,
+            &mut p.pad.f_full,
+            &mut p.pad.faces,
+            &mut p.mu,
+            &mut p.mu_s,
+            &mut p.rho_b,
+            &mut p.fn0,
+            &mut p.spring.hysteresis.width,
+            &mut p.spring.wear.wear,
+            &mut p.spring.diaphragm.thickness,
+        ];
+        let k = rng.random_range(0..fields.len());
+        let v = ODD[rng.random_range(0..ODD.len())];
+        *fields.into_iter().nth(k).unwrap() = v;
+        match std::panic::catch_unwind(|| Clutch::new(p.clone())) {
+            Err(_) => panic!("case {case}: Clutch::new panicked on {p:?}"),
+            Ok(Err(e)) => {
+                assert!(!e.field.is_empty() && !e.rule.is_empty());
+                rejected += 1;
+            }
+            Ok(Ok(c)) => {
+                for j in 0..=20 {
+                    let x = c.kiss_point() * j as f64 / 20.0;
+                    let t = c.torque(x, 0.0);
+                    assert!(t.is_finite() && t >= 0.0, "case {case}: torque {t} for {p:?}");
+                    let xi = c.position_for_torque(t, 0.0);
+                    assert!(xi.is_finite(), "case {case}: inverse {xi}");
+                }
+                accepted += 1;
+            }
+        }
+    }
+    assert!(accepted > 1000 && rejected > 1000, "{accepted} accepted, {rejected} rejected");
+}

@@ -328,3 +328,81 @@ fn launch_from(source: &Source, nominal: Clutch, f: ModelFile) -> Result<Launch,
     l.validate().map_err(|e| source.error(&e.field, format!("{} (got {})", e.rule, e.value)))?;
     Ok(l)
 }
+
+#[cfg(test)]
+mod fuzz {
+    //! A mutation campaign on the study loader: the bundled studies, mutated at random (bytes
+    //! flipped, lines dropped or duplicated, numbers replaced by extreme values), must each load
+    //! or be rejected with an error — never panic. Fixed seed: a failure names its case.
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    const EXTREMES: [&str; 12] =
+        ["0", "-1", "1e308", "-1e308", "nan", "inf", "-inf", "1e-320", "0.5", "\"x\"", "[]", "{}"];
+
+    fn mutate(text: &str, rng: &mut rand_chacha::ChaCha8Rng) -> String {
+        let mut lines: Vec<String> = text.lines().map(String::from).collect();
+        for _ in 0..rng.random_range(1..4usize) {
+            if lines.is_empty() {
+                break;
+            }
+            let i = rng.random_range(0..lines.len());
+            match rng.random_range(0..5u32) {
+                0 => {
+                    lines.remove(i);
+                }
+                1 => {
+                    let l = lines[i].clone();
+                    lines.insert(i, l);
+                }
+                2 => {
+                    // Replace the value of a `key = value` line.
+                    if let Some((k, _)) = lines[i].split_once('=') {
+                        lines[i] = format!("{k}= {}", EXTREMES[rng.random_range(0..EXTREMES.len())]);
+                    }
+                }
+                3 => {
+                    let mut b = lines[i].clone().into_bytes();
+                    if !b.is_empty() {
+                        let j = rng.random_range(0..b.len());
+                        b[j] = rng.random_range(32..127u8);
+                    }
+                    lines[i] = String::from_utf8_lossy(&b).into_owned();
+                }
+                _ => {
+                    let j = rng.random_range(0..lines.len());
+                    lines.swap(i, j);
+                }
+            }
+        }
+        lines.join("\n")
+    }
+
+    #[test]
+    fn mutated_study_files_load_or_fail_cleanly() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../studies");
+        let dir = std::env::temp_dir().join(format!("study-fuzz-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (mut ok, mut rejected) = (0, 0);
+        for name in ["paper-static", "paper-launch", "launch-robustness", "ci-gate"] {
+            let text = std::fs::read_to_string(root.join(format!("{name}.toml"))).unwrap();
+            for case in 0..2500u64 {
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(case);
+                let path = dir.join(format!("{name}-{case}.toml"));
+                std::fs::write(&path, mutate(&text, &mut rng)).unwrap();
+                match std::panic::catch_unwind(|| Study::load(&path).map(|_| ())) {
+                    Ok(Ok(())) => ok += 1,
+                    Ok(Err(e)) => {
+                        let msg = e.to_string();
+                        assert!(!msg.is_empty(), "{name} case {case}: empty message");
+                        rejected += 1
+                    }
+                    Err(_) => panic!("{name} case {case}: the loader panicked on {}", path.display()),
+                }
+                std::fs::remove_file(&path).ok();
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+        assert!(ok > 100 && rejected > 100, "the campaign exercised both outcomes: {ok} loaded, {rejected} rejected");
+    }
+}
