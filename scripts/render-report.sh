@@ -11,6 +11,14 @@ if ! command -v chromium >/dev/null 2>&1; then
     apt-get update -qq >/dev/null
     apt-get install -y -qq chromium >/dev/null
 fi
+# Every SVG must be well-formed XML.
+python3 - "$dir" <<'PY'
+import glob, sys, xml.etree.ElementTree as ET
+files = glob.glob(sys.argv[1] + "/*.svg")
+for f in files:
+    ET.parse(f)
+print(f"{len(files)} SVG files are well-formed XML")
+PY
 # Every local src/href must exist.
 missing=0
 for ref in $(grep -oE '(src|href)="[^"#]+"' "$dir/index.html" | sed -E 's/^(src|href)="//; s/"$//'); do

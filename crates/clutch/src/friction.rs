@@ -432,6 +432,9 @@ mod tests {
         assert!(Pad { r0: 0.074, ..Pad::default() }.validate().is_err());
         assert!(Pad { faces: 0.0, ..Pad::default() }.validate().is_err());
         assert!(Pad { f_full: f64::NAN, ..Pad::default() }.validate().is_err());
+        // Regression (arbitrary-parameter campaign): an infinite or absurd outer radius was accepted.
+        assert_eq!(Pad { r2: f64::INFINITY, ..Pad::default() }.validate().unwrap_err().field, "r2");
+        assert_eq!(Pad { r2: 1e300, ..Pad::default() }.validate().unwrap_err().field, "r2");
         assert!(Pad::default().validate().is_ok());
     }
 }

@@ -21,8 +21,12 @@ fn random_clutch(rng: &mut ChaCha8Rng) -> ClutchParams {
     p.spring.hysteresis.transition = rng.random_range(5e-5..1e-3);
     p.spring.wear.wear = rng.random_range(0.0..1.5e-3);
     let pressures = [PressureModel::UniformPressure, PressureModel::UniformWear, PressureModel::Parabolic];
-    let contacts =
-        [ContactEvolution::Classical, ContactEvolution::Linear, ContactEvolution::Convex, ContactEvolution::Concave];
+    let contacts = [
+        ContactEvolution::Classical,
+        ContactEvolution::Linear,
+        ContactEvolution::Convex,
+        ContactEvolution::Concave,
+    ];
     p.model = FrictionModel {
         pressure: pressures[rng.random_range(0..3usize)],
         contact: contacts[rng.random_range(0..4usize)],
@@ -56,14 +60,20 @@ fn torque_is_never_negative_never_above_capacity_and_monotone_in_position() {
             // a torque that legitimately rises again over the valley).
             let n = 400;
             let xs: Vec<f64> = (0..=n).map(|j| 1.2 * k * j as f64 / n as f64).collect();
-            let monotone = xs.windows(2).filter(|w| w[1] <= k).all(|w| c.bearing_load(w[1], z) >= c.bearing_load(w[0], z));
+            let monotone = xs
+                .windows(2)
+                .filter(|w| w[1] <= k)
+                .all(|w| c.bearing_load(w[1], z) >= c.bearing_load(w[0], z));
             let mut prev = f64::INFINITY;
             for &x in &xs {
                 let t = c.torque(x, z);
                 assert!(t >= 0.0, "case {i}: negative torque {t} at x {x}");
                 assert!(t <= c.capacity(x, z) * (1.0 + 1e-12), "case {i}: above capacity");
                 if monotone {
-                    assert!(t <= prev * (1.0 + 1e-12), "case {i} z {z}: torque rises at x {x}: {t} after {prev}");
+                    assert!(
+                        t <= prev * (1.0 + 1e-12),
+                        "case {i} z {z}: torque rises at x {x}: {t} after {prev}"
+                    );
                 }
                 prev = t;
             }
@@ -81,7 +91,11 @@ fn inverse_is_consistent_with_the_forward_map_on_random_clutches() {
             for j in 1..50 {
                 let t = t0 * j as f64 / 50.0;
                 let x = c.position_for_torque(t, z);
-                assert!((c.torque(x, z) - t).abs() <= 1e-9 * t, "case {i} z {z}: T {t} gives {}", c.torque(x, z));
+                assert!(
+                    (c.torque(x, z) - t).abs() <= 1e-9 * t,
+                    "case {i} z {z}: T {t} gives {}",
+                    c.torque(x, z)
+                );
             }
         }
     }
@@ -137,7 +151,10 @@ fn every_random_launch_ends_with_a_status_within_bounded_work() {
         assert!(o.counters.steps + o.counters.rejected <= l.solver.max_steps, "case {i}");
         assert!(o.counters.events <= l.manoeuvre.max_switches as u64 + 3, "case {i}: {:?}", o.counters);
         assert!(o.t_end <= l.manoeuvre.horizon + l.manoeuvre.settle + 1e-9);
-        assert!(o.status == Status::Locked || !o.reason.is_empty(), "case {i}: a non-locked run gives its reason");
+        assert!(
+            o.status == Status::Locked || !o.reason.is_empty(),
+            "case {i}: a non-locked run gives its reason"
+        );
         assert!(o.y_end.iter().all(|v| v.is_finite()) || o.status == Status::Failed, "case {i}");
         *statuses.entry(o.status.name()).or_insert(0) += 1;
     }
@@ -165,15 +182,21 @@ fn energy_balance_holds_for_random_parameters() {
         let (d, y) = (l.driveline, o.y_end);
         let we0 = l.manoeuvre.engine_start_rpm * clutch::controller::RPM;
         let kinetic = 0.5
-            * (d.je * y[S::WE].powi(2) + d.jc * y[S::WC].powi(2) + d.jeq * y[S::WM].powi(2) + d.jw * y[S::WW].powi(2))
+            * (d.je * y[S::WE].powi(2)
+                + d.jc * y[S::WC].powi(2)
+                + d.jeq * y[S::WM].powi(2)
+                + d.jw * y[S::WW].powi(2))
             - 0.5 * d.je * we0 * we0;
         let spring = 0.5 * (d.kds * y[S::TH_CM].powi(2) + d.kmw * y[S::TH_MW].powi(2));
         let out = y[S::E_FRIC] + kinetic + spring + y[S::W_BE] + y[S::W_BMW] + y[S::W_LOAD];
         let scale = y[S::W_ENG].abs().max(y[S::E_FRIC]).max(1.0);
-        assert!((y[S::W_ENG] - out).abs() <= 1e-6 * scale, "case {i}: residual {} of {scale}", y[S::W_ENG] - out);
+        assert!(
+            (y[S::W_ENG] - out).abs() <= 1e-6 * scale,
+            "case {i}: residual {} of {scale}",
+            y[S::W_ENG] - out
+        );
     }
 }
-
 
 /// Arbitrary parameter values (NaN, infinities, zero, negative, huge) never panic the model:
 /// `Clutch::new` accepts or rejects them, and an accepted clutch evaluates to finite numbers.

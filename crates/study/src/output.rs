@@ -63,7 +63,11 @@ impl OutDir {
     pub fn write(&self, name: &str, bytes: impl AsRef<[u8]>) -> anyhow::Result<()> {
         let path = self.file(name);
         let tmp = self.dir.join(format!(".{name}.tmp{}", std::process::id()));
-        std::fs::write(&tmp, bytes).with_context(|| format!("{}: cannot write", tmp.display()))?;
+        if let Err(e) = std::fs::write(&tmp, bytes) {
+            // A full disk leaves no half-written temporary behind.
+            std::fs::remove_file(&tmp).ok();
+            return Err(e).with_context(|| format!("{}: cannot write", path.display()));
+        }
         std::fs::rename(&tmp, &path)
             .with_context(|| format!("{}: cannot rename into place", path.display()))?;
         Ok(())

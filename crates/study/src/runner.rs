@@ -267,7 +267,10 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
         .with_context(|| format!("{}: cannot write", meta_file.display()))?;
     std::fs::write(&journal, to_csv(&header, &done)?)
         .with_context(|| format!("{}: cannot write", journal.display()))?;
-    let mut jf = std::fs::OpenOptions::new().append(true).open(&journal)?;
+    let mut jf = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&journal)
+        .with_context(|| format!("{}: cannot open", journal.display()))?;
 
     let have: std::collections::HashSet<u64> = done.iter().map(|r| r.index).collect();
     let todo: Vec<u64> = (lo..hi).filter(|i| !have.contains(i)).collect();
@@ -282,8 +285,7 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
     );
     bar.set_position(done.len() as u64);
     let fan_tmp = out.file(".samples.journal.fan.tmp");
-    std::fs::write(&fan_tmp, fan.to_bytes(done.len() as u64))?;
-    std::fs::rename(&fan_tmp, &fan_file)?;
+    save_fan(&fan, done.len(), &fan_tmp, &fan_file)?;
     let mut last_fan_save = std::time::Instant::now();
     for chunk in todo.chunks(CHUNK as usize) {
         let t0 = std::time::Instant::now();
@@ -297,16 +299,14 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
             fan.add_values(grid);
         }
         jf.write_all(&w.into_inner()?).with_context(|| format!("{}: cannot append", journal.display()))?;
-        jf.flush()?;
+        jf.flush().with_context(|| format!("{}: cannot append", journal.display()))?;
         bar.inc(rows.len() as u64);
         done.extend(rows.into_iter().map(|(r, _)| r));
         // The fan counts (2–3 MB) are saved every FAN_SAVE of wall time, not every chunk; a resume
         // keeps the journal rows the saved counts include and recomputes the rest, so a kill
         // costs at most that much work.
         if last_fan_save.elapsed() >= FAN_SAVE {
-            std::fs::write(&fan_tmp, fan.to_bytes(done.len() as u64))
-                .with_context(|| format!("{}: cannot write", fan_tmp.display()))?;
-            std::fs::rename(&fan_tmp, &fan_file)?;
+            save_fan(&fan, done.len(), &fan_tmp, &fan_file)?;
             last_fan_save = std::time::Instant::now();
         }
         phase::add(&phase::JOURNAL, t0);
@@ -327,6 +327,15 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
         std::fs::remove_file(f).ok();
     }
     Ok(passed)
+}
+
+/// Saves the journal's fan counts atomically (temporary file, then rename).
+fn save_fan(fan: &Fan, rows: usize, tmp: &Path, file: &Path) -> anyhow::Result<()> {
+    if let Err(e) = std::fs::write(tmp, fan.to_bytes(rows as u64)) {
+        std::fs::remove_file(tmp).ok();
+        return Err(e).with_context(|| format!("{}: cannot write", file.display()));
+    }
+    std::fs::rename(tmp, file).with_context(|| format!("{}: cannot rename into place", file.display()))
 }
 
 /// Writes summary.json, junit.xml and the report from complete results; returns whether all

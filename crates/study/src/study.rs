@@ -403,6 +403,9 @@ mod fuzz {
             }
         }
         std::fs::remove_dir_all(&dir).ok();
-        assert!(ok > 100 && rejected > 100, "the campaign exercised both outcomes: {ok} loaded, {rejected} rejected");
+        assert!(
+            ok > 100 && rejected > 100,
+            "the campaign exercised both outcomes: {ok} loaded, {rejected} rejected"
+        );
     }
 }

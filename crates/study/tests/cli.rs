@@ -1074,7 +1074,8 @@ fn a_second_run_on_a_busy_output_folder_is_refused_and_a_stale_lock_is_taken_ove
         assert!(start.elapsed() < Duration::from_secs(30), "the first run never took the lock");
         std::thread::sleep(Duration::from_millis(5));
     }
-    let o = study(dir.path(), [OsStr::new("run"), p(&file), OsStr::new("--out"), p(&out), OsStr::new("--quiet")]);
+    let o =
+        study(dir.path(), [OsStr::new("run"), p(&file), OsStr::new("--out"), p(&out), OsStr::new("--quiet")]);
     expect_code(&o, 2);
     assert!(first_line(&stderr(&o)).contains("another study run (pid"), "{}", stderr(&o));
     // The busy run's journal is untouched by the refused one, and it finishes normally.
@@ -1082,8 +1083,106 @@ fn a_second_run_on_a_busy_output_folder_is_refused_and_a_stale_lock_is_taken_ove
     child.wait().ok();
     // Its lock is now stale (the pid is gone): a new run takes the folder over and completes.
     assert!(out.join(".study.lock").exists(), "a killed run leaves its lock");
-    let o = study(dir.path(), [OsStr::new("run"), p(&file), OsStr::new("--out"), p(&out), OsStr::new("--quiet"), OsStr::new("--samples"), OsStr::new("50")]);
+    let o = study(
+        dir.path(),
+        [
+            OsStr::new("run"),
+            p(&file),
+            OsStr::new("--out"),
+            p(&out),
+            OsStr::new("--quiet"),
+            OsStr::new("--samples"),
+            OsStr::new("50"),
+        ],
+    );
     expect_code(&o, 0);
     assert!(!out.join(".study.lock").exists(), "the lock is released at the end");
     assert!(out.join("summary.json").exists());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Full disk, vanished output folder
+// ---------------------------------------------------------------------------------------------
+
+/// Unmounts a tmpfs on drop.
+struct Mount(PathBuf);
+
+impl Drop for Mount {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_disk_gives_a_clear_error_and_leaves_only_complete_files() {
+    let dir = TempDir::new("full_disk");
+    let mnt = dir.join("mnt");
+    fs::create_dir_all(&mnt).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=1m", "tmpfs"])
+        .arg(&mnt)
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("skipped: this user cannot mount a tmpfs (CI runs as root and does)");
+        return;
+    }
+    let _guard = Mount(mnt.clone());
+    let out = mnt.join("out");
+    // An earlier, complete result in the folder.
+    let o = study(
+        dir.path(),
+        [
+            OsStr::new("run"),
+            OsStr::new(&format!("{STUDIES}/paper-static.toml")),
+            OsStr::new("--out"),
+            p(&out),
+        ],
+    );
+    expect_code(&o, 0);
+    let before = read_bytes(&out.join("characteristic.csv"));
+    // A robustness report does not fit in what is left.
+    let file = dir.write("s.toml", &tiny_study("full", "sobol", 400, 1, 10.0));
+    let o =
+        study(dir.path(), [OsStr::new("run"), p(&file), OsStr::new("--out"), p(&out), OsStr::new("--quiet")]);
+    expect_code(&o, 2);
+    let err = stderr(&o);
+    assert!(err.contains("No space left on device"), "{err}");
+    assert!(err.contains(out.to_str().unwrap()), "the message names the folder: {err}");
+    // The earlier result is intact and no temporary or half file is left.
+    assert_eq!(read_bytes(&out.join("characteristic.csv")), before);
+    for e in fs::read_dir(&out).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.contains(".tmp"), "left a temporary file: {name}");
+    }
+}
+
+#[test]
+fn a_vanished_output_folder_gives_a_clear_error() {
+    let dir = TempDir::new("vanished");
+    let file = dir.write("s.toml", &tiny_study("vanish", "sobol", 3000, 2, 10.0));
+    let out = dir.join("out");
+    let mut child = Command::new(BIN)
+        .arg("run")
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .args(["--quiet", "--threads", "1"])
+        .current_dir(dir.path())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let start = Instant::now();
+    while fs::read_to_string(out.join("samples.journal.csv")).map(|t| t.lines().count()).unwrap_or(0) < 2 {
+        assert!(start.elapsed() < Duration::from_secs(30), "no journal rows");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    fs::remove_dir_all(&out).unwrap();
+    let o = child.wait_with_output().expect("wait");
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(out.to_str().unwrap()) && err.contains("No such file or directory"), "{err}");
 }
