@@ -275,11 +275,9 @@ pub fn ecdf(name: &str, vals: &[f64]) -> anyhow::Result<String> {
             }
             let q = crate::stats::quantile_sorted(&sorted, p);
             c.draw_series(std::iter::once(Circle::new((q, p), 5, Palette::BLACK.filled())))?;
-            c.draw_series(std::iter::once(Text::new(
-                format!("{label} = {q:.4}"),
-                (q, p - 0.06),
-                ("sans-serif", 13),
-            )))?;
+            // Label right of and above the marker, so that none leaves the plot area.
+            let at = (q + 0.015 * (hi - lo), p + 0.035);
+            c.draw_series(std::iter::once(Text::new(format!("{label} = {q:.4}"), at, ("sans-serif", 13))))?;
         }
         c.configure_series_labels()
             .position(SeriesLabelPosition::LowerRight)
@@ -371,29 +369,29 @@ pub fn status_chart(results: &[SampleResult]) -> anyhow::Result<String> {
             .margin(15)
             .x_label_area_size(45)
             .y_label_area_size(60)
-            .build_cartesian_2d((0..n).into_segmented(), 0.0..top)?;
+            .build_cartesian_2d(-0.5..(n as f64 - 0.5), 0.0..top)?;
         let labels: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
         c.configure_mesh()
             .x_desc("status")
             .y_desc("samples")
             .x_labels(n)
-            .x_label_formatter(&|seg| match seg {
-                SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
-                    labels.get(*i).cloned().unwrap_or_default()
+            .x_label_formatter(&|x: &f64| {
+                let k = x.round();
+                if (x - k).abs() > 1e-6 || k < 0.0 {
+                    String::new()
+                } else {
+                    labels.get(k as usize).cloned().unwrap_or_default()
                 }
-                _ => String::new(),
             })
+            .disable_x_mesh()
             .label_style(("sans-serif", 14))
             .draw()?;
-        c.draw_series(rows.iter().enumerate().map(|(i, (s, k))| {
-            let col = if s == "locked" { Palette::BLUE } else { Palette::RED };
-            Rectangle::new(
-                [(SegmentValue::Exact(i), 0.0), (SegmentValue::Exact(i + 1), *k as f64)],
-                col.filled(),
-            )
+        c.draw_series(rows.iter().enumerate().map(|(i, (st, k))| {
+            let col = if st == "locked" { Palette::BLUE } else { Palette::RED };
+            Rectangle::new([(i as f64 - 0.35, 0.0), (i as f64 + 0.35, *k as f64)], col.filled())
         }))?;
         c.draw_series(rows.iter().enumerate().map(|(i, (_, k))| {
-            Text::new(k.to_string(), (SegmentValue::CenterOf(i), *k as f64 + top * 0.02), ("sans-serif", 14))
+            Text::new(k.to_string(), (i as f64 - 0.05, *k as f64 + top * 0.02), ("sans-serif", 14))
         }))?;
         Ok(())
     })
