@@ -236,7 +236,7 @@ impl Clutch {
         let l0 = self.spring.bearing_load(0.0, z);
         let lk = self.fn0_w / self.params.rho_b;
         let guess = guess.unwrap_or(self.kiss * ((target - l0) / (lk - l0)).clamp(0.0, 1.0));
-        crate::newton_bracketed(g, 0.0, self.kiss, guess, 1e-13 * self.kiss)
+        crate::newton_bracketed(g, 0.0, self.kiss, guess, crate::NEWTON_STEP * self.kiss)
     }
 }
 

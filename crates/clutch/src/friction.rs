@@ -248,7 +248,7 @@ impl Pad {
         // First guess: the torque over the mean of the end radii's torque rates.
         let (r_lo, r_hi) = (self.friction_radius(model, 0.0), self.friction_radius(model, self.f_full));
         let guess = guess.unwrap_or(torque / (self.faces * mu * 0.5 * (r_lo + r_hi)));
-        crate::newton_bracketed(g, 0.0, self.f_full, guess, 1e-13 * self.f_full)
+        crate::newton_bracketed(g, 0.0, self.f_full, guess, crate::NEWTON_STEP * self.f_full)
     }
 
     /// Friction radius Rµ(F̃n) \[m\] of a friction model.

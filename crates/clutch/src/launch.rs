@@ -554,6 +554,8 @@ impl Launch {
 struct Sim<'a> {
     l: &'a Launch,
     warm: &'a std::cell::Cell<Option<(f64, f64)>>,
+    /// Warm start of the inverse for probes and recorded points.
+    probe_warm: std::cell::Cell<Option<(f64, f64)>>,
     ode: Dopri5<N>,
     mode: Mode,
     phase: Phase,
@@ -612,6 +614,7 @@ impl<'a> Sim<'a> {
         Sim {
             l,
             warm,
+            probe_warm: std::cell::Cell::new(None),
             ode: Dopri5::new(&rhs, 0.0, y0, opts),
             mode,
             phase: Phase::Slip,
@@ -657,10 +660,9 @@ impl<'a> Sim<'a> {
         record: bool,
         metrics: bool,
     ) {
-        // Probes start the inverse cold: the integrator's warm start must not depend on which
-        // points are probed or recorded, or the output grid would move the integration path.
-        let cold = std::cell::Cell::new(None);
-        let r = Rhs { warm: &cold, ..self.rhs() };
+        // Probes keep their own warm start: the integrator's must not depend on which points are
+        // probed or recorded, or the output grid would move the integration path.
+        let r = Rhs { warm: &self.probe_warm, ..self.rhs() };
         let mut dy = SVector::<f64, N>::zeros();
         let aux = r.eval(t, y, &mut dy);
         let (accel, jerk) = r.accel_jerk(y, &dy);

@@ -64,6 +64,11 @@ impl ParamError {
     }
 }
 
+/// Relative Newton step below which the inverse maps stop \[-\]. Newton converges
+/// quadratically, so the root returned after a step δ is within ≈ δ²/scale of the exact one:
+/// 1e-8 of the range leaves an error near 1e-16 of it (the tests hold the torque to 1e-9).
+pub(crate) const NEWTON_STEP: f64 = 1e-8;
+
 /// Root of an increasing function on [lo, hi] that brackets it (f(lo) ≤ 0 ≤ f(hi)): Newton steps
 /// on the exact derivative, bisection whenever a step would leave the bracket. Returns once a
 /// Newton step is below `xtol` (the error is then of the order of its square) or the bracket is.

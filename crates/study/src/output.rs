@@ -59,6 +59,30 @@ impl OutDir {
         self.dir.join(name)
     }
 
+    /// Writes `name` atomically, streaming: `fill` writes into a buffered temporary file that is
+    /// renamed into place once complete (large files are never held in memory).
+    pub fn write_with(
+        &self,
+        name: &str,
+        fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> anyhow::Result<()>,
+    ) -> anyhow::Result<()> {
+        let path = self.file(name);
+        let tmp = self.dir.join(format!(".{name}.tmp{}", std::process::id()));
+        let result = (|| -> anyhow::Result<()> {
+            let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+            fill(&mut w)?;
+            use std::io::Write;
+            w.flush()?;
+            Ok(())
+        })();
+        if let Err(e) = result {
+            std::fs::remove_file(&tmp).ok();
+            return Err(e).with_context(|| format!("{}: cannot write", path.display()));
+        }
+        std::fs::rename(&tmp, &path).with_context(|| format!("{}: cannot rename into place", path.display()))?;
+        Ok(())
+    }
+
     /// Writes `name` atomically.
     pub fn write(&self, name: &str, bytes: impl AsRef<[u8]>) -> anyhow::Result<()> {
         let path = self.file(name);

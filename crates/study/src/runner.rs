@@ -51,7 +51,7 @@ pub mod phase {
 const FAN_SAVE: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// Samples per chunk between journal flushes.
-const CHUNK: u64 = 256;
+const CHUNK: u64 = 1024;
 
 /// Journal file name.
 pub const JOURNAL: &str = "samples.journal.csv";
@@ -114,12 +114,20 @@ fn record(r: &SampleResult) -> Vec<String> {
 }
 
 fn to_csv(header: &[String], results: &[SampleResult]) -> anyhow::Result<Vec<u8>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut out = Vec::new();
+    write_csv(&mut out, header, results)?;
+    Ok(out)
+}
+
+/// Writes the header and the rows as CSV into `w`.
+fn write_csv(w: impl std::io::Write, header: &[String], results: &[SampleResult]) -> anyhow::Result<()> {
+    let mut w = csv::Writer::from_writer(w);
     w.write_record(header)?;
     for r in results {
         w.write_record(record(r))?;
     }
-    Ok(w.into_inner()?)
+    w.flush()?;
+    Ok(())
 }
 
 /// Parses result rows (after the header); rows that do not parse are dropped (a torn last row).
@@ -314,7 +322,7 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
     bar.finish_and_clear();
     done.sort_by_key(|r| r.index);
 
-    out.write("samples.csv", to_csv(&header, &done)?)?;
+    out.write_with("samples.csv", |w| write_csv(w, &header, &done))?;
     let passed = match opts.shard {
         Some(_) => {
             out.write("fan.bin", fan.to_bytes(done.len() as u64))?;
@@ -437,6 +445,6 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<bool> {
     // The output folder is made only once the shards are known to be complete and consistent.
     let out = OutDir::create(out)?;
     let _lock = out.lock()?;
-    out.write("samples.csv", to_csv(&header, &all)?)?;
+    out.write_with("samples.csv", |w| write_csv(w, &header, &all))?;
     finish(&study, &file, &all, &fan, &out)
 }
