@@ -51,7 +51,7 @@ pub mod phase {
 const FAN_SAVE: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// Samples per chunk between journal flushes.
-const CHUNK: u64 = 1024;
+const CHUNK: u64 = 256;
 
 /// Journal file name.
 pub const JOURNAL: &str = "samples.journal.csv";
