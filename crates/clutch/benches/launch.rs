@@ -1,5 +1,6 @@
 //! Criterion benchmarks: one closed-loop launch (full and reduced model), one right-hand-side
 //! evaluation, the characteristic and its inverse. Run: `cargo bench -p clutch`.
+#![allow(missing_docs)] // criterion_group! generates undocumented functions
 
 use std::hint::black_box;
 
@@ -7,17 +8,7 @@ use clutch::*;
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn launch(model: DrivelineModel) -> Launch {
-    let nominal = Clutch::new(ClutchParams::default()).unwrap();
-    let d = Driveline { model, ..Driveline::default() };
-    Launch {
-        plant: nominal.clone(),
-        driveline: d,
-        nominal,
-        nominal_driveline: d,
-        controller: Controller::default(),
-        manoeuvre: Manoeuvre::default(),
-        solver: Solver::default(),
-    }
+    Launch::paper(model)
 }
 
 fn benches(c: &mut Criterion) {

@@ -3,7 +3,6 @@ use clutch::*;
 
 fn main() {
     let base = ClutchParams::default();
-    let nominal = Clutch::new(base.clone()).unwrap();
     let args: Vec<String> = std::env::args().collect();
     let model =
         if args.iter().any(|a| a == "reduced") { DrivelineModel::Reduced } else { DrivelineModel::Full };
@@ -21,23 +20,11 @@ fn main() {
         p.pad.r0 = r0;
         p.spring.wear.wear = wear;
         p.spring.hysteresis.width = hw;
-        let plant = Clutch::new(p).unwrap();
-        let d = Driveline { model, ..Driveline::default() };
-        let l = Launch {
-            plant,
-            driveline: d,
-            nominal: nominal.clone(),
-            nominal_driveline: d,
-            controller: Controller::default(),
-            manoeuvre: Manoeuvre::default(),
-            solver: Solver::default(),
-        };
+        let mut l = Launch::paper(model);
+        l.plant = Clutch::new(p).unwrap();
         let t = std::time::Instant::now();
         let o = l.simulate(None, |_| {});
         let el = t.elapsed();
         println!("{name:10} {:?} {} {:?} {:?} {:?}", o.status, o.reason, o.metrics, o.counters, el);
     }
 }
-
-#[allow(dead_code)]
-fn dump() {}

@@ -480,6 +480,22 @@ impl System<N> for Rhs<'_> {
 }
 
 impl Launch {
+    /// The paper's launch: Table I clutch and driveline (of the given model), the default
+    /// controller and manoeuvre, the plant equal to the controller's nominal model.
+    pub fn paper(model: DrivelineModel) -> Launch {
+        let nominal = Clutch::new(crate::ClutchParams::default()).expect("the paper's clutch is valid");
+        let d = Driveline { model, ..Driveline::default() };
+        Launch {
+            plant: nominal.clone(),
+            driveline: d,
+            nominal,
+            nominal_driveline: d,
+            controller: Controller::default(),
+            manoeuvre: Manoeuvre::default(),
+            solver: Solver::default(),
+        }
+    }
+
     /// Checks the parts that the clutches do not check themselves.
     pub fn validate(&self) -> Result<(), ParamError> {
         self.driveline.validate().map_err(|e| e.within("driveline"))?;

@@ -5,17 +5,7 @@ use clutch::launch::LaunchState as S;
 use clutch::*;
 
 fn launch(model: DrivelineModel) -> Launch {
-    let nominal = Clutch::new(ClutchParams::default()).unwrap();
-    let d = Driveline { model, ..Driveline::default() };
-    Launch {
-        plant: nominal.clone(),
-        driveline: d,
-        nominal,
-        nominal_driveline: d,
-        controller: Controller::default(),
-        manoeuvre: Manoeuvre::default(),
-        solver: Solver::default(),
-    }
+    Launch::paper(model)
 }
 
 /// Reduced model, no losses, constant engine torque and bearing position: every speed is linear in

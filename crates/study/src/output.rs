@@ -79,7 +79,8 @@ impl OutDir {
             std::fs::remove_file(&tmp).ok();
             return Err(e).with_context(|| format!("{}: cannot write", path.display()));
         }
-        std::fs::rename(&tmp, &path).with_context(|| format!("{}: cannot rename into place", path.display()))?;
+        std::fs::rename(&tmp, &path)
+            .with_context(|| format!("{}: cannot rename into place", path.display()))?;
         Ok(())
     }
 
