@@ -259,8 +259,16 @@ pub fn ecdf(name: &str, vals: &[f64]) -> anyhow::Result<String> {
             .y_desc("fraction of samples ≤ x")
             .label_style(("sans-serif", 14))
             .draw()?;
+        // At most MAX_POINTS vertices: every k-th order statistic (and the last), so the file
+        // stays small at a million samples; the step between two drawn vertices is below 1/MAX_POINTS.
+        let k = sorted.len().div_ceil(MAX_POINTS).max(1);
         let step = |off: f64| -> Vec<(f64, f64)> {
-            sorted.iter().enumerate().map(|(i, &v)| (v, ((i + 1) as f64 / n + off).clamp(0.0, 1.0))).collect()
+            sorted
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| i % k == 0 || *i + 1 == sorted.len())
+                .map(|(i, &v)| (v, ((i + 1) as f64 / n + off).clamp(0.0, 1.0)))
+                .collect()
         };
         c.draw_series(LineSeries::new(step(eps), Palette::GREY.stroke_width(1)))?
             .label("95 % confidence band (DKW)")
@@ -289,12 +297,18 @@ pub fn ecdf(name: &str, vals: &[f64]) -> anyhow::Result<String> {
     })
 }
 
-/// Scatter of a metric against a parameter, with its rank correlation in the title.
+/// Most points drawn in one ECDF or scatter chart.
+pub const MAX_POINTS: usize = 4000;
+
+/// Scatter of a metric against a parameter; ρ is computed on every sample, the chart draws the
+/// first [`MAX_POINTS`] samples by index (a design's leading points cover the ranges evenly).
 pub fn scatter(metric: &str, param: &str, xs: &[f64], ys: &[f64]) -> anyhow::Result<String> {
-    let pts: Vec<(f64, f64)> =
+    let all: Vec<(f64, f64)> =
         xs.iter().zip(ys).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
+    let (ax, ay): (Vec<f64>, Vec<f64>) = all.iter().copied().unzip();
+    let rho = crate::stats::spearman(&ax, &ay);
+    let pts: Vec<(f64, f64)> = all.into_iter().take(MAX_POINTS).collect();
     let (px, py): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
-    let rho = crate::stats::spearman(&px, &py);
     let (x0, x1) = range(&px, &[]);
     let (y0, y1) = range(&py, &[]);
     svg(|root| {
