@@ -251,17 +251,25 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
             .with_context(|| format!("{}: cannot read", journal.display()))?;
         // Rows are appended whole: anything after the last newline is a row torn by the kill.
         text.truncate(text.rfind('\n').map_or(0, |i| i + 1));
-        let (h, mut rows) = parse_rows(&text, params.len());
+        let (h, rows) = parse_rows(&text, params.len());
         if h != header {
             bail!("{}: unexpected header: run without --resume", journal.display());
         }
-        // Keep the rows whose fan counts were saved (the fan is written after each append).
-        match std::fs::read(&fan_file).ok().and_then(|b| Fan::from_bytes(&b, fan.points)) {
+        // Every journal row is kept. The fan counts were saved with the first n rows (every
+        // FAN_SAVE); the rows after those have their trajectories re-simulated for the fan only
+        // (deterministic, so the counts are those of an uninterrupted run).
+        let saved = std::fs::read(&fan_file).ok().and_then(|b| Fan::from_bytes(&b, fan.points));
+        let counted = match saved {
             Some((n_rows, f)) if n_rows as usize <= rows.len() => {
-                rows.truncate(n_rows as usize);
                 fan = f;
+                n_rows as usize
             }
-            _ => rows.clear(),
+            _ => 0,
+        };
+        let extra: Vec<Vec<[f64; 4]>> =
+            rows[counted..].par_iter().map(|r| run_sample(study, &sampler, r.index, &fan).1).collect();
+        for grid in &extra {
+            fan.add_values(grid);
         }
         done = rows.into_iter().filter(|r| r.index >= lo && r.index < hi).collect();
         done.sort_by_key(|r| r.index);

@@ -672,6 +672,11 @@ fn shards_merge_to_the_unsharded_outputs() {
     assert_same_file(&c.join("summary.json"), &full.join("summary.json"));
     assert_same_file(&c.join("samples.csv"), &full.join("samples.csv"));
     assert_same_file(&c.join("junit.xml"), &full.join("junit.xml"));
+    for fan in
+        ["fan_engine_speed.svg", "fan_clutch_speed.svg", "fan_clutch_torque.svg", "fan_vehicle_jerk.svg"]
+    {
+        assert_same_file(&c.join(fan), &full.join(fan));
+    }
 }
 
 #[test]
@@ -806,6 +811,12 @@ fn killed_run_resumes_to_identical_outputs() {
     assert_same_file(&out.join("summary.json"), &full.join("summary.json"));
     assert_same_file(&out.join("samples.csv"), &full.join("samples.csv"));
     assert_same_file(&out.join("junit.xml"), &full.join("junit.xml"));
+    // The fan charts too: the resumed run counts every trajectory exactly once.
+    for fan in
+        ["fan_engine_speed.svg", "fan_clutch_speed.svg", "fan_clutch_torque.svg", "fan_vehicle_jerk.svg"]
+    {
+        assert_same_file(&out.join(fan), &full.join(fan));
+    }
     assert!(!out.join("samples.journal.csv").exists(), "the journal was not removed after the resume");
     assert!(!out.join("samples.journal.json").exists());
 }
