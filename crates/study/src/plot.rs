@@ -94,6 +94,29 @@ fn bounds(series: &[Series]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
     (x0..x1, y0..y1)
 }
 
+/// A chart on `root` with the report's caption, margins and label areas (`y_area`: px for the
+/// y labels), over f64 axes.
+pub fn chart<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, plotters::coord::Shift>,
+    title: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    y_area: u32,
+) -> anyhow::Result<
+    ChartContext<
+        'a,
+        SVGBackend<'b>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+> {
+    Ok(ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 21))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(y_area)
+        .build_cartesian_2d(x, y)?)
+}
+
 impl LineChart {
     /// A chart with the legend at the upper right.
     pub fn new(
@@ -123,12 +146,7 @@ impl LineChart {
             let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();
             root.fill(&WHITE)?;
             let (xr, yr) = bounds(&self.series);
-            let mut chart = ChartBuilder::on(&root)
-                .caption(&self.title, ("sans-serif", 22))
-                .margin(15)
-                .x_label_area_size(45)
-                .y_label_area_size(70)
-                .build_cartesian_2d(xr, yr)?;
+            let mut chart = chart(&root, &self.title, xr, yr, 70)?;
             chart
                 .configure_mesh()
                 .x_desc(&self.x_label)

@@ -17,7 +17,7 @@ use clutch::launch::LaunchState as S;
 use clutch::{Metrics, Sample};
 
 use crate::output::OutDir;
-use crate::plot::{Palette, SIZE};
+use crate::plot::{Palette, SIZE, chart};
 use crate::robust::Rule;
 use crate::study::Study;
 use crate::summary::{SampleResult, Verdict};
@@ -212,12 +212,7 @@ pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> anyhow::R
     }
     let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.1 + 1.0;
     svg(|root| {
-        let mut c = ChartBuilder::on(&root)
-            .caption(format!("Histogram — {name}"), ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(lo..hi, 0.0..top)?;
+        let mut c = chart(&root, &format!("Histogram — {name}"), lo..hi, 0.0..top, 60)?;
         c.configure_mesh().x_desc(name).y_desc("samples").label_style(("sans-serif", 14)).draw()?;
         c.draw_series(counts.iter().enumerate().map(|(i, &n)| {
             let x0 = lo + i as f64 * w;
@@ -248,12 +243,7 @@ pub fn ecdf(name: &str, vals: &[f64]) -> anyhow::Result<String> {
     let eps = ((2.0f64 / 0.05).ln() / (2.0 * n)).sqrt();
     let (lo, hi) = range(&sorted, &[]);
     svg(|root| {
-        let mut c = ChartBuilder::on(&root)
-            .caption(format!("Empirical CDF — {name}"), ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(lo..hi, 0.0..1.0)?;
+        let mut c = chart(&root, &format!("Empirical CDF — {name}"), lo..hi, 0.0..1.0, 60)?;
         c.configure_mesh()
             .x_desc(name)
             .y_desc("fraction of samples ≤ x")
@@ -312,18 +302,16 @@ pub fn scatter(metric: &str, param: &str, xs: &[f64], ys: &[f64]) -> anyhow::Res
     let (x0, x1) = range(&px, &[]);
     let (y0, y1) = range(&py, &[]);
     svg(|root| {
-        let mut c = ChartBuilder::on(&root)
-            .caption(
-                format!(
-                    "{metric} against {param} — Spearman ρ = {}",
-                    rho.map_or("n/a".into(), |r| format!("{r:.3}"))
-                ),
-                ("sans-serif", 20),
-            )
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)?;
+        let mut c = chart(
+            &root,
+            &format!(
+                "{metric} against {param} — Spearman ρ = {}",
+                rho.map_or("n/a".into(), |r| format!("{r:.3}"))
+            ),
+            x0..x1,
+            y0..y1,
+            70,
+        )?;
         c.configure_mesh().x_desc(param).y_desc(metric).label_style(("sans-serif", 14)).draw()?;
         c.draw_series(pts.iter().map(|&p| Circle::new(p, 2, Palette::BLUE.mix(0.5).filled())))?;
         Ok(())
@@ -337,12 +325,13 @@ pub fn tornado(metric: &str, params: &[String], rho: &[Option<f64>]) -> anyhow::
     rows.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
     let n = rows.len();
     svg(|root| {
-        let mut c = ChartBuilder::on(&root)
-            .caption(format!("Sensitivity of {metric} (Spearman rank correlation)"), ("sans-serif", 20))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(230)
-            .build_cartesian_2d(-1.0..1.0, -0.5..(n as f64 - 0.5))?;
+        let mut c = chart(
+            &root,
+            &format!("Sensitivity of {metric} (Spearman rank correlation)"),
+            -1.0..1.0,
+            -0.5..(n as f64 - 0.5),
+            230,
+        )?;
         let labels: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
         c.configure_mesh()
             .x_desc("rank correlation ρ")
@@ -378,12 +367,7 @@ pub fn status_chart(results: &[SampleResult]) -> anyhow::Result<String> {
     let top = rows.iter().map(|r| r.1).max().unwrap_or(1) as f64 * 1.15 + 1.0;
     let n = rows.len();
     svg(|root| {
-        let mut c = ChartBuilder::on(&root)
-            .caption("Samples by status", ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(60)
-            .build_cartesian_2d(-0.5..(n as f64 - 0.5), 0.0..top)?;
+        let mut c = chart(&root, "Samples by status", -0.5..(n as f64 - 0.5), 0.0..top, 60)?;
         let labels: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
         c.configure_mesh()
             .x_desc("status")
@@ -421,12 +405,7 @@ pub fn fan_chart(fan: &Fan, k: usize, nominal: &[Sample]) -> anyhow::Result<Stri
     let all: Vec<f64> = band(0.05).iter().chain(band(0.95).iter()).chain(nom.iter()).map(|p| p.1).collect();
     let (lo, hi) = range(&all, &[]);
     svg(|root| {
-        let mut c = ChartBuilder::on(&root)
-            .caption(format!("Fan chart — {title}"), ("sans-serif", 22))
-            .margin(15)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(0.0..t(fan.points - 1), lo..hi)?;
+        let mut c = chart(&root, &format!("Fan chart — {title}"), 0.0..t(fan.points - 1), lo..hi, 70)?;
         c.configure_mesh().x_desc("time t [s]").y_desc(unit).label_style(("sans-serif", 14)).draw()?;
         let area = |a: f64, b: f64| -> Vec<(f64, f64)> {
             let mut v = band(a);
