@@ -361,7 +361,7 @@ pub fn status_chart(results: &[SampleResult]) -> anyhow::Result<String> {
         counts.insert(s.into(), 0);
     }
     for r in results {
-        *counts.entry(r.status.clone()).or_default() += 1;
+        *counts.entry(r.status.to_string()).or_default() += 1;
     }
     let rows: Vec<(String, usize)> = counts.into_iter().collect();
     let top = rows.iter().map(|r| r.1).max().unwrap_or(1) as f64 * 1.15 + 1.0;
@@ -660,7 +660,7 @@ mod tests {
         let r = SampleResult {
             index: 0,
             values: vec![],
-            status: "stalled".into(),
+            status: "stalled",
             reason: String::new(),
             metrics: [f64::NAN; 9],
         };

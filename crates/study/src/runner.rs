@@ -108,7 +108,7 @@ fn record(r: &SampleResult) -> Vec<String> {
     let mut rec = vec![r.index.to_string()];
     rec.extend(r.values.iter().map(|v| fmt(*v)));
     rec.extend(r.metrics.iter().map(|v| fmt(*v)));
-    rec.push(r.status.clone());
+    rec.push(r.status.to_string());
     rec.push(r.reason.clone());
     rec
 }
@@ -146,10 +146,7 @@ fn parse_rows(text: &str, params: usize) -> (Vec<String>, Vec<SampleResult>) {
         let values: Option<Vec<f64>> = (1..1 + params).map(|i| f(&rec[i])).collect();
         let metrics: Option<Vec<f64>> = (1 + params..1 + params + 9).map(|i| f(&rec[i])).collect();
         let (Some(values), Some(metrics)) = (values, metrics) else { continue };
-        let status = rec[want - 2].to_string();
-        if status.is_empty() {
-            continue;
-        }
+        let Some(status) = summary::STATUSES.iter().copied().find(|s| *s == &rec[want - 2]) else { continue };
         out.push(SampleResult {
             index,
             values,
@@ -175,7 +172,7 @@ pub fn run_sample(
         Err(e) => SampleResult {
             index: i,
             values,
-            status: "failed".into(),
+            status: "failed",
             reason: format!("invalid parameters: {e}"),
             metrics: [f64::NAN; 9],
         },
@@ -189,7 +186,7 @@ pub fn run_sample(
                     status: {
                         phase::RHS_EVALS
                             .fetch_add(o.counters.rhs_evals, std::sync::atomic::Ordering::Relaxed);
-                        o.status.name().into()
+                        o.status.name()
                     },
                     reason: o.reason,
                     metrics: o.metrics.values(),
@@ -197,7 +194,7 @@ pub fn run_sample(
                 Err(_) => SampleResult {
                     index: i,
                     values,
-                    status: "failed".into(),
+                    status: "failed",
                     reason: "the simulation panicked".into(),
                     metrics: [f64::NAN; 9],
                 },

@@ -22,8 +22,8 @@ pub struct SampleResult {
     pub index: u64,
     /// Values of the uncertain parameters.
     pub values: Vec<f64>,
-    /// Status name.
-    pub status: String,
+    /// Status name (one of [`STATUSES`]).
+    pub status: &'static str,
     /// Reason for anything but `locked`.
     pub reason: String,
     /// Metrics in [`Metrics::NAMES`] order (NaN when undefined).
@@ -36,6 +36,9 @@ impl SampleResult {
         self.status != Status::Locked.name()
     }
 }
+
+/// Every status a sample can have, by name.
+pub const STATUSES: [&str; 4] = ["locked", "no-lock-up", "stalled", "failed"];
 
 /// A gate's verdict.
 #[derive(Clone, Debug)]
@@ -169,9 +172,9 @@ pub fn summary_json(
 ) -> Value {
     let n = results.len();
     let failed = results.iter().filter(|r| r.failed()).count();
-    let mut statuses = std::collections::BTreeMap::<String, usize>::new();
+    let mut statuses = std::collections::BTreeMap::<&str, usize>::new();
     for r in results {
-        *statuses.entry(r.status.clone()).or_default() += 1;
+        *statuses.entry(r.status).or_default() += 1;
     }
     let (lo, hi) = stats::clopper_pearson(failed as u64, n as u64, 0.95);
     let names = robust.parameter_names();
