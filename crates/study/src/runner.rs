@@ -287,6 +287,8 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
 
     let have: std::collections::HashSet<u64> = done.iter().map(|r| r.index).collect();
     let todo: Vec<u64> = (lo..hi).filter(|i| !have.contains(i)).collect();
+    // Room for every result at once: growing by doubling would hold two copies at the end.
+    done.reserve_exact(todo.len());
     let bar = if opts.quiet || !std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         ProgressBar::hidden()
     } else {
