@@ -192,26 +192,36 @@ fn standardize(v: &[f64]) -> Option<Vec<f64>> {
 
 /// Standardized regression coefficients of `y` on the columns `xs` (each of
 /// `y.len()` values): least squares of standardized `y` on standardized
-/// columns (SVD), one coefficient per column, and the model's `R²`.
+/// columns, one coefficient per column, and the model's `R²`. Solved through
+/// the normal equations: the p × p correlation matrix `XᵀX` (SVD of that small
+/// matrix), so the memory is that of the standardized columns, whatever `n`.
 /// `None` when a column or `y` is constant, lengths differ, `n <= columns`,
-/// there are no columns, or the design matrix is (numerically) singular.
+/// there are no columns, or the columns are (numerically) collinear
+/// (condition number of `XᵀX` above 1e12).
 pub fn src(xs: &[Vec<f64>], y: &[f64]) -> Option<(Vec<f64>, f64)> {
     let (n, p) = (y.len(), xs.len());
     if p == 0 || n <= p || xs.iter().any(|c| c.len() != n) {
         return None;
     }
-    let ys = DVector::from_vec(standardize(y)?);
+    let ys = standardize(y)?;
     let cols = xs.iter().map(|c| standardize(c)).collect::<Option<Vec<_>>>()?;
-    let x = DMatrix::from_fn(n, p, |i, j| cols[j][i]);
-    let svd = x.clone().svd(true, true);
+    // Sums in index order: the same samples give the same bits.
+    let xtx = DMatrix::from_fn(p, p, |a, b| cols[a].iter().zip(&cols[b]).map(|(u, v)| u * v).sum::<f64>());
+    let xty = DVector::from_fn(p, |a, _| cols[a].iter().zip(&ys).map(|(u, v)| u * v).sum::<f64>());
+    let svd = xtx.svd(true, true);
     let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
-    if smin.is_nan() || smin <= smax * 1e-10 {
+    if smin.is_nan() || smin <= smax * 1e-12 {
         return None;
     }
-    let b = svd.solve(&ys, 0.0).ok()?;
-    let resid = &ys - &x * &b;
-    let r2 = 1.0 - resid.norm_squared() / ys.norm_squared();
-    Some((b.iter().copied().collect(), r2))
+    let b = svd.solve(&xty, 0.0).ok()?;
+    let resid: f64 = (0..n)
+        .map(|i| {
+            let fit: f64 = (0..p).map(|j| b[j] * cols[j][i]).sum();
+            (ys[i] - fit).powi(2)
+        })
+        .sum();
+    let total: f64 = ys.iter().map(|v| v * v).sum();
+    Some((b.iter().copied().collect(), 1.0 - resid / total))
 }
 
 #[cfg(test)]
