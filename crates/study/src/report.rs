@@ -659,9 +659,9 @@ mod tests {
         assert!(s.contains("clutch.mu") && s.contains("clutch.pad.r0"));
         let r = SampleResult {
             index: 0,
-            values: vec![],
+            values: Box::new([]),
             status: "stalled",
-            reason: String::new(),
+            reason: "".into(),
             metrics: [f64::NAN; 9],
         };
         let s = status_chart(&[r]).unwrap();

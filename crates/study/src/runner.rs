@@ -109,7 +109,7 @@ fn record(r: &SampleResult) -> Vec<String> {
     rec.extend(r.values.iter().map(|v| fmt(*v)));
     rec.extend(r.metrics.iter().map(|v| fmt(*v)));
     rec.push(r.status.to_string());
-    rec.push(r.reason.clone());
+    rec.push(r.reason.to_string());
     rec
 }
 
@@ -149,9 +149,9 @@ fn parse_rows(text: &str, params: usize) -> (Vec<String>, Vec<SampleResult>) {
         let Some(status) = summary::STATUSES.iter().copied().find(|s| *s == &rec[want - 2]) else { continue };
         out.push(SampleResult {
             index,
-            values,
+            values: values.into(),
             status,
-            reason: rec[want - 1].to_string(),
+            reason: rec[want - 1].into(),
             metrics: metrics.try_into().expect("nine metrics"),
         });
     }
@@ -166,14 +166,14 @@ pub fn run_sample(
     fan: &Fan,
 ) -> (SampleResult, Vec<[f64; 4]>) {
     let r = &study.robust;
-    let values = r.values(sampler, i);
+    let values: Box<[f64]> = r.values(sampler, i).into();
     let mut traj = Vec::new();
     let res = match r.launch(study, &values) {
         Err(e) => SampleResult {
             index: i,
             values,
             status: "failed",
-            reason: format!("invalid parameters: {e}"),
+            reason: format!("invalid parameters: {e}").into(),
             metrics: [f64::NAN; 9],
         },
         Ok(l) => {
@@ -188,7 +188,7 @@ pub fn run_sample(
                             .fetch_add(o.counters.rhs_evals, std::sync::atomic::Ordering::Relaxed);
                         o.status.name()
                     },
-                    reason: o.reason,
+                    reason: o.reason.into(),
                     metrics: o.metrics.values(),
                 },
                 Err(_) => SampleResult {

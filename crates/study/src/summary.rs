@@ -20,12 +20,12 @@ use crate::stats;
 pub struct SampleResult {
     /// Sample index.
     pub index: u64,
-    /// Values of the uncertain parameters.
-    pub values: Vec<f64>,
+    /// Values of the uncertain parameters (boxed: no spare capacity, a million of them are kept).
+    pub values: Box<[f64]>,
     /// Status name (one of [`STATUSES`]).
     pub status: &'static str,
     /// Reason for anything but `locked`.
-    pub reason: String,
+    pub reason: Box<str>,
     /// Metrics in [`Metrics::NAMES`] order (NaN when undefined).
     pub metrics: [f64; 9],
 }
