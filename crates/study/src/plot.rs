@@ -94,6 +94,24 @@ fn bounds(series: &[Series]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
     (x0..x1, y0..y1)
 }
 
+/// A chart over f64 axes on an SVG drawing area.
+pub type Chart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// Draws the legend of a chart's labelled series in the report's style.
+pub fn legend<'a, 'b: 'a>(c: &mut Chart<'a, 'b>, position: SeriesLabelPosition) -> anyhow::Result<()> {
+    c.configure_series_labels()
+        .position(position)
+        .label_font(("sans-serif", 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(Palette::GREY)
+        .draw()?;
+    Ok(())
+}
+
 /// A chart on `root` with the report's caption, margins and label areas (`y_area`: px for the
 /// y labels), over f64 axes.
 pub fn chart<'a, 'b>(
@@ -102,13 +120,7 @@ pub fn chart<'a, 'b>(
     x: std::ops::Range<f64>,
     y: std::ops::Range<f64>,
     y_area: u32,
-) -> anyhow::Result<
-    ChartContext<
-        'a,
-        SVGBackend<'b>,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
-> {
+) -> anyhow::Result<Chart<'a, 'b>> {
     Ok(ChartBuilder::on(root)
         .caption(title, ("sans-serif", 21))
         .margin(15)
@@ -172,13 +184,7 @@ impl LineChart {
                 }
             }
             if self.series.iter().filter(|s| !s.label.is_empty()).count() > 1 {
-                chart
-                    .configure_series_labels()
-                    .position(self.legend.clone())
-                    .label_font(("sans-serif", 14))
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(RGBColor(0xbb, 0xbb, 0xbb))
-                    .draw()?;
+                legend(&mut chart, self.legend.clone())?;
             }
             root.present()?;
         }

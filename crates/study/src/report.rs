@@ -17,7 +17,7 @@ use clutch::launch::LaunchState as S;
 use clutch::{Metrics, Sample};
 
 use crate::output::OutDir;
-use crate::plot::{Palette, SIZE, chart};
+use crate::plot::{Palette, SIZE, chart, legend};
 use crate::robust::Rule;
 use crate::study::Study;
 use crate::summary::{SampleResult, Verdict};
@@ -225,12 +225,7 @@ pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> anyhow::R
                 .label(format!("gate: {label}"))
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::RED.stroke_width(2)));
         }
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(("sans-serif", 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(Palette::GREY)
-            .draw()?;
+        legend(&mut c, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }
@@ -277,12 +272,7 @@ pub fn ecdf(name: &str, vals: &[f64]) -> anyhow::Result<String> {
             let at = (q + 0.015 * (hi - lo), p + 0.035);
             c.draw_series(std::iter::once(Text::new(format!("{label} = {q:.4}"), at, ("sans-serif", 13))))?;
         }
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font(("sans-serif", 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(Palette::GREY)
-            .draw()?;
+        legend(&mut c, SeriesLabelPosition::LowerRight)?;
         Ok(())
     })
 }
@@ -424,12 +414,7 @@ pub fn fan_chart(fan: &Fan, k: usize, nominal: &[Sample]) -> anyhow::Result<Stri
         c.draw_series(LineSeries::new(nom, Palette::BLACK.stroke_width(2)))?
             .label("nominal launch")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::BLACK.stroke_width(2)));
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(("sans-serif", 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(Palette::GREY)
-            .draw()?;
+        legend(&mut c, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }

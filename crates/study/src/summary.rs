@@ -132,34 +132,35 @@ fn verdict(g: &Gate, results: &[SampleResult], n: u64) -> Verdict {
                 .iter()
                 .filter(|r| r.failed() || !r.metrics[*metric].is_finite() || r.metrics[*metric] > *threshold)
                 .count() as u64;
-            let upper = stats::clopper_pearson_upper(k, n, *confidence);
-            Verdict {
-                name: g.name.clone(),
-                passed: upper <= *limit,
-                value: upper,
-                limit: *limit,
-                estimate: Some(k as f64 / n as f64),
-                detail: format!(
-                    "{k} of {n} samples exceed {threshold} (failed samples included); upper {} % bound {upper:.5} against {limit}",
-                    confidence * 100.0
-                ),
-            }
+            probability_verdict(
+                g,
+                k,
+                n,
+                *limit,
+                *confidence,
+                &format!("exceed {threshold} (failed samples included)"),
+            )
         }
         Rule::Failure { limit, confidence } => {
             let k = results.iter().filter(|r| r.failed()).count() as u64;
-            let upper = stats::clopper_pearson_upper(k, n, *confidence);
-            Verdict {
-                name: g.name.clone(),
-                passed: upper <= *limit,
-                value: upper,
-                limit: *limit,
-                estimate: Some(k as f64 / n as f64),
-                detail: format!(
-                    "{k} of {n} samples failed; upper {} % bound {upper:.5} against {limit}",
-                    confidence * 100.0
-                ),
-            }
+            probability_verdict(g, k, n, *limit, *confidence, "failed")
         }
+    }
+}
+
+/// A probability gate decided on the one-sided Clopper–Pearson upper bound of k events in n.
+fn probability_verdict(g: &Gate, k: u64, n: u64, limit: f64, confidence: f64, what: &str) -> Verdict {
+    let upper = stats::clopper_pearson_upper(k, n, confidence);
+    Verdict {
+        name: g.name.clone(),
+        passed: upper <= limit,
+        value: upper,
+        limit,
+        estimate: Some(k as f64 / n as f64),
+        detail: format!(
+            "{k} of {n} samples {what}; upper {} % bound {upper:.5} against {limit}",
+            confidence * 100.0
+        ),
     }
 }
 
