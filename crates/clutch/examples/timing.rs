@@ -13,7 +13,7 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     let o = o.expect("ran");
-    println!("launch median {:.1} µs, {:?}", times[100] * 1e6, o.counters);
+    println!("launch median {:.1} µs, min {:.1} µs, {:?}", times[100] * 1e6, times[0] * 1e6, o.counters);
     if !std::env::args().any(|a| a == "all") {
         return;
     }

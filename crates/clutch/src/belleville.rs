@@ -394,6 +394,8 @@ pub struct SpringModel {
     precharge_ratio: f64,
     /// Almen–László coefficient of the diaphragm, computed once \[N/m⁴\].
     coefficient: f64,
+    /// (m, d) at x = 0, computed once: the inverse reads them at every call \[N\].
+    at_zero: (f64, f64),
 }
 
 impl SpringModel {
@@ -427,13 +429,16 @@ impl SpringModel {
             }
         };
         let coefficient = spring.diaphragm.coefficient();
-        Ok(SpringModel {
+        let mut model = SpringModel {
             shift: w.bearing_shift_ratio * w.wear,
             spring,
             slopes,
             precharge_ratio,
             coefficient,
-        })
+            at_zero: (0.0, 0.0),
+        };
+        model.at_zero = model.mid_and_half_band(0.0);
+        Ok(model)
     }
 
     /// The spring parameters.
@@ -472,6 +477,12 @@ impl SpringModel {
     /// Bearing load Fto(x, z) \[N\] at position x \[m\] and hysteresis state z ∈ [−1, 1].
     pub fn bearing_load(&self, x: f64, z: f64) -> f64 {
         self.bearing_load_and_slope(x, z).0
+    }
+
+    /// Fto(0, z) \[N\], equal to `bearing_load(0.0, z)` bit for bit, from the values cached at x = 0.
+    pub fn bearing_load_at_zero(&self, z: f64) -> f64 {
+        let (m, d) = self.at_zero;
+        m + z * d
     }
 
     /// Fto(x, z) \[N\] and ∂Fto/∂x \[N/m\].

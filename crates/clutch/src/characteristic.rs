@@ -217,7 +217,8 @@ impl Clutch {
         let p = &self.params;
         let start = warm.get();
         let f = p.pad.load_for_torque_from(p.model, p.mu, torque, start.map(|w| w.0));
-        if f >= self.clamp_load(0.0, z) {
+        // F̃n(0, z) from the spring's cached load at x = 0 (the kiss point is > 0).
+        if f >= (self.fn0_w - p.rho_b * self.spring.bearing_load_at_zero(z)).max(0.0) {
             return 0.0;
         }
         let x = self.position_for_load(f, z, start.map(|w| w.1));
@@ -233,7 +234,7 @@ impl Clutch {
             (l - target, dl)
         };
         // First guess: the secant between x = 0 and the kiss point of the closing branch.
-        let l0 = self.spring.bearing_load(0.0, z);
+        let l0 = self.spring.bearing_load_at_zero(z);
         let lk = self.fn0_w / self.params.rho_b;
         let guess = guess.unwrap_or(self.kiss * ((target - l0) / (lk - l0)).clamp(0.0, 1.0));
         crate::newton_bracketed(g, 0.0, self.kiss, guess, crate::NEWTON_STEP * self.kiss)

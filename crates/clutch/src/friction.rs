@@ -241,13 +241,14 @@ impl Pad {
                 friction_radius_slope(model.pressure, a, self.r2) * self.inner_radius_slope(model.contact, f);
             (self.faces * mu * r * f - torque, self.faces * mu * (r + f * dr))
         };
-        let full = self.faces * mu * self.friction_radius(model, self.f_full) * self.f_full;
-        if torque >= full {
-            return torque / (self.faces * mu * self.friction_radius(model, self.f_full));
+        let r_hi = self.friction_radius(model, self.f_full);
+        if torque >= self.faces * mu * r_hi * self.f_full {
+            return torque / (self.faces * mu * r_hi);
         }
         // First guess: the torque over the mean of the end radii's torque rates.
-        let (r_lo, r_hi) = (self.friction_radius(model, 0.0), self.friction_radius(model, self.f_full));
-        let guess = guess.unwrap_or(torque / (self.faces * mu * 0.5 * (r_lo + r_hi)));
+        let guess = guess.unwrap_or_else(|| {
+            torque / (self.faces * mu * 0.5 * (self.friction_radius(model, 0.0) + r_hi))
+        });
         crate::newton_bracketed(g, 0.0, self.f_full, guess, crate::NEWTON_STEP * self.f_full)
     }
 

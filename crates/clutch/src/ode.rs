@@ -427,7 +427,7 @@ impl<const N: usize> Dopri5<N> {
             yi = self.y;
             for (kj, &a) in self.k.iter().zip(&row[..s]) {
                 if a != 0.0 {
-                    yi += kj * (a * h);
+                    yi.axpy(a * h, kj, 1.0); // yi + kj (a h), no temporary
                 }
             }
             sys.rhs(self.t + c * h, &yi, &mut self.k[s]);
@@ -435,7 +435,7 @@ impl<const N: usize> Dopri5<N> {
         self.counters.rhs_evals += 6;
         let mut e = SVector::<f64, N>::zeros();
         for (kj, &ej) in self.k.iter().zip(&E) {
-            e += kj * (ej * h);
+            e.axpy(ej * h, kj, 1.0);
         }
         (yi, self.norm(&e, &self.y, &yi))
     }
@@ -447,7 +447,7 @@ impl<const N: usize> Dopri5<N> {
         let bspl = k[0] * h - ydiff;
         let mut r5 = SVector::<f64, N>::zeros();
         for (kj, &dj) in k.iter().zip(&D) {
-            r5 += kj * (dj * h);
+            r5.axpy(dj * h, kj, 1.0);
         }
         self.dense = [self.y, ydiff, bspl, ydiff - k[6] * h - bspl, r5];
         (self.t_prev, self.h_dense, self.t, self.y) = (self.t, h, t_new, y_new);
