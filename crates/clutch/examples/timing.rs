@@ -6,14 +6,19 @@ fn main() {
     let l = Launch::paper(DrivelineModel::Full);
     let mut times = Vec::new();
     let mut o = None;
-    for _ in 0..200 {
+    for _ in 0..std::env::var("N").map(|v| v.parse().unwrap()).unwrap_or(200) {
         let t = std::time::Instant::now();
         o = Some(l.simulate(None, |_| {}));
         times.push(t.elapsed().as_secs_f64());
     }
     times.sort_by(f64::total_cmp);
     let o = o.expect("ran");
-    println!("launch median {:.1} µs, min {:.1} µs, {:?}", times[100] * 1e6, times[0] * 1e6, o.counters);
+    println!(
+        "launch median {:.1} µs, min {:.1} µs, {:?}",
+        times[times.len() / 2] * 1e6,
+        times[0] * 1e6,
+        o.counters
+    );
     if !std::env::args().any(|a| a == "all") {
         return;
     }

@@ -191,7 +191,10 @@ impl Clutch {
     }
 
     /// Position x \[m\] whose slipping torque on state z equals `torque` \[N m\]: the inverse of
-    /// [`Clutch::torque`], clipped to [0, x̄] (`torque ≤ 0` gives x̄, a torque above Tf(0, z) gives 0).
+    /// [`Clutch::torque`], clipped to [0, x̄]: `torque ≤ 0` gives the lift-off position of state z
+    /// ([`Clutch::lift_off_position`]; x̄ on the closing branch), the limit of the inverse as the
+    /// torque falls to 0, so that a command passing through zero moves the actuator continuously;
+    /// a torque above Tf(0, z) gives 0.
     ///
     /// The torque depends on (x, z) only through the clamp load, so the inverse is two
     /// one-dimensional ones, both by safeguarded Newton on exact derivatives: the load F̃n of the
@@ -211,11 +214,11 @@ impl Clutch {
         z: f64,
         warm: &std::cell::Cell<Option<(f64, f64)>>,
     ) -> f64 {
-        if torque <= 0.0 {
-            return self.kiss;
-        }
         let p = &self.params;
         let start = warm.get();
+        if torque <= 0.0 {
+            return self.lift_off_position_from(z, start.map(|w| w.1));
+        }
         let f = p.pad.load_for_torque_from(p.model, p.mu, torque, start.map(|w| w.0));
         // F̃n(0, z) from the spring's cached load at x = 0 (the kiss point is > 0).
         if f >= (self.fn0_w - p.rho_b * self.spring.bearing_load_at_zero(z)).max(0.0) {
@@ -226,7 +229,25 @@ impl Clutch {
         x
     }
 
-    /// The smallest position in [0, x̄] with clamp load `f` \[N\] on state z (0 < f < F̃n(0, z)).
+    /// Lift-off position on state z \[m\]: the smallest x in [0, x̄] where the raw clamp load (10)
+    /// vanishes, so no torque is transmitted from there to x̄. It is x̄ on the closing branch
+    /// (z = −1), earlier on the others (their bearing load is higher), and 0 when the clutch is
+    /// already open at x = 0 on state z.
+    pub fn lift_off_position(&self, z: f64) -> f64 {
+        self.lift_off_position_from(z, None)
+    }
+
+    fn lift_off_position_from(&self, z: f64, guess: Option<f64>) -> f64 {
+        if z <= -1.0 {
+            return self.kiss;
+        }
+        if self.fn0_w - self.params.rho_b * self.spring.bearing_load_at_zero(z) <= 0.0 {
+            return 0.0;
+        }
+        self.position_for_load(0.0, z, guess)
+    }
+
+    /// The smallest position in [0, x̄] with clamp load `f` \[N\] on state z (0 ≤ f < F̃n(0, z)).
     fn position_for_load(&self, f: f64, z: f64, guess: Option<f64>) -> f64 {
         let target = (self.fn0_w - f) / self.params.rho_b;
         let g = |x: f64| {
@@ -329,7 +350,17 @@ mod tests {
                             assert!((c.torque(x2, z) - t).abs() <= 1e-9 * t);
                         }
                     }
-                    assert_eq!(c.position_for_torque(0.0, z), c.kiss_point());
+                    // Zero torque: the lift-off position, where the inverse of small torques ends.
+                    let x0 = c.position_for_torque(0.0, z);
+                    assert_eq!(c.position_for_torque(-5.0, z), x0);
+                    if z == -1.0 {
+                        assert_eq!(x0, c.kiss_point());
+                    } else {
+                        assert!(x0 < c.kiss_point());
+                    }
+                    assert!(c.clamp_load_raw(x0, z).abs() <= 1e-9 * c.precharge(), "{model:?} z={z}");
+                    let x_small = c.position_for_torque(1e-9 * t0, z);
+                    assert!(x_small < x0 && x0 - x_small <= 1e-6 * c.kiss_point(), "{x_small} {x0}");
                     assert_eq!(c.position_for_torque(2.0 * t0, z), 0.0);
                 }
             }

@@ -246,9 +246,8 @@ impl Pad {
             return torque / (self.faces * mu * r_hi);
         }
         // First guess: the torque over the mean of the end radii's torque rates.
-        let guess = guess.unwrap_or_else(|| {
-            torque / (self.faces * mu * 0.5 * (self.friction_radius(model, 0.0) + r_hi))
-        });
+        let guess = guess
+            .unwrap_or_else(|| torque / (self.faces * mu * 0.5 * (self.friction_radius(model, 0.0) + r_hi)));
         crate::newton_bracketed(g, 0.0, self.f_full, guess, crate::NEWTON_STEP * self.f_full)
     }
 

@@ -74,24 +74,27 @@ impl Fan {
     /// Adds one launch's grid samples (as recorded with spacing FAN_DT).
     #[cfg(test)]
     pub fn add(&mut self, traj: &[Sample]) {
-        let v = self.grid_values(traj);
+        let mut v: Vec<[f64; 4]> = traj.iter().filter_map(Fan::grid_point).collect();
+        self.hold(&mut v);
         self.add_values(&v);
     }
 
-    /// The grid values of one launch: for each grid point, the four signals (held after the end).
-    pub fn grid_values(&self, traj: &[Sample]) -> Vec<[f64; 4]> {
-        let grid: Vec<&Sample> =
-            traj.iter().filter(|s| ((s.t / FAN_DT).round() * FAN_DT - s.t).abs() < 1e-9).collect();
-        let Some(last) = grid.last() else { return Vec::new() };
-        (0..self.points)
-            .map(|p| {
-                let s = grid.get(p).copied().unwrap_or(last);
-                [fan_value(0, s), fan_value(1, s), fan_value(2, s), fan_value(3, s)]
-            })
-            .collect()
+    /// The four signals of a recorded sample if it lies on the grid (the recording also holds
+    /// the events, between grid points).
+    pub fn grid_point(s: &Sample) -> Option<[f64; 4]> {
+        (((s.t / FAN_DT).round() * FAN_DT - s.t).abs() < 1e-9)
+            .then(|| [fan_value(0, s), fan_value(1, s), fan_value(2, s), fan_value(3, s)])
     }
 
-    /// Adds one launch's grid values (from [`Fan::grid_values`]).
+    /// Completes one launch's grid values to every grid point: a launch that ended early holds
+    /// its last value; one with no value at all adds nothing.
+    pub fn hold(&self, vals: &mut Vec<[f64; 4]>) {
+        if let Some(&last) = vals.last() {
+            vals.resize(self.points.max(vals.len()), last);
+        }
+    }
+
+    /// Adds one launch's grid values (from [`Fan::grid_point`] and [`Fan::hold`]).
     pub fn add_values(&mut self, vals: &[[f64; 4]]) {
         for (p, v) in vals.iter().enumerate().take(self.points) {
             for (k, x) in v.iter().enumerate() {

@@ -167,7 +167,8 @@ pub fn run_sample(
 ) -> (SampleResult, Vec<[f64; 4]>) {
     let r = &study.robust;
     let values: Box<[f64]> = r.values(sampler, i).into();
-    let mut traj = Vec::new();
+    // Only the fan-chart values of the grid points are kept (32 bytes a point, not a Sample).
+    let mut grid = Vec::with_capacity(fan.points);
     let res = match r.launch(study, &values) {
         Err(e) => SampleResult {
             index: i,
@@ -178,7 +179,7 @@ pub fn run_sample(
         },
         Ok(l) => {
             // A panic inside the model must not abort the study: it becomes this sample's failure.
-            let sim = || l.simulate(Some(FAN_DT), |s| traj.push(*s));
+            let sim = || l.simulate(Some(FAN_DT), |s| grid.extend(Fan::grid_point(s)));
             match std::panic::catch_unwind(std::panic::AssertUnwindSafe(sim)) {
                 Ok(o) => SampleResult {
                     index: i,
@@ -201,7 +202,8 @@ pub fn run_sample(
             }
         }
     };
-    (res, fan.grid_values(&traj))
+    fan.hold(&mut grid);
+    (res, grid)
 }
 
 /// The meta data that a journal and a shard record.
