@@ -587,6 +587,14 @@ struct Sim<'a> {
     next_grid: f64,
 }
 
+/// Largest step after lock-up \[s\] (10 ms before).
+const H_MAX_POST_LOCK: f64 = 0.02;
+
+/// Largest spacing of the metric probes on the dense output \[s\]: peaks (jerk, dip, overshoot)
+/// are maxima over probes, so their resolution is this, whatever the step size. 1/300 s keeps the
+/// probe density of three probes in a 10 ms step.
+const PROBE_DT: f64 = 0.01 / 3.0;
+
 /// How the event loop ended.
 type RunEnd = Result<Status, (Status, String)>;
 
@@ -829,6 +837,7 @@ impl<'a> Sim<'a> {
                     let mut dy = SVector::<f64, N>::zeros();
                     let aux = r_slip.eval(te, &y, &mut dy);
                     self.phase = Phase::PostLock;
+                    self.ode.set_h_max(H_MAX_POST_LOCK);
                     let c = &self.l.controller;
                     let ee = aux.we_ref - y[S::WE];
                     y[S::IE] = aux.te_ref - self.rhs().post_lock_feedforward(te, y[S::WE]) - c.engine_kp * ee;
@@ -879,10 +888,12 @@ impl<'a> Sim<'a> {
         }
     }
 
-    /// Probes the dense output at θ = 1/3, 2/3 and at `t1`, and on the output grid.
+    /// Probes the dense output at n ≥ 3 equally spaced points of the step ending at `t1`, at
+    /// most [`PROBE_DT`] apart, and on the output grid.
     fn sample_step(&mut self, t0: f64, t1: f64, grid: Option<f64>, observe: &mut impl FnMut(&Sample)) {
-        for k in 1..=3 {
-            let t = t0 + (t1 - t0) * k as f64 / 3.0;
+        let n = (((t1 - t0) / PROBE_DT).ceil() as usize).max(3);
+        for k in 1..=n {
+            let t = t0 + (t1 - t0) * k as f64 / n as f64;
             // Inside a step the dense output gives the state and its derivative: no evaluation.
             let (y, dy) = (self.ode.interpolate(t), self.ode.interpolate_derivative(t));
             let (_, jerk) = self.rhs().accel_jerk(&y, &dy);

@@ -265,7 +265,8 @@ impl<const N: usize> Dopri5<N> {
         }
         let th = (t - self.t_prev) / self.h_dense;
         let th1 = 1.0 - th;
-        r1 + (r2 + (r3 + (r4 + r5 * th1) * th) * th1) * th
+        // r1 + (r2 + (r3 + (r4 + r5 θ1) θ) θ1) θ, component by component.
+        SVector::from_fn(|i, _| r1[i] + (r2[i] + (r3[i] + (r4[i] + r5[i] * th1) * th) * th1) * th)
     }
 
     /// Derivative of the dense output at t in [t_prev, t] (needed for jerk = d(accel)/dt etc.).
@@ -277,8 +278,12 @@ impl<const N: usize> Dopri5<N> {
         }
         let th = (t - self.t_prev) / self.h_dense;
         let (th1, d) = (1.0 - th, 1.0 - 2.0 * th);
-        let q = r3 + (r4 + r5 * th1) * th;
-        (r2 + q * d + (r4 + r5 * d) * (th * th1)) / self.h_dense
+        let tt = th * th1;
+        // (r2 + q d + (r4 + r5 d) θ θ1) / h with q = r3 + (r4 + r5 θ1) θ, component by component.
+        SVector::from_fn(|i, _| {
+            let q = r3[i] + (r4[i] + r5[i] * th1) * th;
+            (r2[i] + q * d + (r4[i] + r5[i] * d) * tt) / self.h_dense
+        })
     }
 
     /// Locate the FIRST root of g(t, y(t)) on the last step [t_prev, t] using the dense output:
@@ -373,6 +378,12 @@ impl<const N: usize> Dopri5<N> {
         self.counters.events += 1;
     }
 
+    /// Changes the largest step from here on (e.g. for a later, smoother phase of a hybrid run).
+    pub fn set_h_max(&mut self, h_max: f64) {
+        self.opts.h_max = h_max;
+        self.h = self.h.min(h_max);
+    }
+
     /// Replace the state (after a discrete mode switch / jump) and restart the FSAL stage: one rhs
     /// evaluation, keeps the current step size guess. Afterwards t_prev = t and the dense output is
     /// the constant y until the next step.
@@ -427,7 +438,7 @@ impl<const N: usize> Dopri5<N> {
             yi = self.y;
             for (kj, &a) in self.k.iter().zip(&row[..s]) {
                 if a != 0.0 {
-                    yi.axpy(a * h, kj, 1.0); // yi + kj (a h), no temporary
+                    add_scaled(&mut yi, kj, a * h);
                 }
             }
             sys.rhs(self.t + c * h, &yi, &mut self.k[s]);
@@ -435,7 +446,7 @@ impl<const N: usize> Dopri5<N> {
         self.counters.rhs_evals += 6;
         let mut e = SVector::<f64, N>::zeros();
         for (kj, &ej) in self.k.iter().zip(&E) {
-            e.axpy(ej * h, kj, 1.0);
+            add_scaled(&mut e, kj, ej * h);
         }
         (yi, self.norm(&e, &self.y, &yi))
     }
@@ -447,12 +458,20 @@ impl<const N: usize> Dopri5<N> {
         let bspl = k[0] * h - ydiff;
         let mut r5 = SVector::<f64, N>::zeros();
         for (kj, &dj) in k.iter().zip(&D) {
-            r5.axpy(dj * h, kj, 1.0);
+            add_scaled(&mut r5, kj, dj * h);
         }
         self.dense = [self.y, ydiff, bspl, ydiff - k[6] * h - bspl, r5];
         (self.t_prev, self.h_dense, self.t, self.y) = (self.t, h, t_new, y_new);
         self.k[0] = self.k[6];
         self.counters.steps += 1;
+    }
+}
+
+/// `y += x · a` component by component on the contiguous storage: the roundings of `y + x * a`,
+/// without its temporary, in a loop the compiler vectorises.
+fn add_scaled<const N: usize>(y: &mut SVector<f64, N>, x: &SVector<f64, N>, a: f64) {
+    for (yi, xi) in y.as_mut_slice().iter_mut().zip(x.as_slice()) {
+        *yi += xi * a;
     }
 }
 

@@ -128,6 +128,42 @@ fn metrics_converge_as_the_tolerance_shrinks() {
     }
 }
 
+/// The bundled robustness studies integrate at rtol 1e-5 (atol 1e-8): over their uncertainty box
+/// (R0, µ, wear, hysteresis width) every metric stays within the bounds the study files quote of a
+/// rtol 1e-9 reference: slip time 0.3 ms, engine dip 1 rpm, jerk 0.01 m/s³, lurch 0.01 m/s²,
+/// friction energy 0.03 %.
+#[test]
+fn study_tolerance_is_within_its_stated_bounds_over_the_uncertainty_box() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2026);
+    for case in 0..24 {
+        let mut l = launch(DrivelineModel::Full);
+        let mut p = l.plant.params().clone();
+        p.pad.r0 = rng.random_range(0.0944..0.1063);
+        p.mu = rng.random_range(0.22..0.34);
+        p.mu_s = p.mu;
+        p.spring.wear.wear = rng.random_range(0.0..0.0015);
+        p.spring.hysteresis.width = rng.random_range(0.5..2.0);
+        l.plant = Clutch::new(p).unwrap();
+        let run = |rtol: f64| {
+            let mut l = l.clone();
+            l.solver.rtol = rtol;
+            l.simulate(None, |_| {})
+        };
+        let (study, reference) = (run(1e-5), run(1e-9));
+        assert_eq!(study.status, reference.status, "case {case}");
+        let (a, b) = (study.metrics, reference.metrics);
+        let close = |name: &str, x: f64, y: f64, bound: f64| {
+            assert!((x - y).abs() <= bound, "case {case}: {name} {x} vs {y} (bound {bound})")
+        };
+        close("slip time", a.slip_time_s, b.slip_time_s, 3e-4);
+        close("engine dip", a.engine_dip_rpm, b.engine_dip_rpm, 1.0);
+        close("jerk", a.jerk_peak_m_s3, b.jerk_peak_m_s3, 0.01);
+        close("lurch", a.lurch_m_s2, b.lurch_m_s2, 0.01);
+        close("friction energy", a.friction_energy_j, b.friction_energy_j, 3e-4 * b.friction_energy_j);
+    }
+}
+
 #[test]
 fn full_and_reduced_models_agree_on_slip_time() {
     let full = launch(DrivelineModel::Full).simulate(None, |_| {});

@@ -216,7 +216,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             println!("evaluations      {evals:.0} right-hand sides per launch");
             println!("peak memory      {peak} kB (VmHWM)");
             println!(
-                "phases           sampling {sampling:.3} s (again inside simulation), simulation {sim:.3} s, journal {:.3} s, statistics {:.3} s, report {:.3} s",
+                "phases           sampling {sampling:.3} s (again inside simulation), simulation {sim:.3} s, journal {:.3} s (overlaps the simulation), statistics {:.3} s, report {:.3} s",
                 secs(&runner::phase::JOURNAL),
                 secs(&runner::phase::STATISTICS),
                 secs(&runner::phase::REPORT)

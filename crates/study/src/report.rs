@@ -11,6 +11,7 @@
 //! grey = confidence bands and markers.
 
 use plotters::prelude::*;
+use rayon::prelude::*;
 
 use clutch::controller::RPM;
 use clutch::launch::LaunchState as S;
@@ -75,7 +76,7 @@ impl Fan {
     #[cfg(test)]
     pub fn add(&mut self, traj: &[Sample]) {
         let mut v: Vec<[f64; 4]> = traj.iter().filter_map(Fan::grid_point).collect();
-        self.hold(&mut v);
+        Fan::hold(&mut v, self.points);
         self.add_values(&v);
     }
 
@@ -88,9 +89,9 @@ impl Fan {
 
     /// Completes one launch's grid values to every grid point: a launch that ended early holds
     /// its last value; one with no value at all adds nothing.
-    pub fn hold(&self, vals: &mut Vec<[f64; 4]>) {
+    pub fn hold(vals: &mut Vec<[f64; 4]>, points: usize) {
         if let Some(&last) = vals.last() {
-            vals.resize(self.points.max(vals.len()), last);
+            vals.resize(points.max(vals.len()), last);
         }
     }
 
@@ -550,21 +551,38 @@ pub fn write(
         }
     }
     body.push_str("<h2>Metrics</h2>\n");
-    for (m, name) in Metrics::NAMES.iter().enumerate() {
-        let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
-        let (h, e, t) =
-            (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
-        out.write(&h, histogram(name, &col, &gate_lines(study, m))?)?;
-        out.write(&e, ecdf(name, &col)?)?;
-        let rho: Vec<Option<f64>> = params.iter().map(|p| summary["sensitivity"][name][p].as_f64()).collect();
-        out.write(&t, tornado(name, &params, &rho)?)?;
-        body.push_str(&format!("<h3>{name}</h3>\n<img src=\"{h}\" alt=\"histogram\"><img src=\"{e}\" alt=\"ECDF\"><img src=\"{t}\" alt=\"sensitivity\">\n"));
-        for (j, p) in params.iter().enumerate() {
-            let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
-            let f = format!("scatter_{name}_{}.svg", slug(p));
-            out.write(&f, scatter(name, p, &xs, &col)?)?;
-            body.push_str(&format!("<img class=\"small\" src=\"{f}\" alt=\"{name} against {}\">\n", esc(p)));
+    // The charts of each metric are drawn in parallel (the report's largest cost), then written
+    // and linked in metric order.
+    let per_metric: Vec<anyhow::Result<(String, Vec<(String, String)>)>> = Metrics::NAMES
+        .par_iter()
+        .enumerate()
+        .map(|(m, name)| {
+            let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
+            let (h, e, t) =
+                (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
+            let rho: Vec<Option<f64>> =
+                params.iter().map(|p| summary["sensitivity"][name][p].as_f64()).collect();
+            let mut files = vec![
+                (h.clone(), histogram(name, &col, &gate_lines(study, m))?),
+                (e.clone(), ecdf(name, &col)?),
+                (t.clone(), tornado(name, &params, &rho)?),
+            ];
+            let mut html = format!("<h3>{name}</h3>\n<img src=\"{h}\" alt=\"histogram\"><img src=\"{e}\" alt=\"ECDF\"><img src=\"{t}\" alt=\"sensitivity\">\n");
+            for (j, p) in params.iter().enumerate() {
+                let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
+                let f = format!("scatter_{name}_{}.svg", slug(p));
+                html.push_str(&format!("<img class=\"small\" src=\"{f}\" alt=\"{name} against {}\">\n", esc(p)));
+                files.push((f, scatter(name, p, &xs, &col)?));
+            }
+            Ok((html, files))
+        })
+        .collect();
+    for charts in per_metric {
+        let (html, files) = charts?;
+        for (file, svg) in files {
+            out.write(&file, svg)?;
         }
+        body.push_str(&html);
     }
     let html = format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{title}</title>\n<style>\

@@ -31,9 +31,10 @@ use crate::summary::{self, SampleResult};
 /// `study bench`; they never enter a result).
 pub mod phase {
     use std::sync::atomic::{AtomicU64, Ordering};
-    /// Simulating the launches (wall time of the parallel chunks).
+    /// Simulating the launches (wall time of the parallel chunks, the journal of the previous
+    /// chunk running beside them).
     pub static SIMULATE: AtomicU64 = AtomicU64::new(0);
-    /// Appending the journal and saving the fan counts.
+    /// Appending the journal (inside the simulation's wall time, on one of its threads).
     pub static JOURNAL: AtomicU64 = AtomicU64::new(0);
     /// Statistics and gates.
     pub static STATISTICS: AtomicU64 = AtomicU64::new(0);
@@ -158,17 +159,17 @@ fn parse_rows(text: &str, params: usize) -> (Vec<String>, Vec<SampleResult>) {
     (header, out)
 }
 
-/// Runs sample i: its result, and its values on the fan-chart grid.
+/// Runs sample i: its result, and its values on the `points` of the fan-chart grid.
 pub fn run_sample(
     study: &Study,
     sampler: &crate::design::Sampler,
     i: u64,
-    fan: &Fan,
+    points: usize,
 ) -> (SampleResult, Vec<[f64; 4]>) {
     let r = &study.robust;
     let values: Box<[f64]> = r.values(sampler, i).into();
     // Only the fan-chart values of the grid points are kept (32 bytes a point, not a Sample).
-    let mut grid = Vec::with_capacity(fan.points);
+    let mut grid = Vec::with_capacity(points);
     let res = match r.launch(study, &values) {
         Err(e) => SampleResult {
             index: i,
@@ -202,7 +203,7 @@ pub fn run_sample(
             }
         }
     };
-    fan.hold(&mut grid);
+    Fan::hold(&mut grid, points);
     (res, grid)
 }
 
@@ -266,7 +267,7 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
             _ => 0,
         };
         let extra: Vec<Vec<[f64; 4]>> =
-            rows[counted..].par_iter().map(|r| run_sample(study, &sampler, r.index, &fan).1).collect();
+            rows[counted..].par_iter().map(|r| run_sample(study, &sampler, r.index, fan.points).1).collect();
         for grid in &extra {
             fan.add_values(grid);
         }
@@ -304,21 +305,42 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
     let fan_tmp = out.file(".samples.journal.fan.tmp");
     save_fan(&fan, done.len(), &fan_tmp, &fan_file)?;
     let mut last_fan_save = std::time::Instant::now();
-    for chunk in todo.chunks(CHUNK as usize) {
+    // The journal work of a chunk (its rows, its fan counts, the append and flush) runs beside
+    // the simulation of the next chunk (rayon::join; first, so that one thread appends before it
+    // simulates), so no core waits on it; a kill loses at most the two chunks in flight.
+    let points = fan.points;
+    let mut chunks = todo.chunks(CHUNK as usize);
+    let mut pending: Vec<(SampleResult, Vec<[f64; 4]>)> = Vec::new();
+    loop {
+        let next = chunks.next();
         let t0 = std::time::Instant::now();
-        let rows: Vec<(SampleResult, Vec<[f64; 4]>)> =
-            chunk.par_iter().map(|&i| run_sample(study, &sampler, i, &fan)).collect();
-        phase::add(&phase::SIMULATE, t0);
-        let t0 = std::time::Instant::now();
-        let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
-        for (r, grid) in &rows {
-            w.write_record(record(r))?;
-            fan.add_values(grid);
-        }
-        jf.write_all(&w.into_inner()?).with_context(|| format!("{}: cannot append", journal.display()))?;
-        jf.flush().with_context(|| format!("{}: cannot append", journal.display()))?;
-        bar.inc(rows.len() as u64);
-        done.extend(rows.into_iter().map(|(r, _)| r));
+        let rows = std::mem::take(&mut pending);
+        let (journaled, simulated) = rayon::join(
+            || -> anyhow::Result<()> {
+                if rows.is_empty() {
+                    return Ok(());
+                }
+                let t0 = std::time::Instant::now();
+                let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+                for (r, grid) in &rows {
+                    w.write_record(record(r))?;
+                    fan.add_values(grid);
+                }
+                jf.write_all(&w.into_inner()?)
+                    .with_context(|| format!("{}: cannot append", journal.display()))?;
+                jf.flush().with_context(|| format!("{}: cannot append", journal.display()))?;
+                bar.inc(rows.len() as u64);
+                done.extend(rows.into_iter().map(|(r, _)| r));
+                phase::add(&phase::JOURNAL, t0);
+                Ok(())
+            },
+            || {
+                next.map(|c| {
+                    c.par_iter().map(|&i| run_sample(study, &sampler, i, points)).collect::<Vec<_>>()
+                })
+            },
+        );
+        journaled?;
         // The fan counts (2–3 MB) are saved every FAN_SAVE of wall time, not every chunk; a resume
         // keeps the journal rows the saved counts include and recomputes the rest, so a kill
         // costs at most that much work.
@@ -326,7 +348,13 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
             save_fan(&fan, done.len(), &fan_tmp, &fan_file)?;
             last_fan_save = std::time::Instant::now();
         }
-        phase::add(&phase::JOURNAL, t0);
+        match simulated {
+            Some(r) => {
+                phase::add(&phase::SIMULATE, t0);
+                pending = r;
+            }
+            None => break,
+        }
     }
     bar.finish_and_clear();
     done.sort_by_key(|r| r.index);
