@@ -443,25 +443,27 @@ impl Rhs<'_> {
         (nd.je + nd.jv()) * dwe_ref + nd.tl / nd.ratio() + nd.beta_e * we
     }
 
-    /// Vehicle acceleration and jerk from the state and its derivative.
-    fn accel_jerk(&self, y: &SVector<f64, N>, dy: &SVector<f64, N>) -> (f64, f64) {
+    /// Vehicle acceleration and jerk from components of the state, `y(i)`, and of its
+    /// derivative, `dy(i)` (probes pass the dense output's, one component at a time).
+    fn accel_jerk(&self, y: impl Fn(usize) -> f64, dy: impl Fn(usize) -> f64) -> (f64, f64) {
         let d = &self.l.driveline;
         let g = d.ratio();
-        let dtl = d.road_load_slope(y[S::WW]) * dy[S::WW];
+        let dww = dy(S::WW);
+        let dtl = d.road_load_slope(y(S::WW)) * dww;
         let ddww = match d.model {
             DrivelineModel::Full => {
-                let dtm = (d.kmw * dy[S::TH_MW] + d.beta_mw * (dy[S::WM] / g - dy[S::WW])) / g;
+                let dtm = (d.kmw * dy(S::TH_MW) + d.beta_mw * (dy(S::WM) / g - dww)) / g;
                 (g * dtm - dtl) / d.jw
             }
             DrivelineModel::Reduced => {
                 let ddwc = if self.mode == Mode::Locked {
-                    (dy[S::TE] - d.beta_e * dy[S::WE] - dtl / g) / (d.je + d.jv())
+                    (dy(S::TE) - d.beta_e * dy(S::WE) - dtl / g) / (d.je + d.jv())
                 } else {
                     // Directional derivative of Tf along (ẋ, ż), central difference over 1 µs.
                     let h = 1e-6;
                     let p = &self.l.plant;
-                    let (x, z) = (y[S::X], y[S::Z]);
-                    let tf = |s: f64| p.torque(x + s * dy[S::X], (z + s * dy[S::Z]).clamp(-1.0, 1.0));
+                    let (x, z) = (y(S::X), y(S::Z));
+                    let tf = |s: f64| p.torque(x + s * dy(S::X), (z + s * dy(S::Z)).clamp(-1.0, 1.0));
                     let sign = if self.mode == Mode::SlipForward { 1.0 } else { -1.0 };
                     let dtf = sign * (tf(h) - tf(-h)) / (2.0 * h);
                     (dtf - dtl / g) / d.jv()
@@ -469,7 +471,7 @@ impl Rhs<'_> {
                 ddwc / g
             }
         };
-        (d.wheel_radius * dy[S::WW], d.wheel_radius * ddww)
+        (d.wheel_radius * dww, d.wheel_radius * ddww)
     }
 }
 
@@ -689,9 +691,9 @@ impl<'a> Sim<'a> {
         let r = Rhs { warm: &self.probe_warm, ..self.rhs() };
         let mut dy = SVector::<f64, N>::zeros();
         let aux = r.eval(t, y, &mut dy);
-        let (accel, jerk) = r.accel_jerk(y, &dy);
+        let (accel, jerk) = r.accel_jerk(|i| y[i], |i| dy[i]);
         if metrics {
-            self.update_metrics(y, jerk, aux.we_ref);
+            self.update_metrics(y[S::WE], y[S::WC], jerk, aux.we_ref);
         }
         if record {
             observe(&Sample {
@@ -710,11 +712,10 @@ impl<'a> Sim<'a> {
     }
 
     /// Running maxima and minima at a point with its jerk and engine speed reference.
-    fn update_metrics(&mut self, y: &SVector<f64, N>, jerk: f64, we_ref: f64) {
+    fn update_metrics(&mut self, we: f64, wc: f64, jerk: f64, we_ref: f64) {
         if jerk.is_finite() {
             self.jerk_peak = self.jerk_peak.max(jerk.abs());
         }
-        let we = y[S::WE];
         self.min_we = self.min_we.min(we);
         match self.phase {
             Phase::Slip => {
@@ -723,7 +724,7 @@ impl<'a> Sim<'a> {
             }
             Phase::PostLock => {
                 let wf = self.l.manoeuvre.final_rpm * RPM;
-                self.drive_over = self.drive_over.max((y[S::WC] - wf) / wf);
+                self.drive_over = self.drive_over.max((wc - wf) / wf);
             }
         }
     }
@@ -894,10 +895,13 @@ impl<'a> Sim<'a> {
         let n = (((t1 - t0) / PROBE_DT).ceil() as usize).max(3);
         for k in 1..=n {
             let t = t0 + (t1 - t0) * k as f64 / n as f64;
-            // Inside a step the dense output gives the state and its derivative: no evaluation.
-            let (y, dy) = (self.ode.interpolate(t), self.ode.interpolate_derivative(t));
-            let (_, jerk) = self.rhs().accel_jerk(&y, &dy);
-            self.update_metrics(&y, jerk, self.l.manoeuvre.references(t)[0]);
+            // Inside a step the dense output gives the state and its derivative: no evaluation,
+            // and only the components the metrics read.
+            let ode = &self.ode;
+            let y = |i| ode.interpolate_component(t, i);
+            let (_, jerk) = self.rhs().accel_jerk(y, |i| ode.interpolate_derivative_component(t, i));
+            let (we, wc) = (y(S::WE), y(S::WC));
+            self.update_metrics(we, wc, jerk, self.l.manoeuvre.references(t)[0]);
         }
         if let Some(dt) = grid {
             while self.next_grid <= t1 {

@@ -259,31 +259,46 @@ impl<const N: usize> Dopri5<N> {
     /// on [t_prev, t]; it extrapolates outside. Before the first step or right after a reset it
     /// returns the current state.
     pub fn interpolate(&self, t: f64) -> SVector<f64, N> {
+        let th = (t - self.t_prev) / self.h_dense;
+        SVector::from_fn(|i, _| self.dense_value(th, i))
+    }
+
+    /// Component i of [`Dopri5::interpolate`], alone (for probes that need a few components).
+    pub fn interpolate_component(&self, t: f64, i: usize) -> f64 {
+        self.dense_value((t - self.t_prev) / self.h_dense, i)
+    }
+
+    /// r1 + (r2 + (r3 + (r4 + r5 θ1) θ) θ1) θ at θ = (t − t_prev)/h for component i.
+    fn dense_value(&self, th: f64, i: usize) -> f64 {
         let [r1, r2, r3, r4, r5] = &self.dense;
         if self.h_dense == 0.0 {
-            return *r1;
+            return r1[i];
         }
-        let th = (t - self.t_prev) / self.h_dense;
         let th1 = 1.0 - th;
-        // r1 + (r2 + (r3 + (r4 + r5 θ1) θ) θ1) θ, component by component.
-        SVector::from_fn(|i, _| r1[i] + (r2[i] + (r3[i] + (r4[i] + r5[i] * th1) * th) * th1) * th)
+        r1[i] + (r2[i] + (r3[i] + (r4[i] + r5[i] * th1) * th) * th1) * th
     }
 
     /// Derivative of the dense output at t in [t_prev, t] (needed for jerk = d(accel)/dt etc.).
     /// It equals f exactly at both ends of the step (the interpolant is C¹ across steps).
     pub fn interpolate_derivative(&self, t: f64) -> SVector<f64, N> {
+        let th = (t - self.t_prev) / self.h_dense;
+        SVector::from_fn(|i, _| self.dense_derivative(th, i))
+    }
+
+    /// Component i of [`Dopri5::interpolate_derivative`], alone.
+    pub fn interpolate_derivative_component(&self, t: f64, i: usize) -> f64 {
+        self.dense_derivative((t - self.t_prev) / self.h_dense, i)
+    }
+
+    /// (r2 + q d + (r4 + r5 d) θ θ1) / h with q = r3 + (r4 + r5 θ1) θ, d = 1 − 2θ, component i.
+    fn dense_derivative(&self, th: f64, i: usize) -> f64 {
         let [_, r2, r3, r4, r5] = &self.dense;
         if self.h_dense == 0.0 {
-            return self.k[0];
+            return self.k[0][i];
         }
-        let th = (t - self.t_prev) / self.h_dense;
         let (th1, d) = (1.0 - th, 1.0 - 2.0 * th);
-        let tt = th * th1;
-        // (r2 + q d + (r4 + r5 d) θ θ1) / h with q = r3 + (r4 + r5 θ1) θ, component by component.
-        SVector::from_fn(|i, _| {
-            let q = r3[i] + (r4[i] + r5[i] * th1) * th;
-            (r2[i] + q * d + (r4[i] + r5[i] * d) * tt) / self.h_dense
-        })
+        let q = r3[i] + (r4[i] + r5[i] * th1) * th;
+        (r2[i] + q * d + (r4[i] + r5[i] * d) * (th * th1)) / self.h_dense
     }
 
     /// Locate the FIRST root of g(t, y(t)) on the last step [t_prev, t] using the dense output:
