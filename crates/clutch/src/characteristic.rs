@@ -58,6 +58,21 @@ impl Default for ClutchParams {
     }
 }
 
+/// Where an inverse [`Clutch::position_for_torque_from`] ended: its torque \[N m\], load \[N\] and
+/// dF̃n/dT \[N/(N m)\], bearing load \[N\], position \[m\] and dx/dFto \[m/N\].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InverseStart {
+    torque: f64,
+    load: f64,
+    load_rate: f64,
+    bearing: f64,
+    x: f64,
+    x_rate: f64,
+}
+
+/// The warm start of a sequence of inverses (empty: a cold start).
+pub type WarmStart = std::cell::Cell<Option<InverseStart>>;
+
 /// A checked clutch: parameters plus the quantities derived once (pre-charge at the current wear,
 /// kiss point).
 #[derive(Clone, Debug)]
@@ -187,7 +202,7 @@ impl Clutch {
     /// even x = 0 gives less than F̂.
     pub fn full_contact_position(&self, z: f64) -> Option<f64> {
         let f_full = self.params.pad.f_full;
-        (self.clamp_load(0.0, z) >= f_full).then(|| self.position_for_load(f_full, z, None))
+        (self.clamp_load(0.0, z) >= f_full).then(|| self.position_for_load(f_full, z, None).0)
     }
 
     /// Position x \[m\] whose slipping torque on state z equals `torque` \[N m\]: the inverse of
@@ -204,28 +219,27 @@ impl Clutch {
         self.position_for_torque_from(torque, z, &std::cell::Cell::new(None))
     }
 
-    /// [`Clutch::position_for_torque`] starting its Newton iterations from the (load, position)
-    /// of an earlier call, and leaving this call's there: along a trajectory consecutive calls
-    /// are close, so each inverse takes one or two iterations. The result is the same root to
-    /// the solver's tolerance whatever the start.
-    pub fn position_for_torque_from(
-        &self,
-        torque: f64,
-        z: f64,
-        warm: &std::cell::Cell<Option<(f64, f64)>>,
-    ) -> f64 {
+    /// [`Clutch::position_for_torque`] starting its Newton iterations where an earlier call
+    /// ended, and leaving this call's end there. The first guesses are the earlier solutions moved
+    /// along their tangents (load by dF̃n/dT, position by dx/dFto), so along a trajectory each
+    /// solve takes one or two iterations. The result is the same root to the solver's tolerance
+    /// whatever the start.
+    pub fn position_for_torque_from(&self, torque: f64, z: f64, warm: &WarmStart) -> f64 {
         let p = &self.params;
         let start = warm.get();
         if torque <= 0.0 {
-            return self.lift_off_position_from(z, start.map(|w| w.1));
+            return self.lift_off_position_from(z, start.map(|w| w.x));
         }
-        let f = p.pad.load_for_torque_from(p.model, p.mu, torque, start.map(|w| w.0));
+        let guess = start.map(|w| w.load + (torque - w.torque) * w.load_rate);
+        let (f, load_rate) = p.pad.load_and_rate_for_torque(p.model, p.mu, torque, guess);
         // F̃n(0, z) from the spring's cached load at x = 0 (the kiss point is > 0).
         if f >= (self.fn0_w - p.rho_b * self.spring.bearing_load_at_zero(z)).max(0.0) {
             return 0.0;
         }
-        let x = self.position_for_load(f, z, start.map(|w| w.1));
-        warm.set(Some((f, x)));
+        let bearing = (self.fn0_w - f) / p.rho_b;
+        let guess = start.map(|w| w.x + (bearing - w.bearing) * w.x_rate);
+        let (x, x_rate) = self.position_for_load(f, z, guess);
+        warm.set(Some(InverseStart { torque, load: f, load_rate, bearing, x, x_rate }));
         x
     }
 
@@ -244,11 +258,12 @@ impl Clutch {
         if self.fn0_w - self.params.rho_b * self.spring.bearing_load_at_zero(z) <= 0.0 {
             return 0.0;
         }
-        self.position_for_load(0.0, z, guess)
+        self.position_for_load(0.0, z, guess).0
     }
 
-    /// The smallest position in [0, x̄] with clamp load `f` \[N\] on state z (0 ≤ f < F̃n(0, z)).
-    fn position_for_load(&self, f: f64, z: f64, guess: Option<f64>) -> f64 {
+    /// The smallest position in [0, x̄] with clamp load `f` \[N\] on state z (0 ≤ f < F̃n(0, z)),
+    /// and dx/dFto there \[m/N\].
+    fn position_for_load(&self, f: f64, z: f64, guess: Option<f64>) -> (f64, f64) {
         let target = (self.fn0_w - f) / self.params.rho_b;
         let g = |x: f64| {
             let (l, dl) = self.spring.bearing_load_and_slope(x, z);
@@ -258,7 +273,8 @@ impl Clutch {
         let l0 = self.spring.bearing_load_at_zero(z);
         let lk = self.fn0_w / self.params.rho_b;
         let guess = guess.unwrap_or(self.kiss * ((target - l0) / (lk - l0)).clamp(0.0, 1.0));
-        crate::newton_bracketed(g, 0.0, self.kiss, guess, crate::NEWTON_STEP * self.kiss)
+        let (x, slope) = crate::newton_bracketed(g, 0.0, self.kiss, guess, crate::NEWTON_STEP * self.kiss);
+        (x, 1.0 / slope)
     }
 }
 

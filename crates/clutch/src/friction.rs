@@ -231,8 +231,20 @@ impl Pad {
         torque: f64,
         guess: Option<f64>,
     ) -> f64 {
+        self.load_and_rate_for_torque(model, mu, torque, guess).0
+    }
+
+    /// [`Pad::load_for_torque_from`] and dF̃n/dT at the solution \[N/(N m)\] (for the next guess;
+    /// 0 at and below zero torque).
+    pub(crate) fn load_and_rate_for_torque(
+        &self,
+        model: FrictionModel,
+        mu: f64,
+        torque: f64,
+        guess: Option<f64>,
+    ) -> (f64, f64) {
         if torque <= 0.0 {
-            return 0.0;
+            return (0.0, 0.0);
         }
         let g = |f: f64| {
             let a = self.inner_radius(model.contact, f);
@@ -243,12 +255,15 @@ impl Pad {
         };
         let r_hi = self.friction_radius(model, self.f_full);
         if torque >= self.faces * mu * r_hi * self.f_full {
-            return torque / (self.faces * mu * r_hi);
+            let k = self.faces * mu * r_hi;
+            return (torque / k, 1.0 / k);
         }
         // First guess: the torque over the mean of the end radii's torque rates.
         let guess = guess
             .unwrap_or_else(|| torque / (self.faces * mu * 0.5 * (self.friction_radius(model, 0.0) + r_hi)));
-        crate::newton_bracketed(g, 0.0, self.f_full, guess, crate::NEWTON_STEP * self.f_full)
+        let (f, slope) =
+            crate::newton_bracketed(g, 0.0, self.f_full, guess, crate::NEWTON_STEP * self.f_full);
+        (f, 1.0 / slope)
     }
 
     /// Friction radius Rµ(F̃n) \[m\] of a friction model.

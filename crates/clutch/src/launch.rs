@@ -40,7 +40,7 @@ use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
 use crate::ParamError;
-use crate::characteristic::Clutch;
+use crate::characteristic::{Clutch, WarmStart};
 use crate::controller::{Controller, Manoeuvre, RPM};
 use crate::driveline::{Driveline, DrivelineModel};
 use crate::ode::{Counters, Dopri5, Options, System};
@@ -301,7 +301,7 @@ struct Rhs<'a> {
     mode: Mode,
     phase: Phase,
     /// Warm start of the controller's inverse characteristic (last load and position).
-    warm: &'a std::cell::Cell<Option<(f64, f64)>>,
+    warm: &'a WarmStart,
 }
 
 /// Everything the right-hand side computes besides the derivative.
@@ -571,9 +571,9 @@ impl Launch {
 /// The running simulation.
 struct Sim<'a> {
     l: &'a Launch,
-    warm: &'a std::cell::Cell<Option<(f64, f64)>>,
+    warm: &'a WarmStart,
     /// Warm start of the inverse for probes and recorded points.
-    probe_warm: std::cell::Cell<Option<(f64, f64)>>,
+    probe_warm: WarmStart,
     ode: Dopri5<N>,
     mode: Mode,
     phase: Phase,
@@ -612,7 +612,7 @@ struct Guards {
 }
 
 impl<'a> Sim<'a> {
-    fn new(l: &'a Launch, warm: &'a std::cell::Cell<Option<(f64, f64)>>) -> Sim<'a> {
+    fn new(l: &'a Launch, warm: &'a WarmStart) -> Sim<'a> {
         let y0 = l.initial_state();
         let opts = Options {
             rtol: l.solver.rtol,

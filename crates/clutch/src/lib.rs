@@ -72,19 +72,22 @@ pub(crate) const NEWTON_STEP: f64 = 1e-8;
 /// Root of an increasing function on [lo, hi] that brackets it (f(lo) ≤ 0 ≤ f(hi)): Newton steps
 /// on the exact derivative, bisection whenever a step would leave the bracket. Returns once a
 /// Newton step is below `xtol` (the error is then of the order of its square) or the bracket is.
-/// `f` returns (value, derivative); `x0` is the first guess (clamped into the bracket).
+/// `f` returns (value, derivative); `x0` is the first guess (clamped into the bracket). Returns
+/// the root and the derivative at the last point evaluated (a predictor for a nearby solve).
 pub(crate) fn newton_bracketed(
     f: impl Fn(f64) -> (f64, f64),
     mut lo: f64,
     mut hi: f64,
     x0: f64,
     xtol: f64,
-) -> f64 {
+) -> (f64, f64) {
     let mut x = if x0 > lo && x0 < hi { x0 } else { 0.5 * (lo + hi) };
+    let mut dv = f64::NAN;
     for _ in 0..200 {
-        let (v, dv) = f(x);
+        let v;
+        (v, dv) = f(x);
         if v == 0.0 {
-            return x;
+            return (x, dv);
         }
         if v < 0.0 {
             lo = x;
@@ -94,15 +97,15 @@ pub(crate) fn newton_bracketed(
         let newton = if dv > 0.0 { x - v / dv } else { f64::NAN };
         if newton > lo && newton < hi {
             if (newton - x).abs() <= xtol {
-                return newton;
+                return (newton, dv);
             }
             x = newton;
         } else {
             x = 0.5 * (lo + hi);
         }
         if hi - lo <= xtol {
-            return x;
+            return (x, dv);
         }
     }
-    x
+    (x, dv)
 }
