@@ -266,13 +266,13 @@ impl Diaphragm {
         )
     }
 
-    /// Bearing load on the mid line \[N\] at bearing position x \[m\], and its slope \[N/m\].
-    fn bearing_load(&self, c: f64, x: f64) -> (f64, f64) {
-        if x <= 0.0 {
-            return (0.0, 0.0);
-        }
-        let (f, df) = self.load_and_rate(c, x / self.finger_ratio);
-        (f / self.finger_ratio, df / (self.finger_ratio * self.finger_ratio))
+    /// The bearing load on the mid line as a polynomial in the bearing position x (x = ρf s):
+    /// F(x/ρf)/ρf = p1 x + p2 x² + p3 x³ \[N/m, N/m², N/m³\], from the Almen–László law
+    /// F(s) = c [t (h0² s − 1.5 h0 s² + 0.5 s³) + t³ s]. Computed once per spring, it is the
+    /// same curve as [`Diaphragm::spring_load`] (tested to 1e-12), in three multiply–adds.
+    fn bearing_polynomial(&self) -> [f64; 3] {
+        let (c, t, h0, fr) = (self.coefficient(), self.thickness, self.cone_height, self.finger_ratio);
+        [c * (t * h0 * h0 + t * t * t) / (fr * fr), -1.5 * c * t * h0 / fr.powi(3), 0.5 * c * t / fr.powi(4)]
     }
 
     /// Deflection of the first load maximum \[m\] (where dF/ds = 0 below h0), if the law has one.
@@ -392,8 +392,9 @@ pub struct SpringModel {
     shift: f64,
     /// Pre-charge ratio Fn0(w)/Fn0 \[-\].
     precharge_ratio: f64,
-    /// Almen–László coefficient of the diaphragm, computed once \[N/m⁴\].
-    coefficient: f64,
+    /// The diaphragm's mid-line bearing load as a polynomial in x, computed once
+    /// ([`Diaphragm::bearing_polynomial`]).
+    polynomial: [f64; 3],
     /// (m, d) at x = 0, computed once: the inverse reads them at every call \[N\].
     at_zero: (f64, f64),
 }
@@ -428,13 +429,13 @@ impl SpringModel {
                 t.slopes()
             }
         };
-        let coefficient = spring.diaphragm.coefficient();
+        let polynomial = spring.diaphragm.bearing_polynomial();
         let mut model = SpringModel {
             shift: w.bearing_shift_ratio * w.wear,
             spring,
             slopes,
             precharge_ratio,
-            coefficient,
+            polynomial,
             at_zero: (0.0, 0.0),
         };
         model.at_zero = model.mid_and_half_band(0.0);
@@ -463,7 +464,12 @@ impl SpringModel {
         let width = self.spring.hysteresis.width;
         match &self.spring.bearing {
             Bearing::Diaphragm {} => {
-                let (m, dm) = self.spring.diaphragm.bearing_load(self.coefficient, x);
+                let [p1, p2, p3] = self.polynomial;
+                let (m, dm) = if x <= 0.0 {
+                    (0.0, 0.0)
+                } else {
+                    (((p3 * x + p2) * x + p1) * x, (3.0 * p3 * x + 2.0 * p2) * x + p1)
+                };
                 let k = width * self.spring.diaphragm.band;
                 ((m, dm), (k * m, k * dm))
             }
@@ -571,6 +577,24 @@ mod tests {
         let mut t = table(Interp::Linear);
         t.closing.pop();
         assert!(t.validate().is_err());
+    }
+
+    #[test]
+    fn bearing_polynomial_is_the_almen_laszlo_law() {
+        let m = model(Bearing::Diaphragm {});
+        let d = Diaphragm::default();
+        let stroke = m.stroke();
+        for i in 1..=200 {
+            let x = stroke * i as f64 / 200.0;
+            let s = x / d.finger_ratio;
+            let (mid, slope) = m.mid_and_half_band_slopes(x).0;
+            let f = d.spring_load(s) / d.finger_ratio;
+            assert!((mid - f).abs() <= 1e-12 * d.spring_load(d.cone_height), "x {x}: {mid} vs {f}");
+            let h = 1e-9;
+            let fd = (d.spring_load((x + h) / d.finger_ratio) - d.spring_load((x - h) / d.finger_ratio))
+                / (2.0 * h * d.finger_ratio);
+            assert!((slope - fd).abs() <= 1e-6 * fd.abs().max(1e3), "x {x}: {slope} vs {fd}");
+        }
     }
 
     #[test]
