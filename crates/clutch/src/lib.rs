@@ -66,8 +66,9 @@ impl ParamError {
 
 /// Relative Newton step below which the inverse maps stop \[-\]. Newton converges
 /// quadratically, so the root returned after a step δ is within ≈ δ²/scale of the exact one:
-/// 1e-8 of the range leaves an error near 1e-16 of it (the tests hold the torque to 1e-9).
-pub(crate) const NEWTON_STEP: f64 = 1e-8;
+/// 1e-6 of the range leaves an error near 1e-12 of it (the tests hold the torque to 1e-9), and
+/// saves the confirming evaluation a tighter stop would need after a good warm start.
+pub(crate) const NEWTON_STEP: f64 = 1e-6;
 
 /// Root of an increasing function on [lo, hi] that brackets it (f(lo) ≤ 0 ≤ f(hi)): Newton steps
 /// on the exact derivative, bisection whenever a step would leave the bracket. Returns once a
