@@ -19,6 +19,11 @@ fn benches(c: &mut Criterion) {
         eprintln!("{name}: {:?}, {:?}", o.status, o.counters);
         c.bench_function(name, |b| b.iter(|| black_box(l.simulate(None, |_| {}))));
     }
+    // The bundled robustness studies integrate at rtol 1e-5 (see studies/launch-robustness.toml).
+    let mut l = launch(DrivelineModel::Full);
+    l.solver.rtol = 1e-5;
+    eprintln!("launch_full_rtol_1e-5: {:?}", l.simulate(None, |_| {}).counters);
+    c.bench_function("launch_full_rtol_1e-5", |b| b.iter(|| black_box(l.simulate(None, |_| {}))));
     let l = launch(DrivelineModel::Full);
     // A state in mid-engagement, taken from the nominal trajectory at t = 1 s.
     let mut y = l.initial_state();
