@@ -11,7 +11,6 @@
 //! grey = confidence bands and markers.
 
 use plotters::prelude::*;
-use rayon::prelude::*;
 
 use clutch::controller::RPM;
 use clutch::launch::LaunchState as S;
@@ -551,38 +550,23 @@ pub fn write(
         }
     }
     body.push_str("<h2>Metrics</h2>\n");
-    // The charts of each metric are drawn in parallel (the report's largest cost), then written
-    // and linked in metric order.
-    let per_metric: Vec<anyhow::Result<(String, Vec<(String, String)>)>> = Metrics::NAMES
-        .par_iter()
-        .enumerate()
-        .map(|(m, name)| {
-            let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
-            let (h, e, t) =
-                (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
-            let rho: Vec<Option<f64>> =
-                params.iter().map(|p| summary["sensitivity"][name][p].as_f64()).collect();
-            let mut files = vec![
-                (h.clone(), histogram(name, &col, &gate_lines(study, m))?),
-                (e.clone(), ecdf(name, &col)?),
-                (t.clone(), tornado(name, &params, &rho)?),
-            ];
-            let mut html = format!("<h3>{name}</h3>\n<img src=\"{h}\" alt=\"histogram\"><img src=\"{e}\" alt=\"ECDF\"><img src=\"{t}\" alt=\"sensitivity\">\n");
-            for (j, p) in params.iter().enumerate() {
-                let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
-                let f = format!("scatter_{name}_{}.svg", slug(p));
-                html.push_str(&format!("<img class=\"small\" src=\"{f}\" alt=\"{name} against {}\">\n", esc(p)));
-                files.push((f, scatter(name, p, &xs, &col)?));
-            }
-            Ok((html, files))
-        })
-        .collect();
-    for charts in per_metric {
-        let (html, files) = charts?;
-        for (file, svg) in files {
-            out.write(&file, svg)?;
+    // One metric at a time: at 10^6 samples each metric's columns are tens of MB, and the
+    // memory target leaves no room to draw two at once.
+    for (m, name) in Metrics::NAMES.iter().enumerate() {
+        let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
+        let (h, e, t) =
+            (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
+        out.write(&h, histogram(name, &col, &gate_lines(study, m))?)?;
+        out.write(&e, ecdf(name, &col)?)?;
+        let rho: Vec<Option<f64>> = params.iter().map(|p| summary["sensitivity"][name][p].as_f64()).collect();
+        out.write(&t, tornado(name, &params, &rho)?)?;
+        body.push_str(&format!("<h3>{name}</h3>\n<img src=\"{h}\" alt=\"histogram\"><img src=\"{e}\" alt=\"ECDF\"><img src=\"{t}\" alt=\"sensitivity\">\n"));
+        for (j, p) in params.iter().enumerate() {
+            let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
+            let f = format!("scatter_{name}_{}.svg", slug(p));
+            out.write(&f, scatter(name, p, &xs, &col)?)?;
+            body.push_str(&format!("<img class=\"small\" src=\"{f}\" alt=\"{name} against {}\">\n", esc(p)));
         }
-        body.push_str(&html);
     }
     let html = format!(
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{title}</title>\n<style>\

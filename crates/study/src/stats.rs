@@ -184,17 +184,24 @@ pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
     pearson(&ranks(x), &ranks(y))
 }
 
-/// Centred and scaled copy (sample sd); `None` if the column is constant.
-fn standardize(v: &[f64]) -> Option<Vec<f64>> {
-    let s = summarize(v)?;
-    (s.std > 0.0).then(|| v.iter().map(|x| (x - s.mean) / s.std).collect())
+/// Mean and sample sd of a column, as [`summarize`] computes them (no sorted copy); `None` if
+/// the column is constant.
+fn mean_sd(v: &[f64]) -> Option<(f64, f64)> {
+    let n = v.len();
+    if n < 2 {
+        return None;
+    }
+    let mean = v.iter().sum::<f64>() / n as f64;
+    let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    (sd > 0.0).then_some((mean, sd))
 }
 
 /// Standardized regression coefficients of `y` on the columns `xs` (each of
 /// `y.len()` values): least squares of standardized `y` on standardized
 /// columns, one coefficient per column, and the model's `R²`. Solved through
 /// the normal equations: the p × p correlation matrix `XᵀX` (SVD of that small
-/// matrix), so the memory is that of the standardized columns, whatever `n`.
+/// matrix), the standardized values computed where they are used, so the
+/// memory is p × p, whatever `n`.
 /// `None` when a column or `y` is constant, lengths differ, `n <= columns`,
 /// there are no columns, or the columns are (numerically) collinear
 /// (condition number of `XᵀX` above 1e12).
@@ -203,11 +210,13 @@ pub fn src(xs: &[Vec<f64>], y: &[f64]) -> Option<(Vec<f64>, f64)> {
     if p == 0 || n <= p || xs.iter().any(|c| c.len() != n) {
         return None;
     }
-    let ys = standardize(y)?;
-    let cols = xs.iter().map(|c| standardize(c)).collect::<Option<Vec<_>>>()?;
+    let (my, sy) = mean_sd(y)?;
+    let ms = xs.iter().map(|c| mean_sd(c)).collect::<Option<Vec<_>>>()?;
+    let z = |j: usize, i: usize| (xs[j][i] - ms[j].0) / ms[j].1;
+    let zy = |i: usize| (y[i] - my) / sy;
     // Sums in index order: the same samples give the same bits.
-    let xtx = DMatrix::from_fn(p, p, |a, b| cols[a].iter().zip(&cols[b]).map(|(u, v)| u * v).sum::<f64>());
-    let xty = DVector::from_fn(p, |a, _| cols[a].iter().zip(&ys).map(|(u, v)| u * v).sum::<f64>());
+    let xtx = DMatrix::from_fn(p, p, |a, b| (0..n).map(|i| z(a, i) * z(b, i)).sum::<f64>());
+    let xty = DVector::from_fn(p, |a, _| (0..n).map(|i| z(a, i) * zy(i)).sum::<f64>());
     let svd = xtx.svd(true, true);
     let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
     if smin.is_nan() || smin <= smax * 1e-12 {
@@ -216,11 +225,11 @@ pub fn src(xs: &[Vec<f64>], y: &[f64]) -> Option<(Vec<f64>, f64)> {
     let b = svd.solve(&xty, 0.0).ok()?;
     let resid: f64 = (0..n)
         .map(|i| {
-            let fit: f64 = (0..p).map(|j| b[j] * cols[j][i]).sum();
-            (ys[i] - fit).powi(2)
+            let fit: f64 = (0..p).map(|j| b[j] * z(j, i)).sum();
+            (zy(i) - fit).powi(2)
         })
         .sum();
-    let total: f64 = ys.iter().map(|v| v * v).sum();
+    let total: f64 = (0..n).map(|i| zy(i) * zy(i)).sum();
     Some((b.iter().copied().collect(), 1.0 - resid / total))
 }
 

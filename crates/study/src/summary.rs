@@ -75,10 +75,6 @@ fn statistic(s: &stats::Summary, name: &str) -> f64 {
     }
 }
 
-fn column(results: &[SampleResult], m: usize) -> Vec<f64> {
-    results.iter().map(|r| r.metrics[m]).collect()
-}
-
 /// Evaluates the gates.
 pub fn verdicts(robust: &Robust, results: &[SampleResult]) -> Vec<Verdict> {
     let n = results.len() as u64;
@@ -184,9 +180,9 @@ pub fn summary_json(
     let mut sensitivity = serde_json::Map::new();
     let mut regression = serde_json::Map::new();
     for (m, mname) in Metrics::NAMES.iter().enumerate() {
-        let col = column(results, m);
-        let rows: Vec<usize> = (0..n).filter(|&i| col[i].is_finite()).collect();
-        let vals: Vec<f64> = rows.iter().map(|&i| col[i]).collect();
+        // The samples where the metric is defined: its values and the parameters', one pass.
+        let defined = || results.iter().filter(|r| r.metrics[m].is_finite());
+        let vals: Vec<f64> = defined().map(|r| r.metrics[m]).collect();
         let entry = match stats::summarize(&vals) {
             None => json!({ "n": 0 }),
             Some(s) => {
@@ -208,8 +204,7 @@ pub fn summary_json(
             }
         };
         metrics.insert(mname.to_string(), entry);
-        let xs: Vec<Vec<f64>> =
-            (0..names.len()).map(|j| rows.iter().map(|&i| results[i].values[j]).collect()).collect();
+        let xs: Vec<Vec<f64>> = (0..names.len()).map(|j| defined().map(|r| r.values[j]).collect()).collect();
         let mut sp = serde_json::Map::new();
         for (j, p) in names.iter().enumerate() {
             sp.insert(p.clone(), stats::spearman(&xs[j], &vals).map_or(Value::Null, num));
