@@ -3,7 +3,8 @@
 //! Sample i's parameters come from point i of the design (its own stream of the study seed), so
 //! a sample's result does not depend on which thread, chunk or shard computed it. Chunks of
 //! samples run in parallel on rayon and are appended, in index order, to the journal
-//! `samples.journal.csv` in the output folder, flushed after every chunk. A killed run leaves the
+//! `samples.journal.csv` in the output folder, flushed after every chunk (a chunk's rows are
+//! written while the next chunk simulates, so at most two chunks are in flight). A killed run leaves the
 //! journal; `--resume` reads the complete rows back (a torn last row is dropped and recomputed)
 //! and computes only what is missing. At the end `samples.csv`, `summary.json` and `junit.xml` are
 //! written atomically and the journal is removed.
