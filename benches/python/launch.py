@@ -262,12 +262,15 @@ class Clutch:
         return f
 
     def position_for_torque(self, tq: float, z: float, mu: float) -> float:
-        """Inverse of torque(x, z, mu) on [0, xbar]: tq <= 0 -> xbar, tq >= Tf(0, z) -> 0."""
+        """Inverse of torque(x, z, mu) on [0, xbar]: tq <= 0 -> the lift-off position of state z
+        (where Fn(x, z) = 0, the limit of the inverse as tq -> 0+; xbar on the closing branch),
+        tq >= Tf(0, z) -> 0."""
         if tq <= 0.0:
-            return self.xbar
-        if tq >= self.torque(0.0, z, mu):
+            f = 0.0
+        elif tq >= self.torque(0.0, z, mu):
             return 0.0
-        f = self.f_of_torque(tq, mu)
+        else:
+            f = self.f_of_torque(tq, mu)
         p = self.p
         mt = (p.fn0 - f) / (p.rho_b * (1.0 + z * self.bw))
         x = self.x_of_m(mt)
