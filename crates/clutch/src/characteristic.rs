@@ -239,6 +239,10 @@ impl Clutch {
         let bearing = (self.fn0_w - f) / p.rho_b;
         let guess = start.map(|w| w.x + (bearing - w.bearing) * w.x_rate);
         let (x, x_rate) = self.position_for_load(f, z, guess);
+        // A rate from a degenerate last Newton point (exact hit, bisection exit) is not a tangent:
+        // predict with the last solution alone then.
+        let tangent = |r: f64| if r.is_finite() { r } else { 0.0 };
+        let (load_rate, x_rate) = (tangent(load_rate), tangent(x_rate));
         warm.set(Some(InverseStart { torque, load: f, load_rate, bearing, x, x_rate }));
         x
     }
@@ -255,8 +259,14 @@ impl Clutch {
         if z <= -1.0 {
             return self.kiss;
         }
-        if self.fn0_w - self.params.rho_b * self.spring.bearing_load_at_zero(z) <= 0.0 {
+        let target = self.fn0_w / self.params.rho_b;
+        if self.spring.bearing_load_at_zero(z) >= target {
             return 0.0;
+        }
+        // A measured table whose branches cross between rows can put state z below the closing
+        // branch at x̄: no lift-off before x̄ then.
+        if self.spring.bearing_load(self.kiss, z) < target {
+            return self.kiss;
         }
         self.position_for_load(0.0, z, guess).0
     }

@@ -589,7 +589,9 @@ struct Sim<'a> {
     next_grid: f64,
 }
 
-/// Largest step after lock-up \[s\] (10 ms before).
+/// Largest step after lock-up \[s\] (10 ms before). The event scan then samples the break-away
+/// guard every 2.5 ms (8 points a step): an excursion of the holding torque past the capacity
+/// shorter than that can be missed (before lock-up the scan resolution stays 1.25 ms).
 const H_MAX_POST_LOCK: f64 = 0.02;
 
 /// Largest spacing of the metric probes on the dense output \[s\]: peaks (jerk, dip, overshoot)

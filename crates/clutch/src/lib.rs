@@ -67,7 +67,8 @@ impl ParamError {
 /// Relative Newton step below which the inverse maps stop \[-\]. Newton converges
 /// quadratically, so the root returned after a step δ is within ≈ δ²/scale of the exact one:
 /// 1e-6 of the range leaves an error near 1e-12 of it (the tests hold the torque to 1e-9), and
-/// saves the confirming evaluation a tighter stop would need after a good warm start.
+/// saves the confirming evaluation a tighter stop would need after a good warm start. (Should the
+/// safeguard's bisection end the search instead, the bracket bounds the error by the same 1e-6.)
 pub(crate) const NEWTON_STEP: f64 = 1e-6;
 
 /// Root of an increasing function on [lo, hi] that brackets it (f(lo) ≤ 0 ≤ f(hi)): Newton steps
