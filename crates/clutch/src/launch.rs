@@ -20,8 +20,8 @@
 //! a Zeno sequence cannot hang it.
 //!
 //! # Metrics (MODEL.md §5)
-//! Sampled at every accepted step at three points of the dense output (θ = 1/3, 2/3, 1) and at
-//! every event:
+//! Sampled at every accepted step at n ≥ 3 equally spaced points of the dense output, at most
+//! 1/300 s apart (`PROBE_DT`), and at every event:
 //! - `slip_time_s`: first torque transmission to the first lock-up; `lock_time_s`: t of lock-up;
 //! - `jerk_peak_m_s3`: max |da/dt| of a = rw ω̇w over the run, from the model: full model
 //!   `Jw ω̈w = ig id dT̃m/dt − TL'(ωw) ω̇w` with dT̃m/dt from the state derivative; reduced model from
@@ -300,7 +300,7 @@ struct Rhs<'a> {
     l: &'a Launch,
     mode: Mode,
     phase: Phase,
-    /// Warm start of the controller's inverse characteristic (last load and position).
+    /// Warm start of the controller's inverse characteristic (where the last inverse ended).
     warm: &'a WarmStart,
 }
 
