@@ -221,10 +221,9 @@ fn json_number_after(text: &str, anchor: &str, key: &str) -> f64 {
     rest[..end].trim().parse().unwrap_or_else(|e| panic!("`{key}`: `{}`: {e}", &rest[..end]))
 }
 
-/// Starts a `run`, waits until its journal holds at least one complete chunk of rows (plus 150 ms),
-/// kills it with SIGKILL and returns the journal's row count. Panics if the run ends first.
-fn run_and_kill(cwd: &Path, file: &Path, out: &Path, extra: &[&str]) -> usize {
-    let mut child = Command::new(BIN)
+/// Starts `study run FILE --out OUT --quiet --threads 1 EXTRA` in the background from `cwd`.
+fn spawn_run(cwd: &Path, file: &Path, out: &Path, extra: &[&str], stderr: Stdio) -> std::process::Child {
+    Command::new(BIN)
         .arg("run")
         .arg(file)
         .arg("--out")
@@ -234,9 +233,15 @@ fn run_and_kill(cwd: &Path, file: &Path, out: &Path, extra: &[&str]) -> usize {
         .current_dir(cwd)
         .stdin(Stdio::null())
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(stderr)
         .spawn()
-        .expect("spawn the study binary");
+        .expect("spawn the study binary")
+}
+
+/// Starts a `run`, waits until its journal holds at least one complete chunk of rows (plus 150 ms),
+/// kills it with SIGKILL and returns the journal's row count. Panics if the run ends first.
+fn run_and_kill(cwd: &Path, file: &Path, out: &Path, extra: &[&str]) -> usize {
+    let mut child = spawn_run(cwd, file, out, extra, Stdio::null());
     let journal = out.join("samples.journal.csv");
     let start = Instant::now();
     loop {
@@ -1068,18 +1073,7 @@ fn a_second_run_on_a_busy_output_folder_is_refused_and_a_stale_lock_is_taken_ove
     let dir = TempDir::new("lock");
     let file = dir.write("s.toml", &tiny_study("locked", "sobol", 3000, 5, 10.0));
     let out = dir.join("out");
-    let mut child = Command::new(BIN)
-        .arg("run")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .args(["--quiet", "--threads", "1"])
-        .current_dir(dir.path())
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("spawn");
+    let mut child = spawn_run(dir.path(), &file, &out, &[], Stdio::null());
     let start = Instant::now();
     while !out.join(".study.lock").exists() {
         assert!(start.elapsed() < Duration::from_secs(30), "the first run never took the lock");
@@ -1174,18 +1168,7 @@ fn a_vanished_output_folder_gives_a_clear_error() {
     let dir = TempDir::new("vanished");
     let file = dir.write("s.toml", &tiny_study("vanish", "sobol", 3000, 2, 10.0));
     let out = dir.join("out");
-    let mut child = Command::new(BIN)
-        .arg("run")
-        .arg(&file)
-        .arg("--out")
-        .arg(&out)
-        .args(["--quiet", "--threads", "1"])
-        .current_dir(dir.path())
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn");
+    let child = spawn_run(dir.path(), &file, &out, &[], Stdio::piped());
     let start = Instant::now();
     while fs::read_to_string(out.join("samples.journal.csv")).map(|t| t.lines().count()).unwrap_or(0) < 2 {
         assert!(start.elapsed() < Duration::from_secs(30), "no journal rows");
