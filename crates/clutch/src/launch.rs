@@ -90,13 +90,33 @@ impl LaunchState {
 
 use LaunchState as S;
 
+/// Scale of each state for its absolute tolerance `solver.atol · scale` (units of the state):
+/// speeds 100 rad/s (about 1000 rpm; the wheel 10 rad/s), twists 0.1 rad, x 1 mm (the stroke
+/// is a few mm), z and ẑ 1 (they live in [−1, 1]), Te and the integrators 100 N m (the engine's
+/// range). The work integrals (∫ of powers, J) are infinite: outside error control, their
+/// accuracy follows from the steps the dynamic states need (the energy-balance test bounds it).
+pub const STATE_SCALE: [f64; N] = {
+    let inf = f64::INFINITY;
+    let mut s = [inf; N];
+    (s[S::WE], s[S::WC], s[S::WM], s[S::WW]) = (100.0, 100.0, 100.0, 10.0);
+    (s[S::TH_CM], s[S::TH_MW]) = (0.1, 0.1);
+    (s[S::X], s[S::Z], s[S::Z_HAT]) = (1e-3, 1.0, 1.0);
+    (s[S::TE], s[S::IC], s[S::IE]) = (100.0, 100.0, 100.0);
+    s
+};
+
 /// Integrator settings of a launch.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Solver {
     /// Relative tolerance. Default 1e-6: slip time converged to well below 1 ms (see the tests).
     pub rtol: f64,
-    /// Absolute tolerance (rad/s, rad, m, N m, J alike). Default 1e-8.
+    /// Absolute tolerance as a fraction of each state's scale ([`STATE_SCALE`]: 100 rad/s for
+    /// the engine and clutch speeds, 1 mm for x, 100 N m for torques, ...), so that a state
+    /// passing through or starting from zero (the clutch speed at rest, the integrators) is held
+    /// to the same significance as the others. The five work integrals are quadratures for the
+    /// metrics and the energy balance, not error-controlled. Default 1e-8 (1e-6 rad/s, 1e-11 m,
+    /// 1e-6 N m).
     pub atol: f64,
     /// Accepted-step budget per launch. Default 200000.
     pub max_steps: u64,
@@ -429,7 +449,10 @@ impl Rhs<'_> {
         dy[S::TE] = (te_ref - te) / c.engine_tau;
         dy[S::IC] = dic;
         dy[S::IE] = die;
-        dy[S::E_FRIC] = if self.mode == Mode::Locked { 0.0 } else { tf_mag * (we - wc).abs() };
+        // |Tf (ωe − ωc)| with the mode's sign rather than abs(): equal while the mode holds, and
+        // smooth through the slip's zero, so the dense output is exact to order at the lock-up
+        // event that ends the mode (abs() would put a kink inside that step).
+        dy[S::E_FRIC] = if self.mode == Mode::Locked { 0.0 } else { tf * (we - wc) };
         dy[S::W_ENG] = te * we;
         dy[S::W_BE] = d.beta_e * we * we;
         dy[S::W_LOAD] = tl * ww;
@@ -643,7 +666,11 @@ impl<'a> Sim<'a> {
             l,
             warm,
             probe_warm: std::cell::Cell::new(None),
-            ode: Dopri5::new(&rhs, 0.0, y0, opts),
+            ode: {
+                let mut ode = Dopri5::new(&rhs, 0.0, y0, opts);
+                ode.set_atol(SVector::from(STATE_SCALE) * l.solver.atol);
+                ode
+            },
             mode,
             phase: Phase::Slip,
             switches: 0,

@@ -7,8 +7,11 @@
 //!   code `dopri5.f`. The step is advanced with the 5th-order solution (local extrapolation);
 //!   the embedded 4th-order solution only gives the error estimate. The last stage is f at the
 //!   new point and is reused as the first stage of the next step (FSAL): 6 rhs calls per try.
-//! * **Error norm**: `err = sqrt(mean_i (e_i / (atol + rtol·max(|y_i|, |y_new_i|)))²)`; a step is
-//!   accepted when `err <= 1`.
+//! * **Error norm**: `err = sqrt(mean_i (e_i / (atol_i + rtol·max(|y_i|, |y_new_i|)))²)`, the mean
+//!   over the error-controlled components; a step is accepted when `err <= 1`. `atol_i` is
+//!   [`Options::atol`] for every component unless [`Dopri5::set_atol`] gives one per component;
+//!   an infinite `atol_i` leaves component i out of error control (a quadrature whose accuracy
+//!   follows from the steps the others need, as `errconQ = false` in SUNDIALS CVODES).
 //! * **Controller**: Hairer's PI controller, `h_new = h · clamp(0.9 · err^-(0.2-0.75β) ·
 //!   err_prev^β, 0.2, 10)` with β = 0.04, growth capped at 5 right after a rejection. A rejected
 //!   try shrinks by `max(0.2, 0.9·err^-(0.2-0.75β))`; a non-finite state or error counts as a
@@ -158,6 +161,10 @@ pub struct Dopri5<const N: usize> {
     err_prev: f64,
     counters: Counters,
     opts: Options,
+    /// Absolute tolerance per component (infinite: not error-controlled).
+    atol: SVector<f64, N>,
+    /// Number of error-controlled components.
+    controlled: usize,
 }
 
 impl<const N: usize> Dopri5<N> {
@@ -176,6 +183,8 @@ impl<const N: usize> Dopri5<N> {
             err_prev: 1e-4,
             counters: Counters::default(),
             opts,
+            atol: SVector::repeat(opts.atol),
+            controlled: N,
         };
         s.eval_k1(sys);
         s.h = if opts.h_init > 0.0 { opts.h_init.min(opts.h_max) } else { s.initial_step(sys) };
@@ -425,11 +434,23 @@ impl<const N: usize> Dopri5<N> {
         }
     }
 
-    /// Mixed RMS norm of `v` with scale atol + rtol·max(|y_i|, |z_i|).
+    /// Absolute tolerances per component, in the components' units, from here on; an infinite
+    /// one takes the component out of error control (at least one must stay finite). The
+    /// automatic initial step of [`Dopri5::new`] was chosen with [`Options::atol`].
+    pub fn set_atol(&mut self, atol: SVector<f64, N>) {
+        assert!(atol.iter().all(|&a| a > 0.0), "absolute tolerances must be positive");
+        self.controlled = atol.iter().filter(|a| a.is_finite()).count();
+        assert!(self.controlled > 0, "at least one component must be error-controlled");
+        self.atol = atol;
+    }
+
+    /// Mixed RMS norm of `v` with scale atol_i + rtol·max(|y_i|, |z_i|), over the controlled
+    /// components (an infinite atol_i makes a finite term 0; a NaN stays NaN).
     fn norm(&self, v: &SVector<f64, N>, y: &SVector<f64, N>, z: &SVector<f64, N>) -> f64 {
-        let (atol, rtol) = (self.opts.atol, self.opts.rtol);
-        let sum: f64 = (0..N).map(|i| (v[i] / (atol + rtol * y[i].abs().max(z[i].abs()))).powi(2)).sum();
-        (sum / N.max(1) as f64).sqrt()
+        let rtol = self.opts.rtol;
+        let sum: f64 =
+            (0..N).map(|i| (v[i] / (self.atol[i] + rtol * y[i].abs().max(z[i].abs()))).powi(2)).sum();
+        (sum / self.controlled.max(1) as f64).sqrt()
     }
 
     /// Hairer's `hinit` for order 5 (one rhs evaluation).
@@ -523,6 +544,34 @@ mod tests {
         }
         Ok(())
     }
+    /// A component with an infinite absolute tolerance is out of error control: y = exp(sin t)
+    /// with the quadrature q = ∫ y² dt beside it takes exactly the steps of y alone (h_init fixed,
+    /// since the automatic first step sees every component), and q is still accurate.
+    #[test]
+    fn quadrature_out_of_error_control_takes_the_steps_of_the_rest() {
+        let opts = Options { h_init: 1e-3, ..tol(1e-8) };
+        let alone = cos_growth();
+        let mut a = Dopri5::new(&alone, 0.0, V1::new(1.0), opts);
+        run(&mut a, &alone, 10.0).unwrap();
+        let with_q = F(|t: f64, y: &V2| V2::new(y[0] * t.cos(), y[0] * y[0]));
+        let mut b = Dopri5::new(&with_q, 0.0, V2::new(1.0, 0.0), opts);
+        b.set_atol(V2::new(1e-8, f64::INFINITY));
+        run(&mut b, &with_q, 10.0).unwrap();
+        let (ca, cb) = (a.counters(), b.counters());
+        assert_eq!((ca.steps, ca.rejected), (cb.steps, cb.rejected));
+        assert_eq!(a.y()[0], b.y()[0]);
+        // q(10) = ∫0^10 exp(2 sin t) dt, by composite Simpson on 20000 panels (error ~1e-14).
+        let n = 20_000;
+        let f = |t: f64| (2.0 * t.sin()).exp();
+        let h = 10.0 / n as f64;
+        let q: f64 = (0..=n)
+            .map(|i| f(i as f64 * h) * if i == 0 || i == n { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 })
+            .sum::<f64>()
+            * h
+            / 3.0;
+        assert_relative_eq!(b.y()[1], q, max_relative = 1e-6);
+    }
+
     /// Max error at mid-step (value, derivative) and final error of n fixed steps over [0, 2].
     fn fixed_run(n: usize) -> (f64, f64, f64) {
         let (sys, h) = (cos_growth(), 2.0 / n as f64);
