@@ -585,8 +585,21 @@ impl Launch {
     /// skip all recording.
     pub fn simulate(&self, grid: Option<f64>, mut observe: impl FnMut(&Sample)) -> Outcome {
         let warm = std::cell::Cell::new(None);
-        let mut sim = Sim::new(self, &warm);
+        let mut sim = Sim::new(self, &warm, false);
         let result = sim.run(grid, &mut observe);
+        sim.finish(result)
+    }
+
+    /// [`Launch::simulate`] recording only the plant's signals between events: the grid points
+    /// (after t = 0) come from the dense output alone — state, Tf (or the holding torque),
+    /// acceleration and jerk from the interpolated state and derivative, as the metric probes
+    /// take them — and their controller fields `te_ref` and `x_ref` are NaN: no right-hand side,
+    /// no inverse characteristic, for studies that keep the speeds, torque and jerk of every
+    /// launch. The run itself, its metrics and the events' records are those of `simulate`.
+    pub fn simulate_signals(&self, grid: f64, mut observe: impl FnMut(&Sample)) -> Outcome {
+        let warm = std::cell::Cell::new(None);
+        let mut sim = Sim::new(self, &warm, true);
+        let result = sim.run(Some(grid), &mut observe);
         sim.finish(result)
     }
 }
@@ -610,6 +623,8 @@ struct Sim<'a> {
     min_we: f64,
     drive_over: f64,
     next_grid: f64,
+    /// Grid points from the dense output alone ([`Launch::simulate_signals`]).
+    signals_only: bool,
 }
 
 /// Largest step after lock-up \[s\] (10 ms before). The event scan then samples the break-away
@@ -637,7 +652,7 @@ struct Guards {
 }
 
 impl<'a> Sim<'a> {
-    fn new(l: &'a Launch, warm: &'a WarmStart) -> Sim<'a> {
+    fn new(l: &'a Launch, warm: &'a WarmStart, signals_only: bool) -> Sim<'a> {
         let y0 = l.initial_state();
         let opts = Options {
             rtol: l.solver.rtol,
@@ -683,6 +698,7 @@ impl<'a> Sim<'a> {
             min_we: f64::INFINITY,
             drive_over: 0.0,
             next_grid: 0.0,
+            signals_only,
         }
     }
 
@@ -738,6 +754,22 @@ impl<'a> Sim<'a> {
                 jerk,
             });
         }
+    }
+
+    /// A grid point of [`Launch::simulate_signals`] at t in the last step, y = y(t).
+    fn signals(&self, t: f64, y: &SVector<f64, N>) -> Sample {
+        let r = self.rhs();
+        let dy = self.ode.interpolate_derivative(t);
+        let (accel, jerk) = r.accel_jerk(|i| y[i], |i| dy[i]);
+        let p = &self.l.plant;
+        let tf = match self.mode {
+            Mode::SlipForward => p.torque(y[S::X], y[S::Z]),
+            Mode::SlipBackward => -p.torque(y[S::X], y[S::Z]),
+            Mode::Locked => r.holding(y, y[S::TE]),
+        };
+        let [we_ref, _, wc_ref, _] = self.l.manoeuvre.references(t);
+        let nan = f64::NAN;
+        Sample { t, y: *y, mode: self.mode, tf, te_ref: nan, x_ref: nan, we_ref, wc_ref, accel, jerk }
     }
 
     /// Running maxima and minima at a point with its jerk and engine speed reference.
@@ -936,7 +968,11 @@ impl<'a> Sim<'a> {
             while self.next_grid <= t1 {
                 let t = self.next_grid;
                 let y = self.ode.interpolate(t);
-                self.probe(t, &y, observe, true, false);
+                if self.signals_only {
+                    observe(&self.signals(t, &y));
+                } else {
+                    self.probe(t, &y, observe, true, false);
+                }
                 self.next_grid += dt;
             }
         }

@@ -565,7 +565,16 @@ mod tests {
         let f = |t: f64| (2.0 * t.sin()).exp();
         let h = 10.0 / n as f64;
         let q: f64 = (0..=n)
-            .map(|i| f(i as f64 * h) * if i == 0 || i == n { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 })
+            .map(|i| {
+                f(i as f64 * h)
+                    * if i == 0 || i == n {
+                        1.0
+                    } else if i % 2 == 1 {
+                        4.0
+                    } else {
+                        2.0
+                    }
+            })
             .sum::<f64>()
             * h
             / 3.0;

@@ -269,3 +269,35 @@ fn a_stalling_engine_is_reported() {
     assert_eq!(o.status, Status::Stalled, "{}", o.reason);
     assert!((o.y_end[S::WE] - 400.0 * RPM).abs() < 1e-6);
 }
+
+/// `simulate_signals` runs the same launch as `simulate` (same outcome, bit for bit) and records
+/// the same grid: equal states, speeds and clutch torque; the jerk from the dense output's
+/// derivative (as the jerk metric's probes take it) within 1e-3 m/s³ of the right-hand side's for
+/// the full model and 0.02 m/s³ for the reduced one, whose jerk is the directional derivative of
+/// Tf along the interpolated (ẋ, ż) (measured 2.3e-4 and 1.4e-2; the fan charts' jerk bins are
+/// 0.15 m/s³ wide); the controller fields NaN.
+#[test]
+fn signals_only_recording_matches_the_full_recording() {
+    for model in [DrivelineModel::Full, DrivelineModel::Reduced] {
+        let l = launch(model);
+        let (mut full, mut light) = (Vec::new(), Vec::new());
+        let a = l.simulate(Some(0.01), |s| full.push(*s));
+        let b = l.simulate_signals(0.01, |s| light.push(*s));
+        assert_eq!((a.status, a.counters, a.t_end, a.y_end), (b.status, b.counters, b.t_end, b.y_end));
+        assert_eq!(a.metrics.values().map(f64::to_bits), b.metrics.values().map(f64::to_bits));
+        assert_eq!(full.len(), light.len());
+        assert!(full.len() > 250, "{}", full.len());
+        let mut worst_jerk = 0.0f64;
+        for (f, s) in full.iter().zip(&light).skip(1) {
+            assert_eq!((f.t, f.y, f.mode), (s.t, s.y, s.mode));
+            assert!((f.tf - s.tf).abs() <= 1e-12 * f.tf.abs().max(1.0), "t {}: tf {} vs {}", f.t, f.tf, s.tf);
+            assert_eq!((f.we_ref, f.wc_ref), (s.we_ref, s.wc_ref));
+            worst_jerk = worst_jerk.max((f.jerk - s.jerk).abs());
+            let is_event = ((f.t / 0.01).round() * 0.01 - f.t).abs() > 1e-9;
+            assert!(is_event || (s.te_ref.is_nan() && s.x_ref.is_nan()), "t {}", s.t);
+        }
+        println!("{model:?}: worst jerk difference {worst_jerk:.2e} m/s³ over {} points", full.len());
+        let bound = if model == DrivelineModel::Full { 1e-3 } else { 0.02 };
+        assert!(worst_jerk < bound, "{model:?}: {worst_jerk}");
+    }
+}

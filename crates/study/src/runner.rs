@@ -181,7 +181,7 @@ pub fn run_sample(
         },
         Ok(l) => {
             // A panic inside the model must not abort the study: it becomes this sample's failure.
-            let sim = || l.simulate(Some(FAN_DT), |s| grid.extend(Fan::grid_point(s)));
+            let sim = || l.simulate_signals(FAN_DT, |s| grid.extend(Fan::grid_point(s)));
             match std::panic::catch_unwind(std::panic::AssertUnwindSafe(sim)) {
                 Ok(o) => SampleResult {
                     index: i,
