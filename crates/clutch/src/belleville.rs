@@ -480,6 +480,15 @@ impl SpringModel {
         }
     }
 
+    /// k when the half band is proportional to the mid line, d(x) = k · m(x), so that
+    /// Fto(x, z) = m(x) (1 + k z): the diaphragm, k = width · band. None for a measured table.
+    pub fn band_ratio(&self) -> Option<f64> {
+        match &self.spring.bearing {
+            Bearing::Diaphragm {} => Some(self.spring.hysteresis.width * self.spring.diaphragm.band),
+            Bearing::Table(_) => None,
+        }
+    }
+
     /// Bearing load Fto(x, z) \[N\] at position x \[m\] and hysteresis state z ∈ [−1, 1].
     pub fn bearing_load(&self, x: f64, z: f64) -> f64 {
         self.bearing_load_and_slope(x, z).0

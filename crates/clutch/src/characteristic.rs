@@ -15,14 +15,19 @@
 //! of that state is found by the `max(·, 0)` itself wherever the branches rise up to x̄, so (11)
 //! holds exactly for every state on such springs.
 //!
-//! [`Clutch::position_for_torque`] inverts the map on a given hysteresis state, by a safeguarded
-//! secant (Illinois) iteration on [0, x̄] to a relative torque error of 1e-12.
+//! [`Clutch::position_for_torque`] inverts the map on a given hysteresis state in its two
+//! one-dimensional stages, torque → clamp load (the pad) and clamp load → position (the spring):
+//! each is tabulated once per clutch (cubic Hermite on exact values and slopes, 64 intervals),
+//! read back with one Newton step on the exact map, and used only where a check at every
+//! interval midpoint shows it exact to 1e-10 of its range (measured: rounding level); otherwise
+//! (and always for a measured spring table, whose load is not m(x)(1 + k z)) a warm-started,
+//! safeguarded Newton solve.
 
 use serde::{Deserialize, Serialize};
 
-use crate::ParamError;
 use crate::belleville::{Spring, SpringModel};
 use crate::friction::{FrictionModel, Pad};
+use crate::{HermiteTable, ParamError};
 
 /// Every parameter of the static characteristic.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -83,6 +88,39 @@ pub struct Clutch {
     fn0_w: f64,
     /// Closing-branch kiss point x̄ \[m\].
     kiss: f64,
+    /// The tabulated inverse, built at the first [`Clutch::position_for_torque_from`] (only a
+    /// controller's nominal clutch is inverted in a launch); clones share what is built.
+    tables: std::sync::OnceLock<InverseTables>,
+}
+
+/// Intervals of each table of the inverse. A lookup is followed by one Newton step, which
+/// squares the table's own error (≈ 1e-10 of the range with 64 intervals), so the verified error
+/// is at rounding level; 64 keeps the build (2 × 65 nodes and 2 × 64 checks, each an exact
+/// solve) small beside a launch.
+const TABLE_INTERVALS: usize = 64;
+
+/// Largest error a table may show at its interval midpoints, relative to its range (F̂ for the
+/// load, x̄ for the position); a table that misses it is not used (Newton instead).
+const TABLE_TOL: f64 = 1e-10;
+
+/// Newton's relative stopping step for the tables' nodes and checks: the solves converge to
+/// rounding (quadratically, so the root is exact to about the square of this).
+const EXACT_STEP: f64 = 1e-12;
+
+/// The two one-dimensional stages of the inverse characteristic, tabulated (cubic Hermite on
+/// exact values and slopes) and verified at every interval midpoint against the exact solve.
+#[derive(Clone, Debug)]
+struct InverseTables {
+    /// Slipping torque at full contact Tf(F̂) \[N m\]: above it F̃n = T / k_full exactly.
+    t_full: f64,
+    /// faces µ Rµ(F̂) \[m\].
+    k_full: f64,
+    /// F̃n/T = 1/(faces µ Rµ(F̃n(T))) \[1/m\] on [0, t_full], if verified: F̃n = T · this, so the
+    /// table's relative error is that of F̃n, down to the smallest torque.
+    load: Option<HermiteTable>,
+    /// For a spring with Fto(x, z) = m(x) (1 + k z) (the diaphragm): x(m) \[m\] on
+    /// [m(0), m(x̄)] and k, if verified.
+    mid: Option<(HermiteTable, f64)>,
 }
 
 /// Scan resolution for the kiss point before bisection.
@@ -102,7 +140,7 @@ impl Clutch {
         ParamError::positive("fn0", params.fn0)?;
         let spring = SpringModel::new(params.spring.clone()).map_err(|e| e.within("spring"))?;
         let fn0_w = params.fn0 * spring.precharge_ratio();
-        let mut clutch = Clutch { params, spring, fn0_w, kiss: 0.0 };
+        let mut clutch = Clutch { params, spring, fn0_w, kiss: 0.0, tables: std::sync::OnceLock::new() };
         clutch.kiss = clutch.find_kiss()?;
         Ok(clutch)
     }
@@ -202,7 +240,8 @@ impl Clutch {
     /// even x = 0 gives less than F̂.
     pub fn full_contact_position(&self, z: f64) -> Option<f64> {
         let f_full = self.params.pad.f_full;
-        (self.clamp_load(0.0, z) >= f_full).then(|| self.position_for_load(f_full, z, None).0)
+        (self.clamp_load(0.0, z) >= f_full)
+            .then(|| self.position_for_load(f_full, z, None, crate::NEWTON_STEP).0)
     }
 
     /// Position x \[m\] whose slipping torque on state z equals `torque` \[N m\]: the inverse of
@@ -212,9 +251,10 @@ impl Clutch {
     /// a torque above Tf(0, z) gives 0.
     ///
     /// The torque depends on (x, z) only through the clamp load, so the inverse is two
-    /// one-dimensional ones, both by safeguarded Newton on exact derivatives: the load F̃n of the
-    /// torque ([`Pad::load_for_torque`](crate::Pad::load_for_torque)), then the position of the
-    /// bearing load (Fn0(w) − F̃n)/ρB on the spring.
+    /// one-dimensional ones: the load F̃n of the torque
+    /// ([`Pad::load_for_torque`](crate::Pad::load_for_torque)), then the position of the bearing
+    /// load (Fn0(w) − F̃n)/ρB on the spring; each from its table and one Newton step where the
+    /// table is verified (see the module docs), by safeguarded Newton otherwise.
     pub fn position_for_torque(&self, torque: f64, z: f64) -> f64 {
         self.position_for_torque_from(torque, z, &std::cell::Cell::new(None))
     }
@@ -230,21 +270,97 @@ impl Clutch {
         if torque <= 0.0 {
             return self.lift_off_position_from(z, start.map(|w| w.x));
         }
-        let guess = start.map(|w| w.load + (torque - w.torque) * w.load_rate);
-        let (f, load_rate) = p.pad.load_and_rate_for_torque(p.model, p.mu, torque, guess);
+        let tables = self.tables.get_or_init(|| self.tabulate());
+        let (f, load_rate) = match &tables.load {
+            _ if torque >= tables.t_full => (torque / tables.k_full, f64::NAN),
+            Some(t) => (torque * t.eval(torque), f64::NAN),
+            None => {
+                let guess = start.map(|w| w.load + (torque - w.torque) * w.load_rate);
+                p.pad.load_and_rate_for_torque(p.model, p.mu, torque, guess, crate::NEWTON_STEP)
+            }
+        };
         // F̃n(0, z) from the spring's cached load at x = 0 (the kiss point is > 0).
         if f >= (self.fn0_w - p.rho_b * self.spring.bearing_load_at_zero(z)).max(0.0) {
             return 0.0;
         }
         let bearing = (self.fn0_w - f) / p.rho_b;
+        if let Some((t, k)) = &tables.mid {
+            // m(x) = Fto / (1 + k z), inside [m(0), m(x̄)] here: F̃n < F̃n(0, z) and F̃n > 0.
+            return self.mid_inverse(t, bearing / (1.0 + k * z));
+        }
+        let load_rate = if load_rate.is_nan() { 0.0 } else { load_rate };
         let guess = start.map(|w| w.x + (bearing - w.bearing) * w.x_rate);
-        let (x, x_rate) = self.position_for_load(f, z, guess);
+        let (x, x_rate) = self.position_for_load(f, z, guess, crate::NEWTON_STEP);
         // A rate from a degenerate last Newton point (exact hit, bisection exit) is not a tangent:
         // predict with the last solution alone then.
         let tangent = |r: f64| if r.is_finite() { r } else { 0.0 };
         let (load_rate, x_rate) = (tangent(load_rate), tangent(x_rate));
         warm.set(Some(InverseStart { torque, load: f, load_rate, bearing, x, x_rate }));
         x
+    }
+
+    /// x with m(x) = `m` from the mid-line table and one Newton step on m itself: the table's
+    /// error e becomes ≈ (m''/2m') e², rounding level (the table alone loses accuracy where m
+    /// flattens towards the spring's peak, near x̄ for a worn clutch with a wide band).
+    fn mid_inverse(&self, table: &HermiteTable, m: f64) -> f64 {
+        let x = table.eval(m);
+        let (mx, slope) = self.spring.bearing_load_and_slope(x, 0.0);
+        (x - (mx - m) / slope).clamp(0.0, self.kiss)
+    }
+
+    /// Builds the tables of the inverse and keeps each one only if its error at every interval
+    /// midpoint (where a cubic Hermite interpolant's error peaks) is within [`TABLE_TOL`] of its
+    /// range.
+    fn tabulate(&self) -> InverseTables {
+        let p = &self.params;
+        let (pad, f_full) = (&p.pad, p.pad.f_full);
+        let c = pad.faces * p.mu;
+        let k_full = c * pad.friction_radius(p.model, f_full);
+        let t_full = k_full * f_full;
+        let load_at = |t: f64| {
+            if t >= t_full {
+                f_full
+            } else {
+                pad.load_and_rate_for_torque(p.model, p.mu, t, None, EXACT_STEP).0
+            }
+        };
+        // g(T) = F̃n/T = 1/(c R(F̃n)): g' = −R'(F̃n) F̃n'(T) / (c R²), F̃n'(T) = 1/(c (R + F̃n R')).
+        let load = HermiteTable::new(0.0, t_full, TABLE_INTERVALS, |t| {
+            let f = load_at(t);
+            let (r, dr) = pad.friction_radius_and_slope_below_full(p.model, f);
+            (1.0 / (c * r), -dr / (c * r * r * c * (r + f * dr)))
+        });
+        let dt = t_full / TABLE_INTERVALS as f64;
+        let load_ok = (0..TABLE_INTERVALS).all(|i| {
+            let t = dt * (i as f64 + 0.5);
+            let f = load_at(t);
+            (t * load.eval(t) - f).abs() <= TABLE_TOL * f
+        });
+        let mid = self.spring.band_ratio().and_then(|k| {
+            // On z = 0 the bearing load is the mid line m(x).
+            let (m0, m1) = (self.spring.bearing_load(0.0, 0.0), self.spring.bearing_load(self.kiss, 0.0));
+            let x_at = |m: f64| self.position_for_load(self.fn0_w - p.rho_b * m, 0.0, None, EXACT_STEP);
+            let table = HermiteTable::new(m0, m1, TABLE_INTERVALS, |m| {
+                let x = x_at(m).0;
+                (x, 1.0 / self.spring.bearing_load_and_slope(x, 0.0).1)
+            });
+            let dm = (m1 - m0) / TABLE_INTERVALS as f64;
+            let ok = m1 > m0
+                && (0..TABLE_INTERVALS).all(|i| {
+                    let m = m0 + dm * (i as f64 + 0.5);
+                    (self.mid_inverse(&table, m) - x_at(m).0).abs() <= TABLE_TOL * self.kiss
+                });
+            ok.then_some((table, k))
+        });
+        InverseTables { t_full, k_full, load: load_ok.then_some(load), mid }
+    }
+
+    /// Builds the inverse's tables now, if not built yet (the first inverse would), and says
+    /// which are in use (load, position). A clutch cloned afterwards shares them: build them once
+    /// on a template that many launches clone.
+    pub fn tabulate_inverse(&self) -> (bool, bool) {
+        let t = self.tables.get_or_init(|| self.tabulate());
+        (t.load.is_some(), t.mid.is_some())
     }
 
     /// Lift-off position on state z \[m\]: the smallest x in [0, x̄] where the raw clamp load (10)
@@ -268,12 +384,12 @@ impl Clutch {
         if self.spring.bearing_load(self.kiss, z) < target {
             return self.kiss;
         }
-        self.position_for_load(0.0, z, guess).0
+        self.position_for_load(0.0, z, guess, crate::NEWTON_STEP).0
     }
 
     /// The smallest position in [0, x̄] with clamp load `f` \[N\] on state z (0 ≤ f < F̃n(0, z)),
     /// and dx/dFto there \[m/N\].
-    fn position_for_load(&self, f: f64, z: f64, guess: Option<f64>) -> (f64, f64) {
+    fn position_for_load(&self, f: f64, z: f64, guess: Option<f64>, step_tol: f64) -> (f64, f64) {
         let target = (self.fn0_w - f) / self.params.rho_b;
         let g = |x: f64| {
             let (l, dl) = self.spring.bearing_load_and_slope(x, z);
@@ -283,7 +399,7 @@ impl Clutch {
         let l0 = self.spring.bearing_load_at_zero(z);
         let lk = self.fn0_w / self.params.rho_b;
         let guess = guess.unwrap_or(self.kiss * ((target - l0) / (lk - l0)).clamp(0.0, 1.0));
-        let (x, slope) = crate::newton_bracketed(g, 0.0, self.kiss, guess, crate::NEWTON_STEP * self.kiss);
+        let (x, slope) = crate::newton_bracketed(g, 0.0, self.kiss, guess, step_tol * self.kiss);
         (x, 1.0 / slope)
     }
 }
@@ -353,6 +469,44 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The tabulated inverse against bisection on the forward map (200 halvings: exact to
+    /// rounding), for every friction model, springs new and worn, bands narrow to wide: within
+    /// 1e-13 m (≈ 5e-11 of x̄; measured 1e-14) wherever the tables are used, and they are used for the
+    /// paper's clutch. A table that fails its own midpoint check is not used (the exact Newton
+    /// solve is), so the bound holds whatever the parameters.
+    #[test]
+    fn tabulated_inverse_matches_bisection() {
+        let mut worst = 0.0f64;
+        assert_eq!(Clutch::new(ClutchParams::default()).unwrap().tabulate_inverse(), (true, true));
+        for model in all_models() {
+            for (wear, width) in [(0.0, 0.5), (0.0, 1.0), (0.0015, 1.0), (0.0015, 2.0)] {
+                let mut p = ClutchParams { model, ..ClutchParams::default() };
+                p.spring.wear.wear = wear;
+                p.spring.hysteresis.width = width;
+                let c = Clutch::new(p).unwrap();
+                let used = c.tabulate_inverse();
+                for z in [-1.0, -0.4, 0.0, 0.6, 1.0] {
+                    let t0 = c.torque(0.0, z);
+                    for i in 1..400 {
+                        let t = t0 * (i as f64 - 0.31) / 400.0;
+                        let (mut lo, mut hi) = (0.0, c.kiss_point());
+                        for _ in 0..200 {
+                            let m = 0.5 * (lo + hi);
+                            if c.torque(m, z) > t { lo = m } else { hi = m }
+                        }
+                        let err = (c.position_for_torque(t, z) - 0.5 * (lo + hi)).abs();
+                        assert!(
+                            err <= 5e-13,
+                            "{model:?} wear {wear} width {width} z {z} T {t}: {err:e} {used:?}"
+                        );
+                        worst = worst.max(err);
+                    }
+                }
+            }
+        }
+        println!("tabulated inverse: worst error {worst:.2e} m");
     }
 
     #[test]

@@ -206,6 +206,12 @@ impl Pad {
         if !(s > 0.0 && s < 1.0) {
             return 0.0;
         }
+        self.inner_radius_slope_at(contact, s)
+    }
+
+    /// d ri / d F̃n \[m/N\] of the evolution's polynomial at s = F̃n/F̂ (its one-sided limits at
+    /// s = 0 and 1).
+    fn inner_radius_slope_at(&self, contact: ContactEvolution, s: f64) -> f64 {
         let span = (self.r0 - self.r1) / self.f_full;
         match contact {
             ContactEvolution::Classical => 0.0,
@@ -231,7 +237,7 @@ impl Pad {
         torque: f64,
         guess: Option<f64>,
     ) -> f64 {
-        self.load_and_rate_for_torque(model, mu, torque, guess).0
+        self.load_and_rate_for_torque(model, mu, torque, guess, crate::NEWTON_STEP).0
     }
 
     /// [`Pad::load_for_torque_from`] and dF̃n/dT at the solution \[N/(N m)\] (for the next guess;
@@ -242,6 +248,7 @@ impl Pad {
         mu: f64,
         torque: f64,
         guess: Option<f64>,
+        step_tol: f64,
     ) -> (f64, f64) {
         if torque <= 0.0 {
             return (0.0, 0.0);
@@ -261,9 +268,21 @@ impl Pad {
         // First guess: the torque over the mean of the end radii's torque rates.
         let guess = guess
             .unwrap_or_else(|| torque / (self.faces * mu * 0.5 * (self.friction_radius(model, 0.0) + r_hi)));
-        let (f, slope) =
-            crate::newton_bracketed(g, 0.0, self.f_full, guess, crate::NEWTON_STEP * self.f_full);
+        let (f, slope) = crate::newton_bracketed(g, 0.0, self.f_full, guess, step_tol * self.f_full);
         (f, 1.0 / slope)
+    }
+
+    /// Rµ \[m\] and dRµ/dF̃n \[m/N\] at a load in [0, F̂], the slope with its one-sided limits
+    /// inside that range at the ends (it jumps at F̂, where the contact is complete): for the
+    /// node slopes of the controller's tabulated inverse.
+    pub(crate) fn friction_radius_and_slope_below_full(
+        &self,
+        model: FrictionModel,
+        fn_eff: f64,
+    ) -> (f64, f64) {
+        let a = self.inner_radius(model.contact, fn_eff);
+        let dri = self.inner_radius_slope_at(model.contact, (fn_eff / self.f_full).clamp(0.0, 1.0));
+        (friction_radius(model.pressure, a, self.r2), friction_radius_slope(model.pressure, a, self.r2) * dri)
     }
 
     /// Friction radius Rµ(F̃n) \[m\] of a friction model.

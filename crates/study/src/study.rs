@@ -316,6 +316,8 @@ pub fn set_path(table: &mut toml::Table, path: &str, value: f64) -> Result<(), S
 
 /// Builds and checks the nominal launch from the file's sections.
 fn launch_from(source: &Source, nominal: Clutch, f: ModelFile) -> Result<Launch, FileError> {
+    // The controller's inverse is tabulated once here: every sample's launch clones this nominal.
+    nominal.tabulate_inverse();
     let l = Launch {
         plant: nominal.clone(),
         driveline: f.driveline,
