@@ -469,22 +469,35 @@ impl<const N: usize> Dopri5<N> {
 
     /// One try of size h: fills k[1..7], returns (5th-order y_new, error norm).
     fn attempt(&mut self, sys: &impl System<N>, h: f64) -> (SVector<f64, N>, f64) {
-        let mut yi = self.y;
-        for (s, (row, c)) in A.iter().zip(C).enumerate().skip(1) {
-            yi = self.y;
-            for (kj, &a) in self.k.iter().zip(&row[..s]) {
-                if a != 0.0 {
-                    add_scaled(&mut yi, kj, a * h);
-                }
-            }
-            sys.rhs(self.t + c * h, &yi, &mut self.k[s]);
-        }
+        // Stage s at y + h Σ_j a_sj k_j, the zero a_61 left out (as `dopri5.f`).
+        let (t, y) = (self.t, self.y);
+        let a = |s: usize, j: usize| A[s][j] * h;
+        let yi = combine(&y, [&self.k[0]], [a(1, 0)]);
+        sys.rhs(t + C[1] * h, &yi, &mut self.k[1]);
+        let yi = combine(&y, [&self.k[0], &self.k[1]], [a(2, 0), a(2, 1)]);
+        sys.rhs(t + C[2] * h, &yi, &mut self.k[2]);
+        let k = &self.k;
+        let yi = combine(&y, [&k[0], &k[1], &k[2]], [a(3, 0), a(3, 1), a(3, 2)]);
+        sys.rhs(t + C[3] * h, &yi, &mut self.k[3]);
+        let k = &self.k;
+        let yi = combine(&y, [&k[0], &k[1], &k[2], &k[3]], [a(4, 0), a(4, 1), a(4, 2), a(4, 3)]);
+        sys.rhs(t + C[4] * h, &yi, &mut self.k[4]);
+        let k = &self.k;
+        let yi =
+            combine(&y, [&k[0], &k[1], &k[2], &k[3], &k[4]], [a(5, 0), a(5, 1), a(5, 2), a(5, 3), a(5, 4)]);
+        sys.rhs(t + C[5] * h, &yi, &mut self.k[5]);
+        let k = &self.k;
+        let y_new =
+            combine(&y, [&k[0], &k[2], &k[3], &k[4], &k[5]], [a(6, 0), a(6, 2), a(6, 3), a(6, 4), a(6, 5)]);
+        sys.rhs(t + C[6] * h, &y_new, &mut self.k[6]);
         self.counters.rhs_evals += 6;
-        let mut e = SVector::<f64, N>::zeros();
-        for (kj, &ej) in self.k.iter().zip(&E) {
-            add_scaled(&mut e, kj, ej * h);
-        }
-        (yi, self.norm(&e, &self.y, &yi))
+        let k = &self.k;
+        let e = combine(
+            &SVector::zeros(),
+            [&k[0], &k[2], &k[3], &k[4], &k[5], &k[6]],
+            [E[0] * h, E[2] * h, E[3] * h, E[4] * h, E[5] * h, E[6] * h],
+        );
+        (y_new, self.norm(&e, &self.y, &y_new))
     }
 
     /// Accept the try in `k`: build the dense output, advance, move k7 to k1 (FSAL).
@@ -492,10 +505,11 @@ impl<const N: usize> Dopri5<N> {
         let k = &self.k;
         let ydiff = y_new - self.y;
         let bspl = k[0] * h - ydiff;
-        let mut r5 = SVector::<f64, N>::zeros();
-        for (kj, &dj) in k.iter().zip(&D) {
-            add_scaled(&mut r5, kj, dj * h);
-        }
+        let r5 = combine(
+            &SVector::zeros(),
+            [&k[0], &k[2], &k[3], &k[4], &k[5], &k[6]],
+            [D[0] * h, D[2] * h, D[3] * h, D[4] * h, D[5] * h, D[6] * h],
+        );
         self.dense = [self.y, ydiff, bspl, ydiff - k[6] * h - bspl, r5];
         (self.t_prev, self.h_dense, self.t, self.y) = (self.t, h, t_new, y_new);
         self.k[0] = self.k[6];
@@ -503,12 +517,24 @@ impl<const N: usize> Dopri5<N> {
     }
 }
 
-/// `y += x · a` component by component on the contiguous storage: the roundings of `y + x * a`,
-/// without its temporary, in a loop the compiler vectorises.
-fn add_scaled<const N: usize>(y: &mut SVector<f64, N>, x: &SVector<f64, N>, a: f64) {
-    for (yi, xi) in y.as_mut_slice().iter_mut().zip(x.as_slice()) {
-        *yi += xi * a;
+/// `start + Σ_j ks[j] · c[j]`, adding the terms in order in each component: the roundings of
+/// `y += x * c` term after term, in one pass over the components (no temporaries; the compiler
+/// vectorises across components). The tableau's zero weights (a_61, e_2, d_2) are left out by
+/// the callers: adding `k · 0` changes no finite sum.
+fn combine<const N: usize, const M: usize>(
+    start: &SVector<f64, N>,
+    ks: [&SVector<f64, N>; M],
+    c: [f64; M],
+) -> SVector<f64, N> {
+    let mut out = [0.0; N];
+    for (i, o) in out.iter_mut().enumerate() {
+        let mut v = start[i];
+        for j in 0..M {
+            v += ks[j][i] * c[j];
+        }
+        *o = v;
     }
+    SVector::from(out)
 }
 
 fn all_finite<const N: usize>(v: &SVector<f64, N>) -> bool {
@@ -544,6 +570,12 @@ mod tests {
         }
         Ok(())
     }
+    /// The stage, error and dense-output sums leave out the tableau's zero weights.
+    #[test]
+    fn weights_left_out_are_zero() {
+        assert_eq!((A[6][1], E[1], D[1]), (0.0, 0.0, 0.0));
+    }
+
     /// A component with an infinite absolute tolerance is out of error control: y = exp(sin t)
     /// with the quadrature q = ∫ y² dt beside it takes exactly the steps of y alone (h_init fixed,
     /// since the automatic first step sees every component), and q is still accurate.
