@@ -128,7 +128,7 @@ fn metrics_converge_as_the_tolerance_shrinks() {
     }
 }
 
-/// The bundled robustness studies integrate at rtol 1e-5 (atol 1e-8): over their uncertainty box
+/// The bundled robustness studies integrate at rtol 1e-5, atol 1e-7: over their uncertainty box
 /// (R0, µ, wear, hysteresis width) every metric stays within the bounds the study files quote of a
 /// rtol 1e-9 reference: slip time 0.3 ms, engine dip 1 rpm, jerk 0.01 m/s³, lurch 0.01 m/s²,
 /// friction energy 0.03 %.
@@ -145,12 +145,12 @@ fn study_tolerance_is_within_its_stated_bounds_over_the_uncertainty_box() {
         p.spring.wear.wear = rng.random_range(0.0..0.0015);
         p.spring.hysteresis.width = rng.random_range(0.5..2.0);
         l.plant = Clutch::new(p).unwrap();
-        let run = |rtol: f64| {
+        let run = |rtol: f64, atol: f64| {
             let mut l = l.clone();
-            l.solver.rtol = rtol;
+            (l.solver.rtol, l.solver.atol) = (rtol, atol);
             l.simulate(None, |_| {})
         };
-        let (study, reference) = (run(1e-5), run(1e-9));
+        let (study, reference) = (run(1e-5, 1e-7), run(1e-9, 1e-10));
         assert_eq!(study.status, reference.status, "case {case}");
         let (a, b) = (study.metrics, reference.metrics);
         let close = |name: &str, x: f64, y: f64, bound: f64| {
