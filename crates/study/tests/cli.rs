@@ -222,6 +222,12 @@ fn json_number_after(text: &str, anchor: &str, key: &str) -> f64 {
 }
 
 /// Starts `study run FILE --out OUT --quiet --threads 1 EXTRA` in the background from `cwd`.
+/// A study made slow per launch (rtol 1e-10: ~6× the steps of the default) so that runs that
+/// are to be killed or raced last seconds, however fast the launch becomes, without more rows.
+fn slow(text: String) -> String {
+    format!("{text}\n[solver]\nrtol = 1e-10\n")
+}
+
 fn spawn_run(cwd: &Path, file: &Path, out: &Path, extra: &[&str], stderr: Stdio) -> std::process::Child {
     Command::new(BIN)
         .arg("run")
@@ -764,8 +770,8 @@ fn merge_error_creates_no_output_folder() {
 #[test]
 fn killed_run_resumes_to_identical_outputs() {
     let t = TempDir::new("resume");
-    // 600 launches at ~3 ms on one thread: the first journal chunk (256) lands after ~0.8 s.
-    let f = t.write("tiny.toml", &tiny_study("tiny", "sobol", 600, 21, 100.0));
+    // 600 slow launches (~4 ms on one thread): the first journal chunk (256) lands after ~1 s.
+    let f = t.write("tiny.toml", &slow(tiny_study("tiny", "sobol", 600, 21, 100.0)));
     let full = t.join("full");
     expect_code(&study(t.path(), [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&full)]), 0);
 
@@ -829,7 +835,7 @@ fn killed_run_resumes_to_identical_outputs() {
 #[test]
 fn resume_refuses_a_changed_study_file_and_other_sample_count() {
     let t = TempDir::new("resume_changed");
-    let text = tiny_study("tiny", "sobol", 600, 21, 100.0);
+    let text = slow(tiny_study("tiny", "sobol", 600, 21, 100.0));
     let f = t.write("tiny.toml", &text);
     let out = t.join("killed");
     run_and_kill(t.path(), &f, &out, &[]);
@@ -883,14 +889,14 @@ fn torn_journal_resume(test: &str, text: &str, cut: usize) {
 #[test]
 fn resume_recomputes_a_torn_last_row() {
     // Rows of this study end `...,locked,` (empty reason): cutting 4 bytes leaves `...,lock`.
-    torn_journal_resume("resume_torn", &tiny_study("tiny", "sobol", 600, 21, 100.0), 4);
+    torn_journal_resume("resume_torn", &slow(tiny_study("tiny", "sobol", 600, 21, 100.0)), 4);
 }
 
 #[test]
 fn resume_recomputes_a_row_torn_inside_its_reason() {
     // Rows end `...,no-lock-up,no lock-up within the horizon of 0.5 s`: cutting 4 bytes leaves
     // `...,no lock-up within the horizon of 0.` — the right number of fields, a wrong reason.
-    torn_journal_resume("resume_torn_reason", &no_lock_study(1200), 4);
+    torn_journal_resume("resume_torn_reason", &slow(no_lock_study(1200)), 4);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1071,7 +1077,7 @@ fn paper_launch_writes_metrics_trajectory_and_fig11() {
 #[test]
 fn a_second_run_on_a_busy_output_folder_is_refused_and_a_stale_lock_is_taken_over() {
     let dir = TempDir::new("lock");
-    let file = dir.write("s.toml", &tiny_study("locked", "sobol", 3000, 5, 10.0));
+    let file = dir.write("s.toml", &slow(tiny_study("locked", "sobol", 3000, 5, 10.0)));
     let out = dir.join("out");
     let mut child = spawn_run(dir.path(), &file, &out, &[], Stdio::null());
     let start = Instant::now();
@@ -1166,7 +1172,7 @@ fn a_full_disk_gives_a_clear_error_and_leaves_only_complete_files() {
 #[test]
 fn a_vanished_output_folder_gives_a_clear_error() {
     let dir = TempDir::new("vanished");
-    let file = dir.write("s.toml", &tiny_study("vanish", "sobol", 3000, 2, 10.0));
+    let file = dir.write("s.toml", &slow(tiny_study("vanish", "sobol", 3000, 2, 10.0)));
     let out = dir.join("out");
     let child = spawn_run(dir.path(), &file, &out, &[], Stdio::piped());
     let start = Instant::now();
