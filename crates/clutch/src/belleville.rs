@@ -458,7 +458,10 @@ impl SpringModel {
         (m, d)
     }
 
-    /// ((m, dm/dx), (d, dd/dx)) at x \[m\]: N and N/m.
+    /// ((m, dm/dx), (d, dd/dx)) at x \[m\]: N and N/m. Inlined (the diaphragm's cubic is a few
+    /// operations, and callers that need no slope drop its computation); a table's interpolation
+    /// stays a call.
+    #[inline]
     fn mid_and_half_band_slopes(&self, x: f64) -> ((f64, f64), (f64, f64)) {
         let x = x + self.shift;
         let width = self.spring.hysteresis.width;
@@ -473,10 +476,7 @@ impl SpringModel {
                 let k = width * self.spring.diaphragm.band;
                 ((m, dm), (k * m, k * dm))
             }
-            Bearing::Table(t) => {
-                let ((c, dc), (o, d_o)) = t.branches(&self.slopes, x);
-                ((0.5 * (o + c), 0.5 * (d_o + dc)), (width * 0.5 * (o - c), width * 0.5 * (d_o - dc)))
-            }
+            Bearing::Table(t) => table_mid_and_half_band_slopes(t, &self.slopes, x, width),
         }
     }
 
@@ -516,6 +516,13 @@ impl SpringModel {
             Bearing::Table(t) => t.x[t.x.len() - 1],
         }
     }
+}
+
+/// The measured table's ((m, dm/dx), (d, dd/dx)) at the shifted position x \[m\].
+#[inline(never)]
+fn table_mid_and_half_band_slopes(t: &Table, slopes: &[[f64; 2]], x: f64, width: f64) -> ((f64, f64), (f64, f64)) {
+    let ((c, dc), (o, d_o)) = t.branches(slopes, x);
+    ((0.5 * (o + c), 0.5 * (d_o + dc)), (width * 0.5 * (o - c), width * 0.5 * (d_o - dc)))
 }
 
 #[cfg(test)]
