@@ -759,8 +759,8 @@ impl<'a> Sim<'a> {
     /// A grid point of [`Launch::simulate_signals`] at t in the last step, y = y(t).
     fn signals(&self, t: f64, y: &SVector<f64, N>) -> Sample {
         let r = self.rhs();
-        let dy = self.ode.interpolate_derivative(t);
-        let (accel, jerk) = r.accel_jerk(|i| y[i], |i| dy[i]);
+        let at = self.ode.dense_at(t);
+        let (accel, jerk) = r.accel_jerk(|i| y[i], |i| at.derivative(i));
         let p = &self.l.plant;
         let tf = match self.mode {
             Mode::SlipForward => p.torque(y[S::X], y[S::Z]),
@@ -958,9 +958,9 @@ impl<'a> Sim<'a> {
             let t = t0 + (t1 - t0) * k as f64 / n as f64;
             // Inside a step the dense output gives the state and its derivative: no evaluation,
             // and only the components the metrics read.
-            let ode = &self.ode;
-            let y = |i| ode.interpolate_component(t, i);
-            let (_, jerk) = self.rhs().accel_jerk(y, |i| ode.interpolate_derivative_component(t, i));
+            let at = self.ode.dense_at(t);
+            let y = |i| at.value(i);
+            let (_, jerk) = self.rhs().accel_jerk(y, |i| at.derivative(i));
             let (we, wc) = (y(S::WE), y(S::WC));
             self.update_metrics(we, wc, jerk, self.l.manoeuvre.references(t)[0]);
         }

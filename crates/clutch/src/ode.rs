@@ -110,6 +110,24 @@ pub enum OdeError {
     },
 }
 
+/// The dense output of the last step at one time ([`Dopri5::dense_at`]).
+pub struct DenseAt<'a, const N: usize> {
+    s: &'a Dopri5<N>,
+    th: f64,
+}
+
+impl<const N: usize> DenseAt<'_, N> {
+    /// Component i of the state.
+    pub fn value(&self, i: usize) -> f64 {
+        self.s.dense_value(self.th, i)
+    }
+
+    /// Component i of the state's derivative.
+    pub fn derivative(&self, i: usize) -> f64 {
+        self.s.dense_derivative(self.th, i)
+    }
+}
+
 /// Number of sub-intervals of a step sampled by [`Dopri5::locate_root`].
 pub const ROOT_SCAN: usize = 8;
 
@@ -272,9 +290,10 @@ impl<const N: usize> Dopri5<N> {
         SVector::from_fn(|i, _| self.dense_value(th, i))
     }
 
-    /// Component i of [`Dopri5::interpolate`], alone (for probes that need a few components).
-    pub fn interpolate_component(&self, t: f64, i: usize) -> f64 {
-        self.dense_value((t - self.t_prev) / self.h_dense, i)
+    /// The dense output at t, to read a few components and derivatives there (probes): the
+    /// values of [`Dopri5::interpolate`] and [`Dopri5::interpolate_derivative`], bit for bit.
+    pub fn dense_at(&self, t: f64) -> DenseAt<'_, N> {
+        DenseAt { s: self, th: (t - self.t_prev) / self.h_dense }
     }
 
     /// r1 + (r2 + (r3 + (r4 + r5 θ1) θ) θ1) θ at θ = (t − t_prev)/h for component i.
@@ -292,11 +311,6 @@ impl<const N: usize> Dopri5<N> {
     pub fn interpolate_derivative(&self, t: f64) -> SVector<f64, N> {
         let th = (t - self.t_prev) / self.h_dense;
         SVector::from_fn(|i, _| self.dense_derivative(th, i))
-    }
-
-    /// Component i of [`Dopri5::interpolate_derivative`], alone.
-    pub fn interpolate_derivative_component(&self, t: f64, i: usize) -> f64 {
-        self.dense_derivative((t - self.t_prev) / self.h_dense, i)
     }
 
     /// (r2 + q d + (r4 + r5 d) θ θ1) / h with q = r3 + (r4 + r5 θ1) θ, d = 1 − 2θ, component i.
