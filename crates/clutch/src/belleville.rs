@@ -520,7 +520,12 @@ impl SpringModel {
 
 /// The measured table's ((m, dm/dx), (d, dd/dx)) at the shifted position x \[m\].
 #[inline(never)]
-fn table_mid_and_half_band_slopes(t: &Table, slopes: &[[f64; 2]], x: f64, width: f64) -> ((f64, f64), (f64, f64)) {
+fn table_mid_and_half_band_slopes(
+    t: &Table,
+    slopes: &[[f64; 2]],
+    x: f64,
+    width: f64,
+) -> ((f64, f64), (f64, f64)) {
     let ((c, dc), (o, d_o)) = t.branches(slopes, x);
     ((0.5 * (o + c), 0.5 * (d_o + dc)), (width * 0.5 * (o - c), width * 0.5 * (d_o - dc)))
 }
