@@ -19,20 +19,32 @@ fn benches(c: &mut Criterion) {
         eprintln!("{name}: {:?}, {:?}", o.status, o.counters);
         c.bench_function(name, |b| b.iter(|| black_box(l.simulate(None, |_| {}))));
     }
-    // The bundled robustness studies integrate at rtol 1e-5 (see studies/launch-robustness.toml).
+    // The bundled robustness studies' tolerances (studies/launch-robustness.toml).
     let mut l = launch(DrivelineModel::Full);
-    l.solver.rtol = 1e-5;
-    eprintln!("launch_full_rtol_1e-5: {:?}", l.simulate(None, |_| {}).counters);
-    c.bench_function("launch_full_rtol_1e-5", |b| b.iter(|| black_box(l.simulate(None, |_| {}))));
+    (l.solver.rtol, l.solver.atol) = (1e-5, 1e-7);
+    eprintln!("launch_full_study_tolerance: {:?}", l.simulate(None, |_| {}).counters);
+    c.bench_function("launch_full_study_tolerance", |b| b.iter(|| black_box(l.simulate(None, |_| {}))));
     let l = launch(DrivelineModel::Full);
     // A state in mid-engagement, taken from the nominal trajectory at t = 1 s.
     let mut y = l.initial_state();
-    l.simulate(Some(1.0), |s| {
+    let mut along = Vec::new();
+    l.simulate(Some(0.01), |s| {
         if (s.t - 1.0).abs() < 1e-12 {
             y = s.y;
         }
+        along.push((s.t, s.y));
     });
     c.bench_function("rhs_evaluation", |b| b.iter(|| black_box(l.derivative(black_box(1.0), black_box(&y)))));
+    // The states of the whole nominal launch every 10 ms (slip, lock-up, settling), one
+    // evaluation each: the mean time of an evaluation along a launch is this over their count.
+    eprintln!("rhs_evaluations_along_launch: {} states", along.len());
+    c.bench_function("rhs_evaluations_along_launch", |b| {
+        b.iter(|| {
+            for (t, y) in &along {
+                black_box(l.derivative(black_box(*t), black_box(y)));
+            }
+        })
+    });
     let clutch = Clutch::new(ClutchParams::default()).unwrap();
     let k = clutch.kiss_point();
     c.bench_function("characteristic_torque", |b| {
@@ -42,7 +54,7 @@ fn benches(c: &mut Criterion) {
             black_box(clutch.torque(black_box(k * (i % 1000) as f64 / 1000.0), -0.3))
         })
     });
-    c.bench_function("characteristic_inverse_cold", |b| {
+    c.bench_function("characteristic_inverse", |b| {
         let mut i = 0u32;
         b.iter(|| {
             i = i.wrapping_add(1);
