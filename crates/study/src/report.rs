@@ -11,7 +11,6 @@
 //! grey = confidence bands and markers.
 
 use plotters::prelude::*;
-use rayon::prelude::*;
 
 use clutch::controller::RPM;
 use clutch::launch::LaunchState as S;
@@ -544,43 +543,28 @@ pub fn write(
     body.push_str("<img src=\"status.svg\" alt=\"samples by status\">\n");
     if let Some((fan, nominal)) = fan {
         body.push_str("<h2>Launch signals over all samples</h2>\n");
-        let charts: Vec<anyhow::Result<String>> =
-            (0..FAN_SIGNALS.len()).into_par_iter().map(|k| fan_chart(fan, k, nominal)).collect();
-        for (k, svg) in charts.into_iter().enumerate() {
+        for k in 0..FAN_SIGNALS.len() {
             let file = format!("{}.svg", FAN_SIGNALS[k].2);
-            out.write(&file, svg?)?;
+            out.write(&file, fan_chart(fan, k, nominal)?)?;
             body.push_str(&format!("<img src=\"{file}\" alt=\"{}\">\n", FAN_SIGNALS[k].0));
         }
     }
     body.push_str("<h2>Metrics</h2>\n");
-    // One metric at a time: at 10^6 samples each metric's column is 8 MB, and the memory target
-    // leaves no room to hold two metrics' at once. A metric's charts are drawn in parallel, each
-    // scatter collecting its parameter's column itself (one per thread at a time).
+    // One metric at a time: at 10^6 samples each metric's columns are tens of MB, and the
+    // memory target leaves no room to draw two at once.
     for (m, name) in Metrics::NAMES.iter().enumerate() {
         let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
         let (h, e, t) =
             (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
+        out.write(&h, histogram(name, &col, &gate_lines(study, m))?)?;
+        out.write(&e, ecdf(name, &col)?)?;
         let rho: Vec<Option<f64>> = params.iter().map(|p| summary["sensitivity"][name][p].as_f64()).collect();
-        let scatters: Vec<String> =
-            params.iter().map(|p| format!("scatter_{name}_{}.svg", slug(p))).collect();
-        let charts: Vec<anyhow::Result<String>> = (0..3 + params.len())
-            .into_par_iter()
-            .map(|job| match job {
-                0 => histogram(name, &col, &gate_lines(study, m)),
-                1 => ecdf(name, &col),
-                2 => tornado(name, &params, &rho),
-                _ => {
-                    let j = job - 3;
-                    let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
-                    scatter(name, &params[j], &xs, &col)
-                }
-            })
-            .collect();
-        for (file, svg) in [&h, &e, &t].into_iter().chain(&scatters).zip(charts) {
-            out.write(file, svg?)?;
-        }
+        out.write(&t, tornado(name, &params, &rho)?)?;
         body.push_str(&format!("<h3>{name}</h3>\n<img src=\"{h}\" alt=\"histogram\"><img src=\"{e}\" alt=\"ECDF\"><img src=\"{t}\" alt=\"sensitivity\">\n"));
-        for (p, f) in params.iter().zip(&scatters) {
+        for (j, p) in params.iter().enumerate() {
+            let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
+            let f = format!("scatter_{name}_{}.svg", slug(p));
+            out.write(&f, scatter(name, p, &xs, &col)?)?;
             body.push_str(&format!("<img class=\"small\" src=\"{f}\" alt=\"{name} against {}\">\n", esc(p)));
         }
     }
