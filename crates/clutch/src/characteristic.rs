@@ -226,6 +226,24 @@ impl Clutch {
         self.torque_with(self.params.model, self.params.mu, x, z)
     }
 
+    /// dTf/dt \[N m/s\] along a path with velocities (ẋ, ż) \[m/s, 1/s\] through (x, z), exactly:
+    /// `(dTf/dF̃n) · (−ρB) (∂Fto/∂x ẋ + d(x) ż)` where the clamp load transmits (F̃n > 0), 0 where
+    /// it does not. At a cut-off it is the transmitting side's value wherever F̃n > 0, however
+    /// small, so the jerk's jump at first contact is seen in full at the event; at F̂ the slope of
+    /// the contact evolution's side below it.
+    pub fn torque_rate(&self, x: f64, z: f64, dx: f64, dz: f64) -> f64 {
+        let f = self.clamp_load(x, z);
+        if f <= 0.0 {
+            return 0.0;
+        }
+        let p = &self.params;
+        let (_, dfto_dx) = self.spring.bearing_load_and_slope(x, z);
+        let (_, half_band) = self.spring.mid_and_half_band(x);
+        let (r, dr) = p.pad.friction_radius_and_slope_below_full(p.model, f.min(p.pad.f_full));
+        let dr = if f >= p.pad.f_full { 0.0 } else { dr };
+        p.pad.faces * p.mu * (r + f * dr) * -p.rho_b * (dfto_dx * dx + half_band * dz)
+    }
+
     /// Static capacity with µs (lock-up holds while |holding torque| ≤ this) \[N m\].
     pub fn capacity(&self, x: f64, z: f64) -> f64 {
         self.torque_with(self.params.model, self.params.mu_s, x, z)
@@ -507,6 +525,32 @@ mod tests {
             }
         }
         println!("tabulated inverse: worst error {worst:.2e} m");
+    }
+
+    /// The exact directional derivative against central differences of Tf inside the
+    /// transmitting region (below and above full contact, every friction model, a moving z), 0
+    /// where open, and just past the kiss point the transmitting side's value (a forward
+    /// difference), not the half of it a central difference across the cut-off gives.
+    #[test]
+    fn torque_rate_is_the_directional_derivative() {
+        for model in all_models() {
+            let c = Clutch::new(ClutchParams { model, ..ClutchParams::default() }).unwrap();
+            let (dx, dz) = (-2e-3, 0.7);
+            for i in 1..40 {
+                let x = c.kiss_point() * i as f64 / 40.0;
+                let z = -0.6;
+                let h = 1e-8;
+                let fd = (c.torque(x + h * dx, z + h * dz) - c.torque(x - h * dx, z - h * dz)) / (2.0 * h);
+                let rate = c.torque_rate(x, z, dx, dz);
+                assert!((rate - fd).abs() <= 1e-5 * fd.abs().max(1.0), "{model:?} x {x}: {rate} vs {fd}");
+            }
+            assert_eq!(c.torque_rate(c.kiss_point() * 1.01, -1.0, dx, dz), 0.0);
+            let x = c.kiss_point() * (1.0 - 1e-9);
+            let h = 1e-10;
+            let forward = (c.torque(x + h * dx, -1.0) - c.torque(x, -1.0)) / h;
+            let rate = c.torque_rate(x, -1.0, dx, 0.0);
+            assert!((rate - forward).abs() <= 1e-3 * forward.abs(), "{model:?}: {rate} vs {forward}");
+        }
     }
 
     #[test]

@@ -482,13 +482,9 @@ impl Rhs<'_> {
                 let ddwc = if self.mode == Mode::Locked {
                     (dy(S::TE) - d.beta_e * dy(S::WE) - dtl / g) / (d.je + d.jv())
                 } else {
-                    // Directional derivative of Tf along (ẋ, ż), central difference over 1 µs.
-                    let h = 1e-6;
-                    let p = &self.l.plant;
-                    let (x, z) = (y(S::X), y(S::Z));
-                    let tf = |s: f64| p.torque(x + s * dy(S::X), (z + s * dy(S::Z)).clamp(-1.0, 1.0));
-                    let sign = if self.mode == Mode::SlipForward { 1.0 } else { -1.0 };
-                    let dtf = sign * (tf(h) - tf(-h)) / (2.0 * h);
+                    // Directional derivative of Tf along (ẋ, ż), exact (Clutch::torque_rate).
+                    let rate = self.l.plant.torque_rate(y(S::X), y(S::Z), dy(S::X), dy(S::Z));
+                    let dtf = if self.mode == Mode::SlipForward { rate } else { -rate };
                     (dtf - dtl / g) / d.jv()
                 };
                 ddwc / g
@@ -854,6 +850,10 @@ impl<'a> Sim<'a> {
             match which {
                 1 => {
                     self.t_first = Some(te);
+                    // The metrics at the event itself (te is just past the root, so the state
+                    // transmits): the jerk jumps there, and its peak right after contact must not
+                    // depend on where the next step's probes fall.
+                    self.probe(te, &ye, observe, grid.is_some(), true);
                     g_prev = self.guards(te, &ye);
                     // The first-transmission guard is satisfied from here on.
                     continue;
