@@ -11,6 +11,7 @@
 //! grey = confidence bands and markers.
 
 use plotters::prelude::*;
+use rayon::prelude::*;
 
 use clutch::controller::RPM;
 use clutch::launch::LaunchState as S;
@@ -430,6 +431,18 @@ fn slug(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect()
 }
 
+/// Largest study whose charts are drawn in parallel ([`write`]).
+const PARALLEL_CHARTS_MAX: usize = 200_000;
+
+/// `f(0..n)`, on the rayon pool or in order; results in index order either way.
+fn jobs(
+    n: usize,
+    parallel: bool,
+    f: impl Fn(usize) -> anyhow::Result<String> + Sync + Send,
+) -> Vec<anyhow::Result<String>> {
+    if parallel { (0..n).into_par_iter().map(f).collect() } else { (0..n).map(f).collect() }
+}
+
 /// Writes every chart and index.html.
 pub fn write(
     study: &Study,
@@ -441,6 +454,10 @@ pub fn write(
     out: &OutDir,
 ) -> anyhow::Result<()> {
     let params = study.robust.parameter_names();
+    // A metric's charts (and the fan charts) are drawn in parallel up to PARALLEL_CHARTS_MAX
+    // samples, one at a time above: at 10^6 samples drawing them at once took the peak memory
+    // from 263 to 358 MB (the target is 300); at 10^4 it takes the report from ~0.16 to ~0.12 s.
+    let parallel = results.len() <= PARALLEL_CHARTS_MAX;
     let mut body = String::new();
     let title = esc(&study.name);
     body.push_str(&format!("<h1>Robustness study — {title}</h1>\n<p>{}</p>\n", esc(&study.description)));
@@ -543,28 +560,38 @@ pub fn write(
     body.push_str("<img src=\"status.svg\" alt=\"samples by status\">\n");
     if let Some((fan, nominal)) = fan {
         body.push_str("<h2>Launch signals over all samples</h2>\n");
-        for k in 0..FAN_SIGNALS.len() {
+        let charts = jobs(FAN_SIGNALS.len(), parallel, |k| fan_chart(fan, k, nominal));
+        for (k, svg) in charts.into_iter().enumerate() {
             let file = format!("{}.svg", FAN_SIGNALS[k].2);
-            out.write(&file, fan_chart(fan, k, nominal)?)?;
+            out.write(&file, svg?)?;
             body.push_str(&format!("<img src=\"{file}\" alt=\"{}\">\n", FAN_SIGNALS[k].0));
         }
     }
     body.push_str("<h2>Metrics</h2>\n");
-    // One metric at a time: at 10^6 samples each metric's columns are tens of MB, and the
-    // memory target leaves no room to draw two at once.
+    // One metric at a time: at 10^6 samples each metric's column is 8 MB, and the memory target
+    // leaves no room to hold two metrics' at once.
     for (m, name) in Metrics::NAMES.iter().enumerate() {
         let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
         let (h, e, t) =
             (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
-        out.write(&h, histogram(name, &col, &gate_lines(study, m))?)?;
-        out.write(&e, ecdf(name, &col)?)?;
         let rho: Vec<Option<f64>> = params.iter().map(|p| summary["sensitivity"][name][p].as_f64()).collect();
-        out.write(&t, tornado(name, &params, &rho)?)?;
+        let scatters: Vec<String> =
+            params.iter().map(|p| format!("scatter_{name}_{}.svg", slug(p))).collect();
+        let charts = jobs(3 + params.len(), parallel, |job| match job {
+            0 => histogram(name, &col, &gate_lines(study, m)),
+            1 => ecdf(name, &col),
+            2 => tornado(name, &params, &rho),
+            _ => {
+                let j = job - 3;
+                let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
+                scatter(name, &params[j], &xs, &col)
+            }
+        });
+        for (file, svg) in [&h, &e, &t].into_iter().chain(&scatters).zip(charts) {
+            out.write(file, svg?)?;
+        }
         body.push_str(&format!("<h3>{name}</h3>\n<img src=\"{h}\" alt=\"histogram\"><img src=\"{e}\" alt=\"ECDF\"><img src=\"{t}\" alt=\"sensitivity\">\n"));
-        for (j, p) in params.iter().enumerate() {
-            let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
-            let f = format!("scatter_{name}_{}.svg", slug(p));
-            out.write(&f, scatter(name, p, &xs, &col)?)?;
+        for (p, f) in params.iter().zip(&scatters) {
             body.push_str(&format!("<img class=\"small\" src=\"{f}\" alt=\"{name} against {}\">\n", esc(p)));
         }
     }
