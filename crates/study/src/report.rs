@@ -431,7 +431,7 @@ fn slug(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect()
 }
 
-/// Largest study whose charts are drawn in parallel ([`write`]).
+/// Largest study whose charts are drawn in parallel ([`write()`]).
 const PARALLEL_CHARTS_MAX: usize = 200_000;
 
 /// `f(0..n)`, on the rayon pool or in order; results in index order either way.
