@@ -289,9 +289,10 @@ impl Clutch {
             return self.lift_off_position_from(z, start.map(|w| w.x));
         }
         let tables = self.tables.get_or_init(|| self.tabulate());
+        // (F̃n, dF̃n/dT): the rate only predicts the next Newton solve, which the table needs not.
         let (f, load_rate) = match &tables.load {
-            _ if torque >= tables.t_full => (torque / tables.k_full, f64::NAN),
-            Some(t) => (torque * t.eval(torque), f64::NAN),
+            _ if torque >= tables.t_full => (torque / tables.k_full, 1.0 / tables.k_full),
+            Some(t) => (torque * t.eval(torque), 0.0),
             None => {
                 let guess = start.map(|w| w.load + (torque - w.torque) * w.load_rate);
                 p.pad.load_and_rate_for_torque(p.model, p.mu, torque, guess, crate::NEWTON_STEP)
@@ -306,7 +307,6 @@ impl Clutch {
             // m(x) = Fto / (1 + k z), inside [m(0), m(x̄)] here: F̃n < F̃n(0, z) and F̃n > 0.
             return self.mid_inverse(t, bearing / (1.0 + k * z));
         }
-        let load_rate = if load_rate.is_nan() { 0.0 } else { load_rate };
         let guess = start.map(|w| w.x + (bearing - w.bearing) * w.x_rate);
         let (x, x_rate) = self.position_for_load(f, z, guess, crate::NEWTON_STEP);
         // A rate from a degenerate last Newton point (exact hit, bisection exit) is not a tangent:
@@ -516,7 +516,7 @@ mod tests {
                         }
                         let err = (c.position_for_torque(t, z) - 0.5 * (lo + hi)).abs();
                         assert!(
-                            err <= 5e-13,
+                            err <= 1e-13,
                             "{model:?} wear {wear} width {width} z {z} T {t}: {err:e} {used:?}"
                         );
                         worst = worst.max(err);
