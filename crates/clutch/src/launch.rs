@@ -335,6 +335,17 @@ struct Aux {
 }
 
 impl Rhs<'_> {
+    /// Torque the clutch transmits in the current mode \[N m\]: ±Tf(x, z) while slipping, the
+    /// holding torque while locked.
+    fn transmitted(&self, y: &SVector<f64, N>) -> f64 {
+        let tf = || self.l.plant.torque(y[S::X], y[S::Z]);
+        match self.mode {
+            Mode::SlipForward => tf(),
+            Mode::SlipBackward => -tf(),
+            Mode::Locked => self.holding(y, y[S::TE]),
+        }
+    }
+
     /// Holding torque needed to keep the clutch locked \[N m\].
     fn holding(&self, y: &SVector<f64, N>, te: f64) -> f64 {
         let d = &self.l.driveline;
@@ -395,15 +406,9 @@ impl Rhs<'_> {
         let dx = (x_ref - x) / c.actuator_tau;
 
         // Plant.
-        let tf_mag = l.plant.torque(x, z);
+        let tf = self.transmitted(y);
         let (g, ww) = (d.ratio(), y[S::WW]);
         let tl = d.road_load(ww);
-        let hold = self.holding(y, te);
-        let tf = match self.mode {
-            Mode::SlipForward => tf_mag,
-            Mode::SlipBackward => -tf_mag,
-            Mode::Locked => hold,
-        };
         match d.model {
             DrivelineModel::Full => {
                 let tds = d.kds * y[S::TH_CM];
@@ -757,12 +762,7 @@ impl<'a> Sim<'a> {
         let r = self.rhs();
         let at = self.ode.dense_at(t);
         let (accel, jerk) = r.accel_jerk(|i| y[i], |i| at.derivative(i));
-        let p = &self.l.plant;
-        let tf = match self.mode {
-            Mode::SlipForward => p.torque(y[S::X], y[S::Z]),
-            Mode::SlipBackward => -p.torque(y[S::X], y[S::Z]),
-            Mode::Locked => r.holding(y, y[S::TE]),
-        };
+        let tf = r.transmitted(y);
         let [we_ref, _, wc_ref, _] = self.l.manoeuvre.references(t);
         let nan = f64::NAN;
         Sample { t, y: *y, mode: self.mode, tf, te_ref: nan, x_ref: nan, we_ref, wc_ref, accel, jerk }
