@@ -249,13 +249,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
-    if let Some(missing) = missing_cpu_features() {
-        eprintln!(
-            "error: this build of `study` targets x86-64-v3 (.cargo/config.toml) but this CPU lacks {missing}: \
-             rebuild with RUSTFLAGS=\"\" cargo build --release -p study (results are the same, ~15 % slower)"
-        );
-        return ExitCode::from(2);
-    }
+    refuse_cpu_without_x86_64_v3();
     let cli = Cli::parse();
     match run(cli) {
         Ok(code) => code,
@@ -269,22 +263,25 @@ fn main() -> ExitCode {
     }
 }
 
-/// The x86-64-v3 features this build was compiled for that the CPU does not have, if any
-/// (checked before anything else runs, so an older CPU gets a message, not SIGILL).
-fn missing_cpu_features() -> Option<String> {
+/// A build for x86-64-v3 (.cargo/config.toml) on a CPU without AVX2, FMA or BMI2 (or whose OS has
+/// not enabled AVX, CPUID's OSXSAVE) stops here with a message instead of dying on an illegal
+/// instruction later. CPUID is read directly: `is_x86_feature_detected!` is folded to `true` in a
+/// build that enables the features. The refusal path only calls into the standard library
+/// (compiled for baseline x86-64) with a static message, so it runs no AVX instruction itself.
+fn refuse_cpu_without_x86_64_v3() {
     #[cfg(all(target_arch = "x86_64", target_feature = "avx2"))]
     {
-        let missing: Vec<&str> = [
-            ("avx2", std::arch::is_x86_feature_detected!("avx2")),
-            ("fma", std::arch::is_x86_feature_detected!("fma")),
-            ("bmi2", std::arch::is_x86_feature_detected!("bmi2")),
-        ]
-        .into_iter()
-        .filter_map(|(f, ok)| (!ok).then_some(f))
-        .collect();
-        if !missing.is_empty() {
-            return Some(missing.join(", "));
+        use std::arch::x86_64::{__cpuid, __cpuid_count};
+        use std::io::Write;
+        let (leaf1, leaf7) = (__cpuid(1), __cpuid_count(7, 0));
+        let fma = leaf1.ecx & (1 << 12) != 0;
+        let osxsave_avx = leaf1.ecx & (1 << 27) != 0 && leaf1.ecx & (1 << 28) != 0;
+        let (avx2, bmi2) = (leaf7.ebx & (1 << 5) != 0, leaf7.ebx & (1 << 8) != 0);
+        if !(fma && osxsave_avx && avx2 && bmi2) {
+            let _ = std::io::stderr().write_all(
+                b"error: this build of `study` targets x86-64-v3 (.cargo/config.toml) but this CPU lacks AVX2, FMA or BMI2: rebuild with RUSTFLAGS=\"\" cargo build --release -p study (same results, ~15 % slower)\n",
+            );
+            std::process::exit(2);
         }
     }
-    None
 }
