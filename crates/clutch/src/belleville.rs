@@ -489,6 +489,24 @@ impl SpringModel {
         }
     }
 
+    /// Whether the diaphragm's mid line m(x) rises strictly over [x0, x1] \[m\] (its slope, a
+    /// quadratic in x, is positive at both ends and at its vertex if that lies between, and the
+    /// shifted interval starts at or after x + shift = 0, below which m is 0), so that m(x) = v has
+    /// at most one root there. False for a measured table.
+    pub fn mid_line_rises(&self, x0: f64, x1: f64) -> bool {
+        if !matches!(self.spring.bearing, Bearing::Diaphragm {}) {
+            return false;
+        }
+        let [p1, p2, p3] = self.polynomial;
+        let (u0, u1) = (x0 + self.shift, x1 + self.shift);
+        let slope = |u: f64| (3.0 * p3 * u + 2.0 * p2) * u + p1;
+        let vertex = if p3 != 0.0 { -p2 / (3.0 * p3) } else { f64::NAN };
+        u0 >= 0.0
+            && slope(u0) > 0.0
+            && slope(u1) > 0.0
+            && !(vertex > u0 && vertex < u1 && slope(vertex) <= 0.0)
+    }
+
     /// Bearing load Fto(x, z) \[N\] at position x \[m\] and hysteresis state z ∈ [−1, 1].
     pub fn bearing_load(&self, x: f64, z: f64) -> f64 {
         self.bearing_load_and_slope(x, z).0

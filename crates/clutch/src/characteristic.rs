@@ -17,11 +17,13 @@
 //!
 //! [`Clutch::position_for_torque`] inverts the map on a given hysteresis state in its two
 //! one-dimensional stages, torque → clamp load (the pad) and clamp load → position (the spring):
-//! each is tabulated once per clutch (cubic Hermite on exact values and slopes, 64 intervals),
-//! read back with one Newton step on the exact map, and used only where a check at every
-//! interval midpoint shows it exact to 1e-10 of its range (measured: rounding level); otherwise
-//! (and always for a measured spring table, whose load is not m(x)(1 + k z)) a warm-started,
-//! safeguarded Newton solve.
+//! each is tabulated once per clutch (cubic Hermite on exact values and slopes, 64 intervals) —
+//! the load as F̃n/T over the torque, so its relative error holds down to small torques; the
+//! position over the spring's mid-line load, read back with one Newton step on the spring's cubic —
+//! and used only where a check at every interval midpoint shows it exact to 1e-10 (the load,
+//! relative) or 1e-10 of x̄ (the position), and, for the position, where the mid line rises
+//! over all of [0, x̄] so that the root is unique; otherwise (and always for a measured spring
+//! table, whose load is not m(x)(1 + k z)) a warm-started, safeguarded Newton solve.
 
 use serde::{Deserialize, Serialize};
 
@@ -93,10 +95,10 @@ pub struct Clutch {
     tables: std::sync::OnceLock<InverseTables>,
 }
 
-/// Intervals of each table of the inverse. A lookup is followed by one Newton step, which
-/// squares the table's own error (≈ 1e-10 of the range with 64 intervals), so the verified error
-/// is at rounding level; 64 keeps the build (2 × 65 nodes and 2 × 64 checks, each an exact
-/// solve) small beside a launch.
+/// Intervals of each table of the inverse: the load table's verified relative error is then
+/// ≈ 1e-11 for the paper's clutch; the position table's (≈ 1e-8 of x̄ near the spring's peak for a
+/// worn clutch) is squared by the Newton step that follows each look-up, to rounding level. 64
+/// keeps the build (2 × 65 nodes and 2 × 64 checks, each an exact solve) small beside a launch.
 const TABLE_INTERVALS: usize = 64;
 
 /// Largest error a table may show at its interval midpoints, relative to its range (F̂ for the
@@ -364,6 +366,7 @@ impl Clutch {
             });
             let dm = (m1 - m0) / TABLE_INTERVALS as f64;
             let ok = m1 > m0
+                && self.spring.mid_line_rises(0.0, self.kiss)
                 && (0..TABLE_INTERVALS).all(|i| {
                     let m = m0 + dm * (i as f64 + 0.5);
                     (self.mid_inverse(&table, m) - x_at(m).0).abs() <= TABLE_TOL * self.kiss
@@ -498,6 +501,14 @@ mod tests {
     fn tabulated_inverse_matches_bisection() {
         let mut worst = 0.0f64;
         assert_eq!(Clutch::new(ClutchParams::default()).unwrap().tabulate_inverse(), (true, true));
+        // A worn clutch with a shifted bearing and a very wide band: its mid line dips inside
+        // [0, x̄], so a load has several positions and the position table is not used (it returned
+        // a later root than the smallest one before this check).
+        let mut p = ClutchParams::default();
+        p.spring.wear.wear = 0.5 * p.spring.wear.installed_fraction * p.spring.diaphragm.cone_height;
+        p.spring.wear.bearing_shift_ratio = 1.0;
+        p.spring.hysteresis.width = 4.0;
+        assert_eq!(Clutch::new(p).unwrap().tabulate_inverse(), (true, false));
         for model in all_models() {
             for (wear, width) in [(0.0, 0.5), (0.0, 1.0), (0.0015, 1.0), (0.0015, 2.0)] {
                 let mut p = ClutchParams { model, ..ClutchParams::default() };
