@@ -401,7 +401,8 @@ pub fn finish(
     out.write("summary.json", serde_json::to_string_pretty(&json)? + "\n")?;
     out.write("junit.xml", summary::junit_xml(&study.name, &verdicts))?;
     let mut nominal = Vec::new();
-    study.nominal.simulate(Some(FAN_DT), |s| nominal.push(*s));
+    // Recorded as the samples are, so the nominal line and the bands read the same jerk.
+    study.nominal.simulate_signals(FAN_DT, |s| nominal.push(*s));
     let path = study_path.display().to_string();
     crate::report::write(study, &path, results, &verdicts, &json, Some((fan, &nominal)), out)?;
     phase::add(&phase::REPORT, t0);

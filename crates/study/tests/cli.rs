@@ -221,13 +221,13 @@ fn json_number_after(text: &str, anchor: &str, key: &str) -> f64 {
     rest[..end].trim().parse().unwrap_or_else(|e| panic!("`{key}`: `{}`: {e}", &rest[..end]))
 }
 
-/// Starts `study run FILE --out OUT --quiet --threads 1 EXTRA` in the background from `cwd`.
 /// A study made slow per launch (rtol 1e-10: ~6× the steps of the default) so that runs that
 /// are to be killed or raced last seconds, however fast the launch becomes, without more rows.
 fn slow(text: String) -> String {
     format!("{text}\n[solver]\nrtol = 1e-10\n")
 }
 
+/// Starts `study run FILE --out OUT --quiet --threads 1 EXTRA` in the background from `cwd`.
 fn spawn_run(cwd: &Path, file: &Path, out: &Path, extra: &[&str], stderr: Stdio) -> std::process::Child {
     Command::new(BIN)
         .arg("run")
