@@ -202,6 +202,9 @@ pub enum Status {
 }
 
 impl Status {
+    /// Every status, in output order (status counts, charts, tables iterate this).
+    pub const ALL: [Status; 4] = [Status::Locked, Status::NoLockUp, Status::Stalled, Status::Failed];
+
     /// Name used in every output.
     pub fn name(self) -> &'static str {
         match self {
@@ -210,6 +213,16 @@ impl Status {
             Status::Stalled => "stalled",
             Status::Failed => "failed",
         }
+    }
+
+    /// The status of a name written by [`Status::name`].
+    pub fn from_name(name: &str) -> Option<Status> {
+        Status::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// Whether the launch did not lock up cleanly (anything but `locked`).
+    pub fn failed(self) -> bool {
+        self != Status::Locked
     }
 }
 
@@ -236,22 +249,94 @@ pub struct Metrics {
     pub friction_energy_j: f64,
 }
 
+/// One metric of [`Metrics`]: its name in every output, its unit and what it measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MetricInfo {
+    /// Name in CSV headers, JSON keys, gate files and chart file names.
+    pub name: &'static str,
+    /// Unit as shown on chart axes.
+    pub unit: &'static str,
+    /// A short description.
+    pub what: &'static str,
+    /// Whether a smaller value is the better launch (false: larger is better).
+    pub lower_is_better: bool,
+}
+
 impl Metrics {
-    /// Metric names, in output order.
-    pub const NAMES: [&'static str; 9] = [
-        "slip_time_s",
-        "lock_time_s",
-        "jerk_peak_m_s3",
-        "lurch_m_s2",
-        "engine_overshoot_rpm",
-        "engine_dip_rpm",
-        "min_engine_speed_rpm",
-        "driveline_overshoot_pct",
-        "friction_energy_j",
+    /// Number of metrics.
+    pub const COUNT: usize = 9;
+
+    /// The metrics, in output order: every writer iterates this table.
+    pub const TABLE: [MetricInfo; Metrics::COUNT] = [
+        MetricInfo {
+            name: "slip_time_s",
+            unit: "s",
+            what: "first torque transmission to lock-up",
+            lower_is_better: true,
+        },
+        MetricInfo {
+            name: "lock_time_s",
+            unit: "s",
+            what: "lock-up time from the manoeuvre start",
+            lower_is_better: true,
+        },
+        MetricInfo {
+            name: "jerk_peak_m_s3",
+            unit: "m/s³",
+            what: "peak |vehicle jerk|",
+            lower_is_better: true,
+        },
+        MetricInfo {
+            name: "lurch_m_s2",
+            unit: "m/s²",
+            what: "vehicle acceleration step at lock-up",
+            lower_is_better: true,
+        },
+        MetricInfo {
+            name: "engine_overshoot_rpm",
+            unit: "rpm",
+            what: "engine speed above its reference during slip",
+            lower_is_better: true,
+        },
+        MetricInfo {
+            name: "engine_dip_rpm",
+            unit: "rpm",
+            what: "engine speed below its reference during slip",
+            lower_is_better: true,
+        },
+        MetricInfo {
+            name: "min_engine_speed_rpm",
+            unit: "rpm",
+            what: "minimum engine speed",
+            lower_is_better: false,
+        },
+        MetricInfo {
+            name: "driveline_overshoot_pct",
+            unit: "%",
+            what: "post-lock driveline speed overshoot",
+            lower_is_better: true,
+        },
+        MetricInfo {
+            name: "friction_energy_j",
+            unit: "J",
+            what: "friction energy dissipated",
+            lower_is_better: true,
+        },
     ];
 
-    /// Values in the order of [`Metrics::NAMES`].
-    pub fn values(&self) -> [f64; 9] {
+    /// Metric names, in output order (the names of [`Metrics::TABLE`]).
+    pub const NAMES: [&'static str; Metrics::COUNT] = {
+        let mut n = [""; Metrics::COUNT];
+        let mut i = 0;
+        while i < Metrics::COUNT {
+            n[i] = Metrics::TABLE[i].name;
+            i += 1;
+        }
+        n
+    };
+
+    /// Values in the order of [`Metrics::TABLE`].
+    pub fn values(&self) -> [f64; Metrics::COUNT] {
         [
             self.slip_time_s,
             self.lock_time_s,
@@ -263,6 +348,11 @@ impl Metrics {
             self.driveline_overshoot_pct,
             self.friction_energy_j,
         ]
+    }
+
+    /// Index of a metric by name.
+    pub fn index(name: &str) -> Option<usize> {
+        Metrics::NAMES.iter().position(|m| *m == name)
     }
 }
 

@@ -27,7 +27,7 @@ pub use characteristic::{Clutch, ClutchParams};
 pub use controller::{Controller, Manoeuvre};
 pub use driveline::{Driveline, DrivelineModel};
 pub use friction::{ContactEvolution, FrictionModel, Pad, PressureModel};
-pub use launch::{Launch, Metrics, Mode, Outcome, Sample, Solver, Status};
+pub use launch::{Launch, MetricInfo, Metrics, Mode, Outcome, Sample, Solver, Status};
 
 /// A parameter that breaks a rule. `field` is the dotted path of the parameter inside the
 /// parameter struct being checked (`pad.r0`, `spring.hysteresis.width`, ...).
