@@ -6,8 +6,9 @@
     python3 compare.py --repeat 5           # Python timing: median of 5 launches per case
 
 The Rust numbers come from `cargo run -q --release -p clutch --example nominal [-- reduced]`
-run in /work/main (nothing there is modified). With --rust-tol, a scratch crate is generated in
-a temporary directory (path dependency on /work/main/crates/clutch, the workspace Cargo.lock,
+run in the repository root, found from this file's location as benches/python/../.. (nothing
+there is modified). With --rust-tol, a scratch crate is generated in a temporary directory (path
+dependency on crates/clutch of the repository, the workspace Cargo.lock,
 `cargo build --offline`, its own target dir) that runs the same launches through the public API
 with `Solver { rtol, atol, .. }` and times them; it adds a second Rust column.
 """

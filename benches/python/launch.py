@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
 """Independent Python/SciPy model of one closed-loop dry-clutch vehicle launch.
 
-Written from the specification only (MODEL.md, the paper, and the module / field documentation
-of the Rust crate `clutch`), without reading the Rust function bodies, so that it can cross-check
-the Rust implementation and serve as a speed baseline.
+Written from the model specification only (its content is documented in docs/model.md), the
+paper, and the module / field documentation of the Rust crate `clutch`, without reading the Rust
+function bodies, so that it can cross-check the Rust implementation and serve as a speed
+baseline.
 
 Model (defaults = the Rust defaults):
   * clutch characteristic: Fn = Fn0 - rhoB Fto(x, z), kiss point xbar on the closing branch,

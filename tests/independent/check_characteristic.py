@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Independent check of the `study` tool's static characteristic (characteristic.csv).
 
-Written from the specification only (MODEL.md §1-§2, the ACC 2008 paper and the parameter
-documentation given in the brief), without reading the Rust sources.
+Written from the model specification only (its content is documented in docs/model.md §1-§2),
+the ACC 2008 paper and the parameter documentation (the study-file keys, see studies/README.md),
+without reading the Rust sources.
 
 Usage:  check_characteristic.py STUDY.toml DIR/characteristic.csv [--tol 1e-9] [--floor 1e-6]
 
@@ -70,7 +71,7 @@ def linear_interp(xs, ys):
 def pchip_interp(xs, ys):
     """Monotone piecewise cubic Hermite (Fritsch-Carlson form with Fritsch-Butland weighted
     harmonic-mean interior slopes, as scipy's PchipInterpolator). End slopes: the one-sided
-    secant of the first/last interval (as read from the brief; scipy's end rule differs)."""
+    secant of the first/last interval (as read from the parameter documentation; scipy's end rule differs)."""
     n = len(xs)
     h = [xs[k + 1] - xs[k] for k in range(n - 1)]
     dl = [(ys[k + 1] - ys[k]) / h[k] for k in range(n - 1)]
