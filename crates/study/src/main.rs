@@ -1,29 +1,17 @@
-//! `study`: runs the studies of the clutch model. The binary is glue: the physics lives in the
-//! `clutch` crate; this crate reads study files, runs them and writes charts, CSV and JSON.
+//! `study`: runs the studies of the clutch model. The binary is glue: it parses the command line
+//! and dispatches to the library's study kinds (`study::kinds`); the physics lives in `clutch`.
 //!
 //! Exit codes: 0 success, 1 a robustness gate failed, 2 any error (bad study file, I/O).
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use clap::{Parser, Subcommand};
 
-mod config;
-mod design;
-mod dist;
-mod launch_study;
-mod output;
-mod plot;
-mod report;
-mod robust;
-mod runner;
-mod statics;
-mod stats;
-mod study;
-mod summary;
-
-use study::{Kind, Study};
+use study::exec::{OutDir, RunOptions};
+use study::kinds::{characteristic, launch, robustness};
+use study::spec::{Kind, Study};
 
 /// Robustness studies of dry-clutch engagement controllers.
 #[derive(Parser)]
@@ -110,142 +98,75 @@ fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
     let (k, n) = s.split_once('/').with_context(|| format!("--shard {s}: expected K/N, e.g. 0/4"))?;
     let (k, n): (u64, u64) = (k.trim().parse()?, n.trim().parse()?);
     if n == 0 || k >= n {
-        bail!("--shard {s}: need 0 <= K < N");
+        anyhow::bail!("--shard {s}: need 0 <= K < N");
     }
     Ok((k, n))
 }
 
+/// The study of a file, refused unless it is a robustness study (for `bench` and `replay`).
+fn robustness_study(file: &std::path::Path, command: &str) -> anyhow::Result<Study> {
+    let s = Study::load(file)?;
+    if s.kind != Kind::Robustness {
+        anyhow::bail!("{}: {command} needs a robustness study", file.display());
+    }
+    Ok(s)
+}
+
+/// Exit status: 0 success, 1 a gate failed, 2 any error (printed by `main`).
 fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    let gate_failed = ExitCode::from(1);
     match cli.command {
         Command::Check { file } => {
             let s = Study::load(&file)?;
             println!("{}: ok ({:?} study `{}`)", file.display(), s.kind, s.name);
-            Ok(ExitCode::SUCCESS)
         }
         Command::Run { file, out, samples, seed, threads, shard, resume, quiet } => {
             let mut s = Study::load(&file)?;
             let shard = shard.as_deref().map(parse_shard).transpose()?;
-            let samples = samples.unwrap_or(s.robust.samples);
-            let seed = seed.unwrap_or(s.robust.seed);
             // The run's values, for every output that names them.
-            s.robust.samples = samples;
-            s.robust.seed = seed;
-            if s.kind == Kind::Robustness && (samples == 0 || samples > robust::MAX_SAMPLES) {
-                bail!("--samples {samples}: must lie in [1, {}]", robust::MAX_SAMPLES);
+            s.robust.samples = samples.unwrap_or(s.robust.samples);
+            s.robust.seed = seed.unwrap_or(s.robust.seed);
+            if s.kind == Kind::Robustness {
+                robustness::check_samples(s.robust.samples)?;
             }
-            let out = output::OutDir::create(&out.unwrap_or_else(|| PathBuf::from("reports").join(&s.name)))?;
+            let out = OutDir::create(&out.unwrap_or_else(|| PathBuf::from("reports").join(&s.name)))?;
             let _lock = out.lock()?;
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
-            let code = pool.install(|| -> anyhow::Result<ExitCode> {
+            let passed = pool.install(|| -> study::Result<bool> {
                 match s.kind {
-                    Kind::Characteristic => statics::run(&s, &out)?,
-                    Kind::Launch => {
-                        for c in launch_study::run(&s, &out)? {
-                            let m = &c.outcome.metrics;
-                            eprintln!(
-                                "{:>24}: {:<10} slip {:.3} s, lock {:.3} s, jerk {:.2} m/s³, dip {:.0} rpm {}",
-                                c.name,
-                                c.outcome.status.name(),
-                                m.slip_time_s,
-                                m.lock_time_s,
-                                m.jerk_peak_m_s3,
-                                m.engine_dip_rpm,
-                                c.outcome.reason
-                            );
-                        }
-                    }
+                    Kind::Characteristic => characteristic::run(&s, &out)?,
+                    Kind::Launch => launch::run(&s, &out)?,
                     Kind::Robustness => {
-                        let opts = runner::RunOptions { samples, seed, shard, resume, quiet };
-                        if !runner::run(&s, &file, &out, &opts)? {
-                            eprintln!("{}: a gate failed; wrote {}", file.display(), out.path().display());
-                            return Ok(ExitCode::from(1));
-                        }
+                        let (samples, seed) = (s.robust.samples, s.robust.seed);
+                        let opts = RunOptions { samples, seed, shard, resume, quiet };
+                        return robustness::run(&s, &file, &out, &opts);
                     }
                 }
-                Ok(ExitCode::SUCCESS)
+                Ok(true)
             })?;
-            if code == ExitCode::SUCCESS {
-                eprintln!("{}: wrote {}", file.display(), out.path().display());
+            if !passed {
+                eprintln!("{}: a gate failed; wrote {}", file.display(), out.path().display());
+                return Ok(gate_failed);
             }
-            Ok(code)
+            eprintln!("{}: wrote {}", file.display(), out.path().display());
         }
         Command::Bench { file, samples, threads } => {
-            use std::sync::atomic::Ordering::Relaxed;
-            let mut s = Study::load(&file)?;
-            if s.kind != Kind::Robustness {
-                bail!("{}: bench needs a robustness study", file.display());
-            }
-            let n = samples.unwrap_or(s.robust.samples);
-            s.robust.samples = n;
-            let dir = std::env::temp_dir().join(format!("study-bench-{}", std::process::id()));
-            let out = output::OutDir::create(&dir)?;
+            let mut s = robustness_study(&file, "bench")?;
+            s.robust.samples = samples.unwrap_or(s.robust.samples);
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
-            let threads = pool.current_num_threads();
-            let t0 = std::time::Instant::now();
-            let sampler = s.robust.sampler(n, s.robust.seed)?;
-            for i in 0..n {
-                std::hint::black_box(s.robust.values(&sampler, i));
-            }
-            let sampling = t0.elapsed().as_secs_f64();
-            let opts = runner::RunOptions {
-                samples: n,
-                seed: s.robust.seed,
-                shard: None,
-                resume: false,
-                quiet: true,
-            };
-            let t1 = std::time::Instant::now();
-            pool.install(|| runner::run(&s, &file, &out, &opts))?;
-            let wall = t1.elapsed().as_secs_f64();
-            std::fs::remove_dir_all(&dir).ok();
-            let secs = |p: &std::sync::atomic::AtomicU64| p.load(Relaxed) as f64 * 1e-9;
-            let sim = secs(&runner::phase::SIMULATE);
-            let evals = runner::phase::RHS_EVALS.load(Relaxed) as f64 / n as f64;
-            let peak = std::fs::read_to_string("/proc/self/status")
-                .ok()
-                .and_then(|t| {
-                    t.lines()
-                        .find(|l| l.starts_with("VmHWM"))
-                        .map(|l| l.split_whitespace().nth(1).unwrap_or("?").to_string())
-                })
-                .unwrap_or_else(|| "?".into());
-            println!("study            {}", s.name);
-            println!("samples          {n}  threads {threads}");
-            println!("wall (run)       {wall:.3} s   {:.0} launches/s (report included)", n as f64 / wall);
-            println!("simulation       {sim:.3} s   {:.0} launches/s", n as f64 / sim);
-            println!("evaluations      {evals:.0} right-hand sides per launch");
-            println!("peak memory      {peak} kB (VmHWM)");
-            println!(
-                "phases           sampling {sampling:.3} s (again inside simulation), simulation {sim:.3} s, journal {:.3} s (overlaps the simulation), statistics {:.3} s, report {:.3} s",
-                secs(&runner::phase::JOURNAL),
-                secs(&runner::phase::STATISTICS),
-                secs(&runner::phase::REPORT)
-            );
-            Ok(ExitCode::SUCCESS)
+            pool.install(|| robustness::bench(&s, &file, s.robust.samples))?;
         }
         Command::Merge { dirs, out } => {
-            Ok(if runner::merge(&dirs, &out)? { ExitCode::SUCCESS } else { ExitCode::from(1) })
+            if !robustness::merge(&dirs, &out)? {
+                return Ok(gate_failed);
+            }
         }
         Command::Replay { file, sample, out, samples, seed } => {
-            let s = Study::load(&file)?;
-            if s.kind != Kind::Robustness {
-                bail!("{}: replay needs a robustness study", file.display());
-            }
-            let n = samples.unwrap_or(s.robust.samples);
-            if sample >= n {
-                bail!("--sample {sample}: the study has {n} samples (0..{})", n - 1);
-            }
-            let sampler = s.robust.sampler(n, seed.unwrap_or(s.robust.seed))?;
-            let values = s.robust.values(&sampler, sample);
-            let l = s.robust.launch(&s, &values).map_err(|e| anyhow::anyhow!("sample {sample}: {e}"))?;
-            let out = output::OutDir::create(&out)?;
-            let set: Vec<(String, f64)> = s.robust.parameter_names().into_iter().zip(values).collect();
-            let cases = launch_study::replay(&s, &l, &format!("sample {sample}"), set, &out)?;
-            let o = &cases[1].outcome;
-            eprintln!("sample {sample}: {} {}; wrote {}", o.status.name(), o.reason, out.path().display());
-            Ok(ExitCode::SUCCESS)
+            let s = robustness_study(&file, "replay")?;
+            robustness::replay(&s, sample, samples.unwrap_or(s.robust.samples), seed.unwrap_or(s.robust.seed), &out)?;
         }
     }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn main() -> ExitCode {

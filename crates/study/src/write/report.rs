@@ -13,169 +13,15 @@
 use plotters::prelude::*;
 use rayon::prelude::*;
 
-use clutch::controller::RPM;
-use clutch::launch::LaunchState as S;
-use clutch::{Metrics, Sample};
+use clutch::{Metrics, Sample, Status};
 
-use crate::output::OutDir;
-use crate::plot::{Palette, SIZE, chart, legend};
-use crate::robust::Rule;
-use crate::study::Study;
-use crate::summary::{SampleResult, Verdict};
-
-/// The signals drawn as fan charts: name, unit label, file stem, value of a sample, bin range.
-pub const FAN_SIGNALS: [(&str, &str, &str, f64, f64); 4] = [
-    ("engine speed", "speed [rpm]", "fan_engine_speed", 0.0, 2500.0),
-    ("clutch speed", "speed [rpm]", "fan_clutch_speed", 0.0, 2500.0),
-    ("clutch torque", "torque [N m]", "fan_clutch_torque", -100.0, 250.0),
-    ("vehicle jerk", "jerk [m/s³]", "fan_vehicle_jerk", -30.0, 30.0),
-];
-
-/// Bins per grid point and signal.
-pub const FAN_BINS: usize = 400;
-/// Fan chart grid spacing \[s\].
-pub const FAN_DT: f64 = 0.01;
-
-fn fan_value(k: usize, s: &Sample) -> f64 {
-    match k {
-        0 => s.y[S::WE] / RPM,
-        1 => s.y[S::WC] / RPM,
-        2 => s.tf,
-        _ => s.jerk,
-    }
-}
-
-/// Streaming fan-chart bands: for each signal and each point of a fixed time grid, a histogram of
-/// fixed bins over the signal's range (values outside go to the end bins). Memory is bounded
-/// (signals × grid points × bins counters, whatever the sample count); counts add, so the result
-/// does not depend on the order the samples arrive in. A quantile read from it is exact to within
-/// one bin width: (range)/FAN_BINS, 6.25 rpm for the speeds, 0.875 N m for the torque and
-/// 0.15 m/s³ for the jerk. A launch that ended early holds its last value for the rest of the grid.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Fan {
-    /// Grid points.
-    pub points: usize,
-    /// counts[signal][point * FAN_BINS + bin].
-    pub counts: Vec<Vec<u32>>,
-}
-
-impl Fan {
-    /// An empty fan over `[0, t_end]`.
-    pub fn new(t_end: f64) -> Fan {
-        let points = (t_end / FAN_DT + 1e-9).floor() as usize + 1;
-        Fan { points, counts: vec![vec![0; points * FAN_BINS]; FAN_SIGNALS.len()] }
-    }
-
-    fn bin(k: usize, v: f64) -> usize {
-        let (_, _, _, lo, hi) = FAN_SIGNALS[k];
-        let b = ((v - lo) / (hi - lo) * FAN_BINS as f64).floor();
-        if b.is_nan() { 0 } else { (b.max(0.0) as usize).min(FAN_BINS - 1) }
-    }
-
-    /// Adds one launch's grid samples (as recorded with spacing FAN_DT).
-    #[cfg(test)]
-    pub fn add(&mut self, traj: &[Sample]) {
-        let mut v: Vec<[f64; 4]> = traj.iter().filter_map(Fan::grid_point).collect();
-        Fan::hold(&mut v, self.points);
-        self.add_values(&v);
-    }
-
-    /// The four signals of a recorded sample if it lies on the grid (the recording also holds
-    /// the events, between grid points).
-    pub fn grid_point(s: &Sample) -> Option<[f64; 4]> {
-        (((s.t / FAN_DT).round() * FAN_DT - s.t).abs() < 1e-9)
-            .then(|| [fan_value(0, s), fan_value(1, s), fan_value(2, s), fan_value(3, s)])
-    }
-
-    /// Completes one launch's grid values to every grid point: a launch that ended early holds
-    /// its last value; one with no value at all adds nothing.
-    pub fn hold(vals: &mut Vec<[f64; 4]>, points: usize) {
-        if let Some(&last) = vals.last() {
-            vals.resize(points.max(vals.len()), last);
-        }
-    }
-
-    /// Adds one launch's grid values (from [`Fan::grid_point`] and [`Fan::hold`]).
-    pub fn add_values(&mut self, vals: &[[f64; 4]]) {
-        for (p, v) in vals.iter().enumerate().take(self.points) {
-            for (k, x) in v.iter().enumerate() {
-                self.counts[k][p * FAN_BINS + Fan::bin(k, *x)] += 1;
-            }
-        }
-    }
-
-    /// Little-endian bytes: points, then every count.
-    pub fn to_bytes(&self, rows: u64) -> Vec<u8> {
-        let mut b = Vec::with_capacity(16 + self.counts.len() * self.points * FAN_BINS * 4);
-        b.extend_from_slice(&rows.to_le_bytes());
-        b.extend_from_slice(&(self.points as u64).to_le_bytes());
-        for c in &self.counts {
-            for x in c {
-                b.extend_from_slice(&x.to_le_bytes());
-            }
-        }
-        b
-    }
-
-    /// Reads [`Fan::to_bytes`]: (rows counted, fan), or None if the bytes do not fit.
-    pub fn from_bytes(b: &[u8], points: usize) -> Option<(u64, Fan)> {
-        let want = 16 + FAN_SIGNALS.len() * points * FAN_BINS * 4;
-        if b.len() != want || u64::from_le_bytes(b[8..16].try_into().ok()?) != points as u64 {
-            return None;
-        }
-        let rows = u64::from_le_bytes(b[..8].try_into().ok()?);
-        let mut fan = Fan::new((points - 1) as f64 * FAN_DT);
-        let mut off = 16;
-        for c in fan.counts.iter_mut() {
-            for x in c.iter_mut() {
-                *x = u32::from_le_bytes(b[off..off + 4].try_into().ok()?);
-                off += 4;
-            }
-        }
-        Some((rows, fan))
-    }
-
-    /// Adds another fan's counts.
-    pub fn merge(&mut self, other: &Fan) {
-        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
-            for (x, y) in a.iter_mut().zip(b) {
-                *x += y;
-            }
-        }
-    }
-
-    /// The q-quantile of signal k at grid point p (bin centre).
-    pub fn quantile(&self, k: usize, p: usize, q: f64) -> f64 {
-        let (_, _, _, lo, hi) = FAN_SIGNALS[k];
-        let bins = &self.counts[k][p * FAN_BINS..(p + 1) * FAN_BINS];
-        let total: u64 = bins.iter().map(|&c| c as u64).sum();
-        if total == 0 {
-            return f64::NAN;
-        }
-        let target = q * total as f64;
-        let mut acc = 0u64;
-        for (b, &c) in bins.iter().enumerate() {
-            acc += c as u64;
-            if acc as f64 >= target {
-                return lo + (b as f64 + 0.5) * (hi - lo) / FAN_BINS as f64;
-            }
-        }
-        hi
-    }
-}
-
-fn svg(
-    draw: impl FnOnce(DrawingArea<SVGBackend, plotters::coord::Shift>) -> anyhow::Result<()>,
-) -> anyhow::Result<String> {
-    let mut s = String::new();
-    {
-        let root = SVGBackend::with_string(&mut s, SIZE).into_drawing_area();
-        root.fill(&WHITE)?;
-        draw(root.clone())?;
-        root.present()?;
-    }
-    Ok(s)
-}
+use super::plot::{Palette, chart, legend, svg};
+use crate::analysis::{Bands, Summary, bands};
+use crate::exec::fan::{FAN_DT, FAN_SIGNALS, Fan, signal_value};
+use crate::exec::{OutDir, SampleResult};
+use crate::spec::robust::QuantileName;
+use crate::spec::{Robust, Rule, Study};
+use crate::Result;
 
 fn range(vals: &[f64], extra: &[f64]) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -191,9 +37,8 @@ fn range(vals: &[f64], extra: &[f64]) -> (f64, f64) {
 }
 
 /// Gate limits drawn on a metric's axis: (value, label).
-pub fn gate_lines(study: &Study, m: usize) -> Vec<(f64, String)> {
-    study
-        .robust
+pub fn gate_lines(robust: &Robust, m: usize) -> Vec<(f64, String)> {
+    robust
         .gates
         .iter()
         .filter_map(|g| match &g.rule {
@@ -205,7 +50,7 @@ pub fn gate_lines(study: &Study, m: usize) -> Vec<(f64, String)> {
 }
 
 /// Histogram of one metric with gate lines.
-pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> anyhow::Result<String> {
+pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
     let lines: Vec<f64> = gates.iter().map(|g| g.0).collect();
     let (lo, hi) = range(vals, &lines);
     let bins = 40usize;
@@ -235,7 +80,7 @@ pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> anyhow::R
 }
 
 /// Empirical CDF with p05/p50/p95 markers and the 95 % DKW band.
-pub fn ecdf(name: &str, vals: &[f64]) -> anyhow::Result<String> {
+pub fn ecdf(name: &str, vals: &[f64]) -> Result<String> {
     let mut sorted: Vec<f64> = vals.iter().copied().filter(|v| v.is_finite()).collect();
     sorted.sort_by(f64::total_cmp);
     let n = sorted.len().max(1) as f64;
@@ -270,7 +115,7 @@ pub fn ecdf(name: &str, vals: &[f64]) -> anyhow::Result<String> {
             if sorted.is_empty() {
                 break;
             }
-            let q = crate::stats::quantile_sorted(&sorted, p);
+            let q = crate::analysis::stats::quantile_sorted(&sorted, p);
             c.draw_series(std::iter::once(Circle::new((q, p), 5, Palette::BLACK.filled())))?;
             // Label right of and above the marker, so that none leaves the plot area.
             let at = (q + 0.015 * (hi - lo), p + 0.035);
@@ -286,11 +131,11 @@ pub const MAX_POINTS: usize = 4000;
 
 /// Scatter of a metric against a parameter; ρ is computed on every sample, the chart draws the
 /// first [`MAX_POINTS`] samples by index (a design's leading points cover the ranges evenly).
-pub fn scatter(metric: &str, param: &str, xs: &[f64], ys: &[f64]) -> anyhow::Result<String> {
+pub fn scatter(metric: &str, param: &str, xs: &[f64], ys: &[f64]) -> Result<String> {
     let all: Vec<(f64, f64)> =
         xs.iter().zip(ys).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
     let (ax, ay): (Vec<f64>, Vec<f64>) = all.iter().copied().unzip();
-    let rho = crate::stats::spearman(&ax, &ay);
+    let rho = crate::analysis::stats::spearman(&ax, &ay);
     let pts: Vec<(f64, f64)> = all.into_iter().take(MAX_POINTS).collect();
     let (px, py): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
     let (x0, x1) = range(&px, &[]);
@@ -313,7 +158,7 @@ pub fn scatter(metric: &str, param: &str, xs: &[f64], ys: &[f64]) -> anyhow::Res
 }
 
 /// Tornado chart: Spearman correlation of each parameter with one metric, largest first.
-pub fn tornado(metric: &str, params: &[String], rho: &[Option<f64>]) -> anyhow::Result<String> {
+pub fn tornado(metric: &str, params: &[String], rho: &[Option<f64>]) -> Result<String> {
     let mut rows: Vec<(String, f64)> =
         params.iter().zip(rho).map(|(p, r)| (p.clone(), r.unwrap_or(0.0))).collect();
     rows.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
@@ -349,15 +194,13 @@ pub fn tornado(metric: &str, params: &[String], rho: &[Option<f64>]) -> anyhow::
 }
 
 /// Samples by status.
-pub fn status_chart(results: &[SampleResult]) -> anyhow::Result<String> {
-    let mut counts = std::collections::BTreeMap::<String, usize>::new();
-    for s in ["locked", "no-lock-up", "stalled", "failed"] {
-        counts.insert(s.into(), 0);
-    }
-    for r in results {
-        *counts.entry(r.status.to_string()).or_default() += 1;
-    }
-    let rows: Vec<(String, usize)> = counts.into_iter().collect();
+pub fn status_chart(results: &[SampleResult]) -> Result<String> {
+    // Every status, in name order (the bars' order since the first report).
+    let mut rows: Vec<(String, usize)> = Status::ALL
+        .iter()
+        .map(|s| (s.name().to_string(), results.iter().filter(|r| r.status == *s).count()))
+        .collect();
+    rows.sort();
     let top = rows.iter().map(|r| r.1).max().unwrap_or(1) as f64 * 1.15 + 1.0;
     let n = rows.len();
     svg(|root| {
@@ -379,7 +222,7 @@ pub fn status_chart(results: &[SampleResult]) -> anyhow::Result<String> {
             .label_style(("sans-serif", 14))
             .draw()?;
         c.draw_series(rows.iter().enumerate().map(|(i, (st, k))| {
-            let col = if st == "locked" { Palette::BLUE } else { Palette::RED };
+            let col = if st == Status::Locked.name() { Palette::BLUE } else { Palette::RED };
             Rectangle::new([(i as f64 - 0.35, 0.0), (i as f64 + 0.35, *k as f64)], col.filled())
         }))?;
         c.draw_series(rows.iter().enumerate().map(|(i, (_, k))| {
@@ -389,30 +232,32 @@ pub fn status_chart(results: &[SampleResult]) -> anyhow::Result<String> {
     })
 }
 
-/// Fan chart of signal k with the nominal launch over it.
-pub fn fan_chart(fan: &Fan, k: usize, nominal: &[Sample]) -> anyhow::Result<String> {
+/// Fan chart of a signal's bands with the nominal launch over them.
+pub fn fan_chart(b: &Bands, nominal: &[Sample]) -> Result<String> {
+    let k = b.signal;
     let (title, unit, _, _, _) = FAN_SIGNALS[k];
+    let points = b.quantiles[0].len();
     let t = |p: usize| p as f64 * FAN_DT;
-    let band =
-        |q: f64| -> Vec<(f64, f64)> { (0..fan.points).map(|p| (t(p), fan.quantile(k, p, q))).collect() };
-    let nom: Vec<(f64, f64)> = nominal.iter().map(|s| (s.t, fan_value(k, s))).collect();
-    let all: Vec<f64> = band(0.05).iter().chain(band(0.95).iter()).chain(nom.iter()).map(|p| p.1).collect();
+    // Quantile q of FAN_QUANTILES (0.05, 0.25, 0.5, 0.75, 0.95) over time.
+    let band = |q: usize| -> Vec<(f64, f64)> { b.quantiles[q].iter().enumerate().map(|(p, v)| (t(p), *v)).collect() };
+    let nom: Vec<(f64, f64)> = nominal.iter().map(|s| (s.t, signal_value(k, s))).collect();
+    let all: Vec<f64> = band(0).iter().chain(band(4).iter()).chain(nom.iter()).map(|p| p.1).collect();
     let (lo, hi) = range(&all, &[]);
     svg(|root| {
-        let mut c = chart(&root, &format!("Fan chart — {title}"), 0.0..t(fan.points - 1), lo..hi, 70)?;
+        let mut c = chart(&root, &format!("Fan chart — {title}"), 0.0..t(points - 1), lo..hi, 70)?;
         c.configure_mesh().x_desc("time t [s]").y_desc(unit).label_style(("sans-serif", 14)).draw()?;
-        let area = |a: f64, b: f64| -> Vec<(f64, f64)> {
+        let area = |a: usize, b: usize| -> Vec<(f64, f64)> {
             let mut v = band(a);
             v.extend(band(b).into_iter().rev());
             v
         };
-        c.draw_series(std::iter::once(Polygon::new(area(0.05, 0.95), Palette::BLUE.mix(0.18).filled())))?
+        c.draw_series(std::iter::once(Polygon::new(area(0, 4), Palette::BLUE.mix(0.18).filled())))?
             .label("5–95 % of samples")
             .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], Palette::BLUE.mix(0.18).filled()));
-        c.draw_series(std::iter::once(Polygon::new(area(0.25, 0.75), Palette::BLUE.mix(0.4).filled())))?
+        c.draw_series(std::iter::once(Polygon::new(area(1, 3), Palette::BLUE.mix(0.4).filled())))?
             .label("25–75 %")
             .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], Palette::BLUE.mix(0.4).filled()));
-        c.draw_series(LineSeries::new(band(0.5), Palette::BLUE.stroke_width(2)))?
+        c.draw_series(LineSeries::new(band(2), Palette::BLUE.stroke_width(2)))?
             .label("median")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::BLUE.stroke_width(2)));
         c.draw_series(LineSeries::new(nom, Palette::BLACK.stroke_width(2)))?
@@ -423,9 +268,7 @@ pub fn fan_chart(fan: &Fan, k: usize, nominal: &[Sample]) -> anyhow::Result<Stri
     })
 }
 
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
-}
+use super::escape as esc;
 
 fn slug(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect()
@@ -438,40 +281,87 @@ const PARALLEL_CHARTS_MAX: usize = 200_000;
 fn jobs(
     n: usize,
     parallel: bool,
-    f: impl Fn(usize) -> anyhow::Result<String> + Sync + Send,
-) -> Vec<anyhow::Result<String>> {
+    f: impl Fn(usize) -> Result<String> + Sync + Send,
+) -> Vec<Result<String>> {
     if parallel { (0..n).into_par_iter().map(f).collect() } else { (0..n).map(f).collect() }
 }
 
-/// Writes every chart and index.html.
+/// Writes every chart and index.html of a robustness study: its results in index order, their
+/// summary, and the fan counts with the nominal launch's recorded signals (none for a merge of
+/// old shards without counts).
 pub fn write(
     study: &Study,
     study_path: &str,
     results: &[SampleResult],
-    verdicts: &[Verdict],
-    summary: &serde_json::Value,
+    summary: &Summary,
     fan: Option<(&Fan, &[Sample])>,
     out: &OutDir,
-) -> anyhow::Result<()> {
-    let params = study.robust.parameter_names();
+) -> Result<()> {
     // A metric's charts (and the fan charts) are drawn in parallel up to PARALLEL_CHARTS_MAX
     // samples, one at a time above: at 10^6 samples drawing them at once took the peak memory
     // from 263 to 358 MB (the target is 300); at 10^4 it takes the report from ~0.16 to ~0.12 s.
     let parallel = results.len() <= PARALLEL_CHARTS_MAX;
-    let mut body = String::new();
+    let mut body = header_html(study, study_path, results, summary);
+    body.push_str("<h2>Samples by status</h2>\n");
+    out.write("status.svg", status_chart(results)?)?;
+    body.push_str("<img src=\"status.svg\" alt=\"samples by status\">\n");
+    if let Some((fan, nominal)) = fan {
+        body.push_str("<h2>Launch signals over all samples</h2>\n");
+        let charts = jobs(FAN_SIGNALS.len(), parallel, |k| fan_chart(&bands(fan, k), nominal));
+        for (k, svg) in charts.into_iter().enumerate() {
+            let file = format!("{}.svg", FAN_SIGNALS[k].2);
+            out.write(&file, svg?)?;
+            body.push_str(&format!("<img src=\"{file}\" alt=\"{}\">\n", FAN_SIGNALS[k].0));
+        }
+    }
+    body.push_str("<h2>Metrics</h2>\n");
+    // One metric at a time: at 10^6 samples each metric's column is 8 MB, and the memory target
+    // leaves no room to hold two metrics' at once.
+    for m in 0..Metrics::COUNT {
+        body.push_str(&metric_charts(study, results, summary, m, parallel, out)?);
+    }
     let title = esc(&study.name);
-    body.push_str(&format!("<h1>Robustness study — {title}</h1>\n<p>{}</p>\n", esc(&study.description)));
-    let failed = results.iter().filter(|r| r.failed()).count();
+    let html = format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{title}</title>\n<style>\
+body{{font-family:sans-serif;max-width:1700px;margin:2em auto;padding:0 1em;color:#222}}\
+table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:4px 8px;text-align:left;font-size:14px}}\
+td.pass{{background:#d8f0d8;font-weight:bold}}td.fail{{background:#f6d0d0;font-weight:bold;color:#a00}}\
+img{{width:800px;max-width:100%;margin:4px}}img.small{{width:400px}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}\
+</style></head><body>\n{body}</body></html>\n"
+    );
+    out.write("index.html", html)
+}
+
+/// The `study replay` command that re-runs sample `index` of this run.
+fn replay_command(study: &Study, study_path: &str, index: u64) -> String {
+    format!(
+        "<code>study replay {} --sample {index} --samples {} --seed {} --out reports/{}-sample-{index}</code>",
+        esc(study_path),
+        study.robust.samples,
+        study.robust.seed,
+        esc(&study.name),
+    )
+}
+
+/// The page down to the statistics table: title, run, gates, worst samples, parameters, the
+/// study file, the statistics.
+fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summary: &Summary) -> String {
+    let mut body = String::new();
+    body.push_str(&format!(
+        "<h1>Robustness study — {}</h1>\n<p>{}</p>\n",
+        esc(&study.name),
+        esc(&study.description)
+    ));
     body.push_str(&format!(
         "<p>{} samples ({} design, seed {}), {} failed. Controller nominal characteristic: {}.</p>\n",
-        results.len(),
-        study.robust.design.name(),
-        study.robust.seed,
-        failed,
+        summary.samples,
+        summary.design,
+        summary.seed,
+        summary.failed,
         if study.robust.nominal_follows_plant { "follows the sampled plant" } else { "stays nominal" }
     ));
     body.push_str("<h2>Gates</h2>\n<table><tr><th>gate</th><th>verdict</th><th>value</th><th>limit</th><th>detail</th></tr>\n");
-    for v in verdicts {
+    for v in &summary.gates {
         body.push_str(&format!(
             "<tr><td>{}</td><td class=\"{}\">{}</td><td>{:.6}</td><td>{}</td><td>{}</td></tr>\n",
             esc(&v.name),
@@ -495,40 +385,29 @@ pub fn write(
     gated.sort();
     gated.dedup();
     for m in gated {
-        let lower_is_better = Metrics::NAMES[m] != "min_engine_speed_rpm";
+        let lower_is_better = Metrics::TABLE[m].lower_is_better;
         let worst = results.iter().filter(|r| r.metrics[m].is_finite()).max_by(|a, b| {
             let (x, y) = (a.metrics[m], b.metrics[m]);
             if lower_is_better { x.total_cmp(&y) } else { y.total_cmp(&x) }
         });
         if let Some(w) = worst {
+            let name = Metrics::NAMES[m];
             body.push_str(&format!(
-                "<li>{}: sample {} ({} = {:.6}) — <code>study replay {} --sample {} --samples {} --seed {} --out reports/{}-sample-{}</code> (<a href=\"samples.csv\">samples.csv</a>, row {})</li>\n",
-                Metrics::NAMES[m],
+                "<li>{name}: sample {} ({name} = {:.6}) — {} (<a href=\"samples.csv\">samples.csv</a>, row {})</li>\n",
                 w.index,
-                Metrics::NAMES[m],
                 w.metrics[m],
-                esc(study_path),
-                w.index,
-                study.robust.samples,
-                study.robust.seed,
-                title,
-                w.index,
+                replay_command(study, study_path, w.index),
                 w.index + 1
             ));
         }
     }
     if let Some(f) = results.iter().find(|r| r.failed()) {
         body.push_str(&format!(
-            "<li>first failed sample: {} ({}: {}) — <code>study replay {} --sample {} --samples {} --seed {} --out reports/{}-sample-{}</code></li>\n",
+            "<li>first failed sample: {} ({}: {}) — {}</li>\n",
             f.index,
-            esc(&f.status),
+            esc(f.status.name()),
             esc(&f.reason),
-            esc(study_path),
-            f.index,
-            study.robust.samples,
-            study.robust.seed,
-            title,
-            f.index
+            replay_command(study, study_path, f.index)
         ));
     }
     body.push_str("</ul>\n<h2>Uncertain parameters</h2>\n<table><tr><th>path</th><th>also sets</th><th>distribution</th></tr>\n");
@@ -542,73 +421,83 @@ pub fn write(
     }
     body.push_str("</table>\n<h2>Base parameters</h2>\n<pre>");
     body.push_str(&esc(&study.source.text));
-    body.push_str("</pre>\n<p>Every parameter not in the file takes the <code>paper</code> preset (Table I and MODEL.md defaults; see studies/README.md).</p>\n");
-    body.push_str("<h2>Statistics</h2>\n<table><tr><th>metric</th><th>n</th><th>mean</th><th>std</th><th>min</th><th>p05</th><th>p50</th><th>p95</th><th>p99</th><th>max</th><th>p95 95 % CI</th></tr>\n");
-    for name in Metrics::NAMES {
-        let s = &summary["metrics"][name];
-        let f = |k: &str| s[k].as_f64().map_or("—".into(), |v| format!("{v:.4}"));
-        let ci = s["ci95"]["p95"].as_array().map_or("—".into(), |a| {
-            format!("[{:.4}, {:.4}]", a[0].as_f64().unwrap_or(f64::NAN), a[1].as_f64().unwrap_or(f64::NAN))
-        });
-        body.push_str(&format!(
-            "<tr><td>{name}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{ci}</td></tr>\n",
-            s["n"], f("mean"), f("std"), f("min"), f("p05"), f("p50"), f("p95"), f("p99"), f("max")
-        ));
-    }
-    body.push_str("</table>\n<h2>Samples by status</h2>\n");
-    out.write("status.svg", status_chart(results)?)?;
-    body.push_str("<img src=\"status.svg\" alt=\"samples by status\">\n");
-    if let Some((fan, nominal)) = fan {
-        body.push_str("<h2>Launch signals over all samples</h2>\n");
-        let charts = jobs(FAN_SIGNALS.len(), parallel, |k| fan_chart(fan, k, nominal));
-        for (k, svg) in charts.into_iter().enumerate() {
-            let file = format!("{}.svg", FAN_SIGNALS[k].2);
-            out.write(&file, svg?)?;
-            body.push_str(&format!("<img src=\"{file}\" alt=\"{}\">\n", FAN_SIGNALS[k].0));
-        }
-    }
-    body.push_str("<h2>Metrics</h2>\n");
-    // One metric at a time: at 10^6 samples each metric's column is 8 MB, and the memory target
-    // leaves no room to hold two metrics' at once.
-    for (m, name) in Metrics::NAMES.iter().enumerate() {
-        let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
-        let (h, e, t) =
-            (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
-        let rho: Vec<Option<f64>> = params.iter().map(|p| summary["sensitivity"][name][p].as_f64()).collect();
-        let scatters: Vec<String> =
-            params.iter().map(|p| format!("scatter_{name}_{}.svg", slug(p))).collect();
-        let charts = jobs(3 + params.len(), parallel, |job| match job {
-            0 => histogram(name, &col, &gate_lines(study, m)),
-            1 => ecdf(name, &col),
-            2 => tornado(name, &params, &rho),
-            _ => {
-                let j = job - 3;
-                let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
-                scatter(name, &params[j], &xs, &col)
+    body.push_str("</pre>\n<p>Every parameter not in the file takes the <code>paper</code> preset (Table I and the defaults of docs/model.md; see studies/README.md).</p>\n");
+    body.push_str(&statistics_html(summary));
+    body
+}
+
+/// The statistics table: one row per metric of the table.
+fn statistics_html(summary: &Summary) -> String {
+    let mut t = String::from("<h2>Statistics</h2>\n<table><tr><th>metric</th><th>n</th><th>mean</th><th>std</th><th>min</th><th>p05</th><th>p50</th><th>p95</th><th>p99</th><th>max</th><th>p95 95 % CI</th></tr>\n");
+    let dash = || "—".to_string();
+    for (name, m) in Metrics::NAMES.iter().zip(&summary.metrics.0) {
+        let f = |v: f64| if v.is_finite() { format!("{v:.4}") } else { dash() };
+        let cells = match &m.stats {
+            None => vec![dash(); 8],
+            Some(s) => {
+                let mut c = vec![f(s.mean), f(s.std), f(s.min)];
+                c.extend(QuantileName::ALL.iter().map(|q| f(s.quantile(*q))));
+                c.push(f(s.max));
+                c
             }
+        };
+        let ci = m.stats.as_ref().and_then(|s| s.ci95[QuantileName::P95.name()]).map_or_else(dash, |[a, b]| {
+            let g = |v: f64| if v.is_finite() { format!("{v:.4}") } else { "NaN".to_string() };
+            format!("[{}, {}]", g(a), g(b))
         });
-        for (file, svg) in [&h, &e, &t].into_iter().chain(&scatters).zip(charts) {
-            out.write(file, svg?)?;
+        t.push_str(&format!("<tr><td>{name}</td><td>{}</td>", m.n));
+        for c in cells {
+            t.push_str(&format!("<td>{c}</td>"));
         }
-        body.push_str(&format!("<h3>{name}</h3>\n<img src=\"{h}\" alt=\"histogram\"><img src=\"{e}\" alt=\"ECDF\"><img src=\"{t}\" alt=\"sensitivity\">\n"));
-        for (p, f) in params.iter().zip(&scatters) {
-            body.push_str(&format!("<img class=\"small\" src=\"{f}\" alt=\"{name} against {}\">\n", esc(p)));
-        }
+        t.push_str(&format!("<td>{ci}</td></tr>\n"));
     }
-    let html = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{title}</title>\n<style>\
-body{{font-family:sans-serif;max-width:1700px;margin:2em auto;padding:0 1em;color:#222}}\
-table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:4px 8px;text-align:left;font-size:14px}}\
-td.pass{{background:#d8f0d8;font-weight:bold}}td.fail{{background:#f6d0d0;font-weight:bold;color:#a00}}\
-img{{width:800px;max-width:100%;margin:4px}}img.small{{width:400px}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}\
-</style></head><body>\n{body}</body></html>\n"
+    t.push_str("</table>\n");
+    t
+}
+
+/// Draws metric m's histogram, ECDF, tornado and scatters; returns its section of the page.
+fn metric_charts(
+    study: &Study,
+    results: &[SampleResult],
+    summary: &Summary,
+    m: usize,
+    parallel: bool,
+    out: &OutDir,
+) -> Result<String> {
+    let name = Metrics::NAMES[m];
+    let params = &summary.parameters;
+    let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
+    let (h, e, t) = (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
+    let rho: Vec<Option<f64>> = params.iter().map(|p| summary.sensitivity.0[m][p]).collect();
+    let scatters: Vec<String> = params.iter().map(|p| format!("scatter_{name}_{}.svg", slug(p))).collect();
+    let charts = jobs(3 + params.len(), parallel, |job| match job {
+        0 => histogram(name, &col, &gate_lines(&study.robust, m)),
+        1 => ecdf(name, &col),
+        2 => tornado(name, params, &rho),
+        _ => {
+            let j = job - 3;
+            let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
+            scatter(name, &params[j], &xs, &col)
+        }
+    });
+    for (file, svg) in [&h, &e, &t].into_iter().chain(&scatters).zip(charts) {
+        out.write(file, svg?)?;
+    }
+    let mut section = format!(
+        "<h3>{name}</h3>\n<img src=\"{h}\" alt=\"histogram\"><img src=\"{e}\" alt=\"ECDF\"><img src=\"{t}\" alt=\"sensitivity\">\n"
     );
-    out.write("index.html", html)
+    for (p, f) in params.iter().zip(&scatters) {
+        section.push_str(&format!("<img class=\"small\" src=\"{f}\" alt=\"{name} against {}\">\n", esc(p)));
+    }
+    Ok(section)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use clutch::controller::RPM;
+    use clutch::launch::LaunchState as S;
+    use crate::exec::fan::FAN_BINS;
 
     #[test]
     fn histogram_shows_gate_lines_and_labels() {
@@ -662,7 +551,7 @@ mod tests {
             let exact = q * 1000.0;
             assert!((fan.quantile(0, 1, q) - exact).abs() <= width, "q {q}: {}", fan.quantile(0, 1, q));
         }
-        let svg = fan_chart(&fan, 0, &[]).unwrap();
+        let svg = fan_chart(&bands(&fan, 0), &[]).unwrap();
         assert!(
             svg.contains("5–95 % of samples") && svg.contains("median") && svg.contains("nominal launch")
         );
@@ -674,13 +563,8 @@ mod tests {
             tornado("slip_time_s", &["clutch.mu".into(), "clutch.pad.r0".into()], &[Some(-0.8), Some(0.1)])
                 .unwrap();
         assert!(s.contains("clutch.mu") && s.contains("clutch.pad.r0"));
-        let r = SampleResult {
-            index: 0,
-            values: Box::new([]),
-            status: "stalled",
-            reason: "".into(),
-            metrics: [f64::NAN; 9],
-        };
+        let mut r = SampleResult::failure(0, Box::new([]), "");
+        r.status = Status::Stalled;
         let s = status_chart(&[r]).unwrap();
         assert!(s.contains("stalled") && s.contains("no-lock-up"));
     }

@@ -34,18 +34,17 @@
 
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::fmt;
 
-/// Number of Sobol dimensions whose direction numbers are embedded.
-pub const SOBOL_MAX_DIMS: usize = 1 + JOE_KUO.len();
-const _: () = assert!(SOBOL_MAX_DIMS >= 32);
+pub use crate::spec::{Design, DesignError};
+use crate::spec::robust::SOBOL_MAX_DIMS;
+
+// The rule `spec` checks is the table embedded here.
+const _: () = assert!(SOBOL_MAX_DIMS == 1 + JOE_KUO.len());
 
 /// Word position in a sample's stream from which the design draws its own
 /// randomness, far beyond anything a caller of [`sample_rng`] consumes.
 const DESIGN_WORD_POS: u128 = 1 << 64;
 
-/// Cap on the LHS permutation table (`dims × n` entries of 4 bytes: 4 GiB).
-const LHS_MAX_ENTRIES: u64 = 1 << 30;
 
 /// Largest `f64` below 1.
 const ONE_MINUS: f64 = 1.0 - f64::EPSILON / 2.0;
@@ -118,57 +117,6 @@ const JOE_KUO: [(u32, u32, &[u32]); 63] = [
     (9, 59, &[1, 1, 5, 13, 31, 15, 55, 25, 161]),
     (9, 62, &[1, 1, 3, 13, 25, 47, 39, 87, 257]),
 ];
-
-/// A sampling design.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Design {
-    /// Independent uniform points.
-    MonteCarlo,
-    /// Latin hypercube: one point per stratum `[k/n, (k+1)/n)` in every dimension.
-    LatinHypercube,
-    /// Owen-scrambled Sobol' sequence (Joe–Kuo direction numbers), seeded.
-    Sobol,
-}
-
-/// Why a [`Sampler`] could not be built.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum DesignError {
-    /// `n == 0`.
-    NoSamples,
-    /// `dims == 0`.
-    NoDimensions,
-    /// More Sobol dimensions asked for than direction numbers are embedded.
-    TooManyDims {
-        /// Dimensions asked for.
-        dims: usize,
-        /// Dimensions supported.
-        max: usize,
-    },
-    /// More samples than the design supports (Sobol: `2^32`; LHS: `2^30 / dims`).
-    TooManySamples {
-        /// Samples asked for.
-        n: u64,
-        /// Samples supported.
-        max: u64,
-    },
-}
-
-impl fmt::Display for DesignError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::NoSamples => write!(f, "a design needs at least one sample (n = 0)"),
-            Self::NoDimensions => write!(f, "a design needs at least one dimension"),
-            Self::TooManyDims { dims, max } => {
-                write!(f, "Sobol design supports at most {max} dimensions, {dims} asked for")
-            }
-            Self::TooManySamples { n, max } => {
-                write!(f, "design supports at most {max} samples, {n} asked for")
-            }
-        }
-    }
-}
-
-impl std::error::Error for DesignError {}
 
 /// The per-sample RNG stream for sample `i`: `ChaCha8Rng::seed_from_u64(seed)`
 /// with `set_stream(i)`. A caller may use it from its start for any extra
@@ -289,20 +237,7 @@ impl Sampler {
     /// Errors: `n == 0`, `dims == 0`, Sobol with `dims > SOBOL_MAX_DIMS` or
     /// `n > 2^32`, LHS with `dims × n > 2^30` (a 4 GiB table).
     pub fn new(design: Design, dims: usize, n: u64, seed: u64) -> Result<Sampler, DesignError> {
-        if n == 0 {
-            return Err(DesignError::NoSamples);
-        }
-        if dims == 0 {
-            return Err(DesignError::NoDimensions);
-        }
-        let max_n = match design {
-            Design::MonteCarlo => u64::MAX,
-            Design::Sobol => 1 << 32,
-            Design::LatinHypercube => (1u64 << 32).min(LHS_MAX_ENTRIES / dims as u64),
-        };
-        if n > max_n {
-            return Err(DesignError::TooManySamples { n, max: max_n });
-        }
+        design.check(dims, n)?;
         let tables = match design {
             Design::MonteCarlo => Tables::MonteCarlo,
             Design::LatinHypercube => {
@@ -322,9 +257,6 @@ impl Sampler {
                 Tables::Lhs { perms }
             }
             Design::Sobol => {
-                if dims > SOBOL_MAX_DIMS {
-                    return Err(DesignError::TooManyDims { dims, max: SOBOL_MAX_DIMS });
-                }
                 let v = (0..dims).map(direction_numbers).collect();
                 let keys = (0..dims as u64)
                     .map(|d| {

@@ -1,12 +1,26 @@
-//! The study file: its top-level keys and their checks. Field by field documentation with units
-//! and defaults: `studies/README.md`.
+//! Stage 1: study files, read and checked before anything runs. A [`Study`] is a file whose
+//! every rule holds: the model sections and their parameter paths ([`model`]), every kind's
+//! settings, and the robustness sections ([`robust`]: uncertain parameters, design, gates).
+//! Field by field documentation with units and defaults: `studies/README.md`.
 
 use std::path::Path;
 
-use clutch::{Clutch, ClutchParams, Controller, Driveline, Launch, Manoeuvre, Solver};
+use clutch::Controller as Decoupling; // TEMP
+use clutch::{Clutch, ClutchParams, Driveline, Manoeuvre, Solver};
 use serde::Deserialize;
 
-use crate::config::{FileError, Source, inline_csv_table};
+pub mod dist;
+pub mod model;
+pub mod robust;
+pub mod source;
+
+pub use dist::Dist;
+pub use model::{MODEL_SECTIONS, Model, OverrideError};
+pub use robust::{Design, DesignError, Gate, Robust, Rule, Statistic, Uncertain};
+pub use source::{FileError, Source};
+
+use model::ModelFile;
+use source::inline_csv_table;
 
 /// What a study computes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -24,7 +38,7 @@ pub enum Kind {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {
-    /// Table I of the paper and the defaults of MODEL.md.
+    /// Table I of the paper and the defaults of docs/model.md.
     #[default]
     Paper,
 }
@@ -90,7 +104,7 @@ struct StudyFile {
     #[serde(default)]
     driveline: Driveline,
     #[serde(default)]
-    controller: Controller,
+    controller: Decoupling,
     #[serde(default)]
     manoeuvre: Manoeuvre,
     #[serde(default)]
@@ -102,33 +116,14 @@ struct StudyFile {
     samples: Option<u64>,
     seed: Option<u64>,
     #[serde(default)]
-    design: crate::robust::DesignName,
+    design: Design,
     #[serde(default)]
     nominal_follows_plant: bool,
     #[serde(default)]
-    uncertain: Vec<crate::robust::Uncertain>,
+    uncertain: Vec<Uncertain>,
     #[serde(default)]
-    gate: Vec<crate::robust::GateFile>,
+    gate: Vec<robust::GateFile>,
 }
-
-/// The sections that define a launch, as they deserialize from a (possibly overridden) table.
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ModelFile {
-    #[serde(default)]
-    clutch: ClutchParams,
-    #[serde(default)]
-    driveline: Driveline,
-    #[serde(default)]
-    controller: Controller,
-    #[serde(default)]
-    manoeuvre: Manoeuvre,
-    #[serde(default)]
-    solver: Solver,
-}
-
-/// The top-level sections that hold model parameters: the roots of parameter paths.
-pub const MODEL_SECTIONS: [&str; 5] = ["clutch", "driveline", "controller", "manoeuvre", "solver"];
 
 /// A checked study.
 pub struct Study {
@@ -146,12 +141,10 @@ pub struct Study {
     pub characteristic: CharacteristicSettings,
     /// Settings of a launch study.
     pub launch: LaunchSettings,
-    /// The nominal launch (plant = the controller's nominal model).
-    pub nominal: Launch,
+    /// The model: the nominal launch and parameter overrides by path.
+    pub model: Model,
     /// Settings of a robustness study (defaults for the other kinds).
-    pub robust: crate::robust::Robust,
-    /// The model sections of the file, for parameter overrides by path.
-    model_table: toml::Table,
+    pub robust: Robust,
 }
 
 /// Maximum rows of a characteristic sweep.
@@ -159,8 +152,15 @@ pub const MAX_POINTS: usize = 1_000_000;
 
 impl Study {
     /// Reads and checks a study file.
-    pub fn load(path: &Path) -> anyhow::Result<Study> {
+    pub fn load(path: &Path) -> crate::Result<Study> {
         let source = Source::read(path)?;
+        Ok(Study::check(source)?)
+    }
+
+    /// Checks a study file's text, the errors located in it, in the order a reader meets them:
+    /// syntax, schema, the clutch, the kinds' settings, the rest of the model, perturbations,
+    /// then the robustness sections.
+    pub fn check(source: Source) -> Result<Study, FileError> {
         let mut root = source.table()?;
         let mut csv_table: Option<String> = None;
         if let Some(toml::Value::Table(clutch)) = root.get_mut("clutch")
@@ -179,9 +179,7 @@ impl Study {
         if file.name.is_empty()
             || !file.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
         {
-            return Err(source
-                .error("name", "must be non-empty and use only letters, digits, '-' and '_'")
-                .into());
+            return Err(source.error("name", "must be non-empty and use only letters, digits, '-' and '_'"));
         }
         let clutch = Clutch::new(file.clutch.clone()).map_err(|e| {
             let rule = format!("{} (got {})", e.rule, e.value);
@@ -194,141 +192,71 @@ impl Study {
                 _ => source.error(&format!("clutch.{}", e.field), rule),
             }
         })?;
-        let c = &file.characteristic;
-        if !(2..=MAX_POINTS).contains(&c.points) {
-            return Err(source
-                .error("characteristic.points", format!("must lie in [2, {MAX_POINTS}]"))
-                .into());
-        }
-        if let Some(x) = c.x_max
-            && !(x > 0.0 && x.is_finite())
-        {
-            return Err(source.error("characteristic.x_max", "must be finite and > 0 (metres)").into());
-        }
-        for (i, f) in c.r0_fractions.iter().enumerate() {
-            if !(*f > 0.0 && *f < 1.0) {
-                return Err(source
-                    .error(
-                        &format!("characteristic.r0_fractions[{i}]"),
-                        "must lie in (0, 1): R0 strictly between R1 and R2",
-                    )
-                    .into());
-            }
-        }
-        let nominal = launch_from(
-            &source,
+        check_characteristic(&source, &file.characteristic)?;
+        let model = Model::new(
+            model_table,
             clutch.clone(),
             ModelFile {
-                clutch: file.clutch.clone(),
+                clutch: file.clutch,
                 driveline: file.driveline,
                 controller: file.controller,
                 manoeuvre: file.manoeuvre,
                 solver: file.solver,
             },
-        )?;
+        )
+        .map_err(|e| source.error(&e.field, format!("{} (got {})", e.rule, e.value)))?;
         let l = &file.launch;
         if !(l.output_dt > 0.0 && l.output_dt.is_finite()) {
-            return Err(source.error("launch.output_dt", "must be finite and > 0 (seconds)").into());
+            return Err(source.error("launch.output_dt", "must be finite and > 0 (seconds)"));
         }
-        let robust_file = crate::robust::RobustFile {
+        for (i, p) in l.perturbation.iter().enumerate() {
+            let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
+            model
+                .with_overrides(&set)
+                .map_err(|e| source.error(&format!("launch.perturbation[{i}].set"), e.to_string()))?;
+        }
+        let robust = robust::RobustFile {
             samples: file.samples,
             seed: file.seed,
             design: file.design,
             nominal_follows_plant: file.nominal_follows_plant,
             uncertain: file.uncertain,
             gate: file.gate,
-        };
-        let mut study = Study {
-            robust: crate::robust::Robust {
-                samples: 0,
-                seed: 0,
-                design: Default::default(),
-                nominal_follows_plant: false,
-                uncertain: Vec::new(),
-                gates: Vec::new(),
-            },
+        }
+        .check(&source, &model, file.kind == Kind::Robustness)?;
+        Ok(Study {
             name: file.name,
             description: file.description,
             kind: file.kind,
             clutch,
             characteristic: file.characteristic,
             launch: file.launch,
-            nominal,
-            model_table,
+            model,
+            robust,
             source,
-        };
-        for (i, p) in study.launch.perturbation.iter().enumerate() {
-            let key = format!("launch.perturbation[{i}].set");
-            let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
-            study.with_overrides(&set).map_err(|e| study.source.error(&key, e))?;
-        }
-        study.robust = robust_file.check(&study.source, &study, study.kind == Kind::Robustness)?;
-        Ok(study)
-    }
-
-    /// The launch with parameters replaced by path (`clutch.pad.r0`, `driveline.jw`, ...): the
-    /// plant takes them; the controller's nominal model stays the study's nominal one. Returns
-    /// the rule broken, naming the path, when a path does not exist or a value breaks a rule.
-    pub fn with_overrides(&self, set: &[(String, f64)]) -> Result<Launch, String> {
-        let mut table = self.model_table.clone();
-        for (path, value) in set {
-            set_path(&mut table, path, *value)?;
-        }
-        let file: ModelFile = serde_path_to_error::deserialize(toml::Value::Table(table))
-            .map_err(|e| format!("`{}`: {}", e.path(), e.inner().message().trim()))?;
-        let plant = Clutch::new(file.clutch)
-            .map_err(|e| format!("`clutch.{}`: {} (got {})", e.field, e.rule, e.value))?;
-        let l = Launch {
-            plant,
-            driveline: file.driveline,
-            nominal: self.nominal.nominal.clone(),
-            nominal_driveline: self.nominal.nominal_driveline,
-            controller: file.controller,
-            manoeuvre: file.manoeuvre,
-            solver: file.solver,
-        };
-        l.validate().map_err(|e| format!("`{}`: {} (got {})", e.field, e.rule, e.value))?;
-        Ok(l)
+        })
     }
 }
 
-/// Sets a float at a dotted path in a TOML table, creating tables on the way. The first segment
-/// must be a model section.
-pub fn set_path(table: &mut toml::Table, path: &str, value: f64) -> Result<(), String> {
-    let segs: Vec<&str> = path.split('.').collect();
-    if !MODEL_SECTIONS.contains(&segs[0]) || segs.len() < 2 || segs.iter().any(|s| s.is_empty()) {
-        return Err(format!(
-            "`{path}` is not a parameter path: it must start with one of {} and name a parameter",
-            MODEL_SECTIONS.join(", ")
-        ));
+/// The `[characteristic]` settings' rules.
+fn check_characteristic(source: &Source, c: &CharacteristicSettings) -> Result<(), FileError> {
+    if !(2..=MAX_POINTS).contains(&c.points) {
+        return Err(source.error("characteristic.points", format!("must lie in [2, {MAX_POINTS}]")));
     }
-    let mut t = table;
-    for seg in &segs[..segs.len() - 1] {
-        let entry = t.entry(seg.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        t = match entry {
-            toml::Value::Table(inner) => inner,
-            _ => return Err(format!("`{path}`: `{seg}` is not a table")),
-        };
+    if let Some(x) = c.x_max
+        && !(x > 0.0 && x.is_finite())
+    {
+        return Err(source.error("characteristic.x_max", "must be finite and > 0 (metres)"));
     }
-    t.insert(segs[segs.len() - 1].to_string(), toml::Value::Float(value));
+    for (i, f) in c.r0_fractions.iter().enumerate() {
+        if !(*f > 0.0 && *f < 1.0) {
+            return Err(source.error(
+                &format!("characteristic.r0_fractions[{i}]"),
+                "must lie in (0, 1): R0 strictly between R1 and R2",
+            ));
+        }
+    }
     Ok(())
-}
-
-/// Builds and checks the nominal launch from the file's sections.
-fn launch_from(source: &Source, nominal: Clutch, f: ModelFile) -> Result<Launch, FileError> {
-    // The controller's inverse is tabulated once here: every sample's launch clones this nominal.
-    nominal.tabulate_inverse();
-    let l = Launch {
-        plant: nominal.clone(),
-        driveline: f.driveline,
-        nominal,
-        nominal_driveline: f.driveline,
-        controller: f.controller,
-        manoeuvre: f.manoeuvre,
-        solver: f.solver,
-    };
-    l.validate().map_err(|e| source.error(&e.field, format!("{} (got {})", e.rule, e.value)))?;
-    Ok(l)
 }
 
 #[cfg(test)]

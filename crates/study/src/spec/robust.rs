@@ -3,16 +3,15 @@
 
 use serde::Deserialize;
 
-use crate::config::Source;
-use crate::design::{Design, Sampler};
-use crate::dist::Dist;
-use crate::study::Study;
-use clutch::{Launch, Metrics};
+use super::dist::Dist;
+use super::model::Model;
+use super::source::{FileError, Source};
+use clutch::Metrics;
 
-/// Sampling design as written in the file.
+/// A sampling design (the points themselves: `plan::design`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum DesignName {
+pub enum Design {
     /// Independent pseudo-random points.
     MonteCarlo,
     /// Latin hypercube: every parameter's range cut into `samples` strata, each hit once.
@@ -22,23 +21,70 @@ pub enum DesignName {
     Sobol,
 }
 
-impl DesignName {
-    /// The sampler's design.
-    pub fn design(self) -> Design {
-        match self {
-            DesignName::MonteCarlo => Design::MonteCarlo,
-            DesignName::LatinHypercube => Design::LatinHypercube,
-            DesignName::Sobol => Design::Sobol,
-        }
-    }
+/// Number of Sobol' dimensions whose direction numbers `plan::design` embeds.
+pub const SOBOL_MAX_DIMS: usize = 64;
 
+/// Cap on the Latin hypercube's permutation table (`dims × n` entries of 4 bytes: 4 GiB).
+pub const LHS_MAX_ENTRIES: u64 = 1 << 30;
+
+/// Why a design cannot have these dimensions and samples.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum DesignError {
+    /// `n == 0`.
+    #[error("a design needs at least one sample (n = 0)")]
+    NoSamples,
+    /// `dims == 0`.
+    #[error("a design needs at least one dimension")]
+    NoDimensions,
+    /// More Sobol dimensions asked for than direction numbers are embedded.
+    #[error("Sobol design supports at most {max} dimensions, {dims} asked for")]
+    TooManyDims {
+        /// Dimensions asked for.
+        dims: usize,
+        /// Dimensions supported.
+        max: usize,
+    },
+    /// More samples than the design supports (Sobol: `2^32`; LHS: `2^30 / dims`).
+    #[error("design supports at most {max} samples, {n} asked for")]
+    TooManySamples {
+        /// Samples asked for.
+        n: u64,
+        /// Samples supported.
+        max: u64,
+    },
+}
+
+impl Design {
     /// Name in the file.
     pub fn name(self) -> &'static str {
         match self {
-            DesignName::MonteCarlo => "monte-carlo",
-            DesignName::LatinHypercube => "latin-hypercube",
-            DesignName::Sobol => "sobol",
+            Design::MonteCarlo => "monte-carlo",
+            Design::LatinHypercube => "latin-hypercube",
+            Design::Sobol => "sobol",
         }
+    }
+
+    /// Whether the design supports `n` points in `dims` dimensions: `n ≥ 1`, `dims ≥ 1`, Sobol
+    /// `n ≤ 2^32` and `dims ≤` [`SOBOL_MAX_DIMS`], LHS `dims × n ≤` [`LHS_MAX_ENTRIES`].
+    pub fn check(self, dims: usize, n: u64) -> Result<(), DesignError> {
+        if n == 0 {
+            return Err(DesignError::NoSamples);
+        }
+        if dims == 0 {
+            return Err(DesignError::NoDimensions);
+        }
+        let max_n = match self {
+            Design::MonteCarlo => u64::MAX,
+            Design::Sobol => 1 << 32,
+            Design::LatinHypercube => (1u64 << 32).min(LHS_MAX_ENTRIES / dims as u64),
+        };
+        if n > max_n {
+            return Err(DesignError::TooManySamples { n, max: max_n });
+        }
+        if self == Design::Sobol && dims > SOBOL_MAX_DIMS {
+            return Err(DesignError::TooManyDims { dims, max: SOBOL_MAX_DIMS });
+        }
+        Ok(())
     }
 }
 
@@ -79,8 +125,88 @@ pub struct GateFile {
     pub confidence: Option<f64>,
 }
 
-/// Statistics a gate can use.
-pub const STATISTICS: [&str; 8] = ["mean", "std", "min", "max", "p05", "p50", "p95", "p99"];
+/// A statistic a gate can use, by its name in the file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Statistic {
+    /// Arithmetic mean.
+    Mean,
+    /// Sample standard deviation.
+    Std,
+    /// Smallest value.
+    Min,
+    /// Largest value.
+    Max,
+    /// Type-7 quantile at this probability (p05, p50, p95, p99).
+    Quantile(QuantileName),
+}
+
+/// The quantiles a gate and the summary report.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum QuantileName {
+    /// 5 %.
+    P05,
+    /// 50 %.
+    P50,
+    /// 95 %.
+    P95,
+    /// 99 %.
+    P99,
+}
+
+impl QuantileName {
+    /// Every reported quantile, in output order.
+    pub const ALL: [QuantileName; 4] = [QuantileName::P05, QuantileName::P50, QuantileName::P95, QuantileName::P99];
+
+    /// Name in files and JSON (`p95`).
+    pub fn name(self) -> &'static str {
+        match self {
+            QuantileName::P05 => "p05",
+            QuantileName::P50 => "p50",
+            QuantileName::P95 => "p95",
+            QuantileName::P99 => "p99",
+        }
+    }
+
+    /// Its probability.
+    pub fn p(self) -> f64 {
+        match self {
+            QuantileName::P05 => 0.05,
+            QuantileName::P50 => 0.50,
+            QuantileName::P95 => 0.95,
+            QuantileName::P99 => 0.99,
+        }
+    }
+}
+
+impl Statistic {
+    /// Every statistic, in the order error messages list them.
+    pub const ALL: [Statistic; 8] = [
+        Statistic::Mean,
+        Statistic::Std,
+        Statistic::Min,
+        Statistic::Max,
+        Statistic::Quantile(QuantileName::P05),
+        Statistic::Quantile(QuantileName::P50),
+        Statistic::Quantile(QuantileName::P95),
+        Statistic::Quantile(QuantileName::P99),
+    ];
+
+    /// Name in the file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Statistic::Mean => "mean",
+            Statistic::Std => "std",
+            Statistic::Min => "min",
+            Statistic::Max => "max",
+            Statistic::Quantile(q) => q.name(),
+        }
+    }
+
+    /// The statistic of a name.
+    pub fn from_name(name: &str) -> Option<Statistic> {
+        Statistic::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
 
 /// A checked gate.
 #[derive(Clone, Debug, PartialEq)]
@@ -89,8 +215,8 @@ pub enum Rule {
     Statistic {
         /// Metric index in [`Metrics::NAMES`].
         metric: usize,
-        /// One of [`STATISTICS`].
-        statistic: String,
+        /// The statistic.
+        statistic: Statistic,
         /// The limit.
         limit: f64,
         /// true: value ≤ limit; false: value ≥ limit.
@@ -133,7 +259,7 @@ pub struct Robust {
     /// Study seed.
     pub seed: u64,
     /// Design.
-    pub design: DesignName,
+    pub design: Design,
     /// Whether the controller's nominal characteristic follows the sampled plant.
     pub nominal_follows_plant: bool,
     /// Uncertain parameters.
@@ -154,7 +280,7 @@ pub struct RobustFile {
     pub seed: Option<u64>,
     /// Design.
     #[serde(default)]
-    pub design: DesignName,
+    pub design: Design,
     /// Controller nominal follows the plant.
     #[serde(default)]
     pub nominal_follows_plant: bool,
@@ -166,10 +292,6 @@ pub struct RobustFile {
     pub gate: Vec<GateFile>,
 }
 
-fn metric_index(name: &str) -> Option<usize> {
-    Metrics::NAMES.iter().position(|m| *m == name)
-}
-
 fn prob_ok(p: f64) -> bool {
     p > 0.0 && p < 1.0
 }
@@ -177,12 +299,7 @@ fn prob_ok(p: f64) -> bool {
 impl RobustFile {
     /// Checks everything against the study's model: distributions, that each path names a numeric
     /// model parameter, that bounded ranges stay within the model's rules, and the gates.
-    pub fn check(
-        self,
-        src: &Source,
-        study: &Study,
-        robustness: bool,
-    ) -> Result<Robust, crate::config::FileError> {
+    pub fn check(self, src: &Source, model: &Model, robustness: bool) -> Result<Robust, FileError> {
         let samples = self.samples.unwrap_or(1000);
         if robustness {
             if samples == 0 {
@@ -199,7 +316,7 @@ impl RobustFile {
         }
         for (i, u) in self.uncertain.iter().enumerate() {
             let key = format!("uncertain[{i}]");
-            u.dist.validate().map_err(|(k, rule)| src.error(&format!("{key}.dist.{k}"), rule))?;
+            u.dist.validate().map_err(|e| src.error(&format!("{key}.dist.{}", e.key), e.rule))?;
             for (j, path) in std::iter::once(&u.path).chain(&u.also).enumerate() {
                 let pkey = if j == 0 { format!("{key}.path") } else { format!("{key}.also[{}]", j - 1) };
                 if std::iter::once(&u.path).chain(&u.also).take(j).any(|p| p == path) {
@@ -214,14 +331,14 @@ impl RobustFile {
                 }
                 // The path must name a numeric parameter: setting the nominal value must work.
                 let probe = u.dist.extremes().first().copied().unwrap_or_else(|| u.dist.quantile(0.5));
-                if let Err(e) = study.with_overrides(&[(path.clone(), probe)]) {
-                    return Err(src.error(&pkey, e));
+                if let Err(e) = model.with_overrides(&[(path.clone(), probe)]) {
+                    return Err(src.error(&pkey, e.to_string()));
                 }
             }
             for v in u.dist.extremes() {
                 let set: Vec<(String, f64)> =
                     std::iter::once(&u.path).chain(&u.also).map(|p| (p.clone(), v)).collect();
-                if let Err(e) = study.with_overrides(&set) {
+                if let Err(e) = model.with_overrides(&set) {
                     return Err(src.error(
                         &format!("{key}.dist"),
                         format!("the range reaches {v}, which the model rejects: {e}"),
@@ -233,7 +350,7 @@ impl RobustFile {
         for (i, g) in self.gate.iter().enumerate() {
             let key = format!("gate[{i}]");
             let metric = match &g.metric {
-                Some(m) => Some(metric_index(m).ok_or_else(|| {
+                Some(m) => Some(Metrics::index(m).ok_or_else(|| {
                     src.error(
                         &format!("{key}.metric"),
                         format!("unknown metric `{m}`; metrics are {}", Metrics::NAMES.join(", ")),
@@ -247,12 +364,13 @@ impl RobustFile {
             }
             let rule = match (metric, &g.statistic, g.exceeds, g.failures) {
                 (Some(m), Some(stat), None, None) => {
-                    if !STATISTICS.contains(&stat.as_str()) {
+                    let Some(stat) = Statistic::from_name(stat) else {
+                        let names: Vec<&str> = Statistic::ALL.iter().map(|s| s.name()).collect();
                         return Err(src.error(
                             &format!("{key}.statistic"),
-                            format!("must be one of {}", STATISTICS.join(", ")),
+                            format!("must be one of {}", names.join(", ")),
                         ));
-                    }
+                    };
                     let (limit, upper) = match (g.at_most, g.at_least) {
                         (Some(v), None) => (v, true),
                         (None, Some(v)) => (v, false),
@@ -271,7 +389,7 @@ impl RobustFile {
                             "probability_at_most and confidence belong to exceedance and failure gates",
                         ));
                     }
-                    Rule::Statistic { metric: m, statistic: stat.clone(), limit, upper }
+                    Rule::Statistic { metric: m, statistic: stat, limit, upper }
                 }
                 (Some(_), None, Some(_), None) | (None, None, None, Some(true))
                     if g.at_most.is_some() || g.at_least.is_some() =>
@@ -313,7 +431,8 @@ impl RobustFile {
             let name = g.name.clone().unwrap_or_else(|| match &rule {
                 Rule::Statistic { metric, statistic, limit, upper } => {
                     format!(
-                        "{statistic} of {} {} {limit}",
+                        "{} of {} {} {limit}",
+                        statistic.name(),
                         Metrics::NAMES[*metric],
                         if *upper { "at most" } else { "at least" }
                     )
@@ -331,10 +450,9 @@ impl RobustFile {
             gates.push(Gate { name, rule });
         }
         let seed = self.seed.unwrap_or(0);
-        let dims = self.uncertain.len().max(1);
+        let dims = self.uncertain.len().max(1); // as Robust::dims
         if robustness {
-            Sampler::new(self.design.design(), dims, samples, seed)
-                .map_err(|e| src.error("design", e.to_string()))?;
+            self.design.check(dims, samples).map_err(|e| src.error("design", e.to_string()))?;
         }
         Ok(Robust {
             samples,
@@ -353,32 +471,9 @@ impl Robust {
         self.uncertain.iter().map(|u| u.path.clone()).collect()
     }
 
-    /// The sampler for these settings (checked at load time).
-    pub fn sampler(&self, samples: u64, seed: u64) -> anyhow::Result<Sampler> {
-        Sampler::new(self.design.design(), self.uncertain.len().max(1), samples, seed)
-            .map_err(|e| anyhow::anyhow!("{e}"))
-    }
-
-    /// The parameter values of sample i.
-    pub fn values(&self, sampler: &Sampler, i: u64) -> Vec<f64> {
-        let mut u = vec![0.0; sampler.dims()];
-        sampler.point(i, &mut u);
-        self.uncertain.iter().zip(&u).map(|(p, &ui)| p.dist.quantile(ui)).collect()
-    }
-
-    /// The launch of one sample, or why its parameters are invalid.
-    pub fn launch(&self, study: &Study, values: &[f64]) -> Result<Launch, String> {
-        let set: Vec<(String, f64)> = self
-            .uncertain
-            .iter()
-            .zip(values)
-            .flat_map(|(u, &v)| std::iter::once(&u.path).chain(&u.also).map(move |p| (p.clone(), v)))
-            .collect();
-        let mut l = study.with_overrides(&set)?;
-        if self.nominal_follows_plant {
-            l.nominal = l.plant.clone();
-            l.nominal_driveline = l.driveline;
-        }
-        Ok(l)
+    /// Number of design dimensions (at least one, so a study without uncertain parameters still
+    /// has a design).
+    pub fn dims(&self) -> usize {
+        self.uncertain.len().max(1)
     }
 }

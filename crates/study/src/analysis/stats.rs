@@ -86,7 +86,11 @@ pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
     let h = (n - 1) as f64 * p.clamp(0.0, 1.0);
     let lo = h.floor() as usize;
     let hi = (lo + 1).min(n - 1);
-    sorted[lo] + (h - lo as f64) * (sorted[hi] - sorted[lo])
+    let (a, b, frac) = (sorted[lo], sorted[hi], h - lo as f64);
+    // On an order statistic, or between equal ones, the quantile is that value: infinite values
+    // (failed samples counted as ±∞ by a gate) must not make 0 × ∞ or ∞ − ∞ a NaN. Elsewhere the
+    // formula, whose result is the same for finite values.
+    if frac == 0.0 || a == b { a } else { a + frac * (b - a) }
 }
 
 /// Distribution-free confidence interval for the `p`-quantile from order

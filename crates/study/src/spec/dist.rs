@@ -58,10 +58,24 @@ pub enum Dist {
     },
 }
 
-fn finite(xs: &[(&str, f64)]) -> Result<(), (String, String)> {
+/// A distribution parameter that breaks a rule.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{key}: {rule}")]
+pub struct DistError {
+    /// The key inside the distribution (`high`, `sd`, ...).
+    pub key: &'static str,
+    /// The rule broken.
+    pub rule: &'static str,
+}
+
+fn err(key: &'static str, rule: &'static str) -> Result<(), DistError> {
+    Err(DistError { key, rule })
+}
+
+fn finite(xs: &[(&'static str, f64)]) -> Result<(), DistError> {
     for (k, v) in xs {
         if !v.is_finite() {
-            return Err((k.to_string(), "must be a finite number".into()));
+            return err(k, "must be a finite number");
         }
     }
     Ok(())
@@ -73,9 +87,9 @@ fn std_normal() -> Normal {
 
 impl Dist {
     /// Checks the parameters. Error: (key inside the distribution, rule).
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), DistError> {
         let order = |low: f64, high: f64| {
-            if high > low { Ok(()) } else { Err(("high".to_string(), "must exceed low".to_string())) }
+            if high > low { Ok(()) } else { err("high", "must exceed low") }
         };
         match *self {
             Dist::Uniform { low, high } => {
@@ -84,26 +98,23 @@ impl Dist {
             }
             Dist::Normal { mean, sd } => {
                 finite(&[("mean", mean), ("sd", sd)])?;
-                if sd > 0.0 { Ok(()) } else { Err(("sd".into(), "must be > 0".into())) }
+                if sd > 0.0 { Ok(()) } else { err("sd", "must be > 0") }
             }
             Dist::TruncatedNormal { mean, sd, low, high } => {
                 finite(&[("mean", mean), ("sd", sd), ("low", low), ("high", high)])?;
                 if !(sd > 0.0) {
-                    return Err(("sd".into(), "must be > 0".into()));
+                    return err("sd", "must be > 0");
                 }
                 order(low, high)?;
                 let n = std_normal();
                 if n.cdf((high - mean) / sd) - n.cdf((low - mean) / sd) < 1e-12 {
-                    return Err((
-                        "low".into(),
-                        "the interval [low, high] holds no probability of the normal".into(),
-                    ));
+                    return err("low", "the interval [low, high] holds no probability of the normal");
                 }
                 Ok(())
             }
             Dist::Lognormal { mu, sigma } => {
                 finite(&[("mu", mu), ("sigma", sigma)])?;
-                if sigma > 0.0 { Ok(()) } else { Err(("sigma".into(), "must be > 0".into())) }
+                if sigma > 0.0 { Ok(()) } else { err("sigma", "must be > 0") }
             }
             Dist::Triangular { low, mode, high } => {
                 finite(&[("low", low), ("mode", mode), ("high", high)])?;
@@ -111,22 +122,22 @@ impl Dist {
                 if mode >= low && mode <= high {
                     Ok(())
                 } else {
-                    Err(("mode".into(), "must lie in [low, high]".into()))
+                    err("mode", "must lie in [low, high]")
                 }
             }
             Dist::Discrete { ref values, ref weights } => {
                 if values.is_empty() {
-                    return Err(("values".into(), "must hold at least one value".into()));
+                    return err("values", "must hold at least one value");
                 }
                 if values.iter().any(|v| !v.is_finite()) {
-                    return Err(("values".into(), "must be finite numbers".into()));
+                    return err("values", "must be finite numbers");
                 }
                 if let Some(w) = weights {
                     if w.len() != values.len() {
-                        return Err(("weights".into(), "must have one weight per value".into()));
+                        return err("weights", "must have one weight per value");
                     }
                     if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) || w.iter().sum::<f64>() <= 0.0 {
-                        return Err(("weights".into(), "must be finite, >= 0 and not all 0".into()));
+                        return err("weights", "must be finite, >= 0 and not all 0");
                     }
                 }
                 Ok(())
@@ -227,14 +238,14 @@ mod tests {
 
     #[test]
     fn invalid_parameters_are_named() {
-        assert_eq!(Dist::Uniform { low: 1.0, high: 1.0 }.validate().unwrap_err().0, "high");
-        assert_eq!(Dist::Normal { mean: 0.0, sd: 0.0 }.validate().unwrap_err().0, "sd");
-        assert_eq!(Dist::Triangular { low: 0.0, mode: 3.0, high: 2.0 }.validate().unwrap_err().0, "mode");
-        assert_eq!(Dist::Lognormal { mu: 0.0, sigma: -1.0 }.validate().unwrap_err().0, "sigma");
+        assert_eq!(Dist::Uniform { low: 1.0, high: 1.0 }.validate().unwrap_err().key, "high");
+        assert_eq!(Dist::Normal { mean: 0.0, sd: 0.0 }.validate().unwrap_err().key, "sd");
+        assert_eq!(Dist::Triangular { low: 0.0, mode: 3.0, high: 2.0 }.validate().unwrap_err().key, "mode");
+        assert_eq!(Dist::Lognormal { mu: 0.0, sigma: -1.0 }.validate().unwrap_err().key, "sigma");
         let far = Dist::TruncatedNormal { mean: 0.0, sd: 1.0, low: 50.0, high: 60.0 };
-        assert_eq!(far.validate().unwrap_err().0, "low");
-        assert_eq!(Dist::Discrete { values: vec![], weights: None }.validate().unwrap_err().0, "values");
+        assert_eq!(far.validate().unwrap_err().key, "low");
+        assert_eq!(Dist::Discrete { values: vec![], weights: None }.validate().unwrap_err().key, "values");
         let w = Dist::Discrete { values: vec![1.0], weights: Some(vec![0.0]) };
-        assert_eq!(w.validate().unwrap_err().0, "weights");
+        assert_eq!(w.validate().unwrap_err().key, "weights");
     }
 }

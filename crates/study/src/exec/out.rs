@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use crate::{Error, Result, refuse};
 
 /// An output folder.
 pub struct OutDir {
@@ -12,22 +12,21 @@ pub struct OutDir {
 
 impl OutDir {
     /// Creates the folder (and its parents) if needed.
-    pub fn create(dir: &Path) -> anyhow::Result<OutDir> {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create the output folder", dir.display()))?;
+    pub fn create(dir: &Path) -> Result<OutDir> {
+        std::fs::create_dir_all(dir).map_err(Error::io(dir, "cannot create the output folder"))?;
         Ok(OutDir { dir: dir.to_path_buf() })
     }
 
     /// Takes the folder for this process: `.study.lock` holds the writer's pid, created
     /// exclusively. A second run on the same folder is refused while the first lives; a lock left
     /// by a killed run (its pid gone) is taken over. Released when the guard drops.
-    pub fn lock(&self) -> anyhow::Result<Lock> {
+    pub fn lock(&self) -> Result<Lock> {
         let path = self.dir.join(".study.lock");
         for _ in 0..2 {
             match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
                 Ok(mut f) => {
                     use std::io::Write;
-                    write!(f, "{}", std::process::id())?;
+                    write!(f, "{}", std::process::id()).map_err(Error::io(&path, "cannot write"))?;
                     return Ok(Lock { path });
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
@@ -35,7 +34,7 @@ impl OutDir {
                     let pid = pid.trim();
                     let alive = !pid.is_empty() && Path::new("/proc").join(pid).exists();
                     if alive {
-                        anyhow::bail!(
+                        refuse!(
                             "{}: another study run (pid {pid}) is writing this folder; wait for it or choose another --out",
                             self.dir.display()
                         );
@@ -43,10 +42,10 @@ impl OutDir {
                     // Stale: its writer is gone.
                     std::fs::remove_file(&path).ok();
                 }
-                Err(e) => return Err(e).with_context(|| format!("{}: cannot create", path.display())),
+                Err(e) => return Err(Error::io(&path, "cannot create")(e)),
             }
         }
-        anyhow::bail!("{}: cannot take the output folder's lock", self.dir.display())
+        refuse!("{}: cannot take the output folder's lock", self.dir.display())
     }
 
     /// The folder.
@@ -64,38 +63,35 @@ impl OutDir {
     pub fn write_with(
         &self,
         name: &str,
-        fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> anyhow::Result<()>,
-    ) -> anyhow::Result<()> {
+        fill: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> Result<()>,
+    ) -> Result<()> {
         let path = self.file(name);
         let tmp = self.dir.join(format!(".{name}.tmp{}", std::process::id()));
-        let result = (|| -> anyhow::Result<()> {
-            let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-            fill(&mut w)?;
+        let result = (|| -> Result<()> {
+            let io = |e| Error::io(&path, "cannot write")(e);
+            let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(io)?);
+            fill(&mut w).map_err(|e| Error::Write { path: path.clone(), source: Box::new(e) })?;
             use std::io::Write;
-            w.flush()?;
+            w.flush().map_err(io)?;
             Ok(())
         })();
         if let Err(e) = result {
             std::fs::remove_file(&tmp).ok();
-            return Err(e).with_context(|| format!("{}: cannot write", path.display()));
+            return Err(e);
         }
-        std::fs::rename(&tmp, &path)
-            .with_context(|| format!("{}: cannot rename into place", path.display()))?;
-        Ok(())
+        std::fs::rename(&tmp, &path).map_err(Error::io(&path, "cannot rename into place"))
     }
 
     /// Writes `name` atomically.
-    pub fn write(&self, name: &str, bytes: impl AsRef<[u8]>) -> anyhow::Result<()> {
+    pub fn write(&self, name: &str, bytes: impl AsRef<[u8]>) -> Result<()> {
         let path = self.file(name);
         let tmp = self.dir.join(format!(".{name}.tmp{}", std::process::id()));
         if let Err(e) = std::fs::write(&tmp, bytes) {
             // A full disk leaves no half-written temporary behind.
             std::fs::remove_file(&tmp).ok();
-            return Err(e).with_context(|| format!("{}: cannot write", path.display()));
+            return Err(Error::io(&path, "cannot write")(e));
         }
-        std::fs::rename(&tmp, &path)
-            .with_context(|| format!("{}: cannot rename into place", path.display()))?;
-        Ok(())
+        std::fs::rename(&tmp, &path).map_err(Error::io(&path, "cannot rename into place"))
     }
 }
 

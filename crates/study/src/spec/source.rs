@@ -51,9 +51,9 @@ pub struct Source {
 
 impl Source {
     /// Reads a file.
-    pub fn read(path: &Path) -> anyhow::Result<Source> {
+    pub fn read(path: &Path) -> crate::Result<Source> {
         let text = std::fs::read_to_string(path)
-            .map_err(|e| anyhow::anyhow!("{}: cannot read the study file: {e}", path.display()))?;
+            .map_err(|err| crate::Error::ReadStudy { path: path.to_path_buf(), err })?;
         Ok(Source { path: path.to_path_buf(), text })
     }
 
@@ -86,7 +86,7 @@ impl Source {
     pub fn error(&self, key: &str, rule: impl Into<String>) -> FileError {
         let mut rule = rule.into();
         let (offset, found) = self.locate(key);
-        let model_key = crate::study::MODEL_SECTIONS.iter().any(|m| key.split('.').next() == Some(m));
+        let model_key = super::model::MODEL_SECTIONS.iter().any(|m| key.split('.').next() == Some(m));
         if !found && model_key && !rule.starts_with("this key is required") {
             rule.push_str(" (the key is not in the file: this is its default or preset value)");
         }

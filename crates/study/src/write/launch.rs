@@ -1,15 +1,18 @@
-//! The `launch` study kind: one closed-loop start-up with the nominal plant and with each listed
-//! perturbation, as the paper's §IV.B and Fig. 11: `metrics.json`, `trajectory.csv` (nominal)
-//! and charts of speeds, torques, bearing position and vehicle jerk against time.
+//! The outputs of one or more simulated launches (`launch` studies and `study replay`):
+//! `metrics.json`, `trajectory.csv` of the nominal launch, and the charts of speeds (Fig. 11),
+//! torques, bearing position and vehicle jerk against time.
+
+use std::collections::BTreeMap;
 
 use clutch::controller::RPM;
 use clutch::launch::LaunchState as S;
-use clutch::{Launch, Metrics, Outcome, Sample};
-use serde_json::{Value, json};
+use clutch::{Outcome, Sample};
+use serde::Serialize;
 
-use crate::output::OutDir;
-use crate::plot::{LineChart, Palette, Series};
-use crate::study::Study;
+use super::plot::{LineChart, Palette, Series};
+use crate::analysis::PerMetric;
+use crate::exec::OutDir;
+use crate::Result;
 
 /// One simulated case.
 pub struct Case {
@@ -23,37 +26,51 @@ pub struct Case {
     pub trajectory: Vec<Sample>,
 }
 
-/// Runs a launch and records its trajectory.
-pub fn simulate(l: &Launch, dt: f64) -> (Outcome, Vec<Sample>) {
-    let mut traj = Vec::new();
-    let o = l.simulate(Some(dt), |s| traj.push(*s));
-    (o, traj)
+/// A case in `metrics.json`.
+#[derive(Serialize)]
+struct CaseJson<'a> {
+    name: &'a str,
+    set: BTreeMap<&'a str, f64>,
+    status: &'static str,
+    reason: &'a str,
+    metrics: PerMetric<f64>,
+    counters: Counters,
 }
 
-/// JSON of the metrics, NaN as null.
-pub fn metrics_json(m: &Metrics) -> Value {
-    let mut map = serde_json::Map::new();
-    for (k, v) in Metrics::NAMES.iter().zip(m.values()) {
-        map.insert(k.to_string(), if v.is_finite() { json!(v) } else { Value::Null });
+#[derive(Serialize)]
+struct Counters {
+    steps: u64,
+    rejected: u64,
+    rhs_evals: u64,
+    events: u64,
+}
+
+impl<'a> CaseJson<'a> {
+    fn of(c: &'a Case) -> CaseJson<'a> {
+        let o = &c.outcome;
+        CaseJson {
+            name: &c.name,
+            set: c.set.iter().map(|(k, v)| (k.as_str(), *v)).collect(),
+            status: o.status.name(),
+            reason: &o.reason,
+            metrics: PerMetric(o.metrics.values().to_vec()),
+            counters: Counters {
+                steps: o.counters.steps,
+                rejected: o.counters.rejected,
+                rhs_evals: o.counters.rhs_evals,
+                events: o.counters.events,
+            },
+        }
     }
-    Value::Object(map)
 }
 
-fn case_json(c: &Case) -> Value {
-    let o = &c.outcome;
-    json!({
-        "name": c.name,
-        "set": c.set.iter().map(|(k, v)| (k.clone(), json!(v))).collect::<serde_json::Map<_, _>>(),
-        "status": o.status.name(),
-        "reason": o.reason,
-        "metrics": metrics_json(&o.metrics),
-        "counters": {
-            "steps": o.counters.steps,
-            "rejected": o.counters.rejected,
-            "rhs_evals": o.counters.rhs_evals,
-            "events": o.counters.events,
-        },
-    })
+/// `metrics.json`.
+#[derive(Serialize)]
+struct MetricsJson<'a> {
+    study: &'a str,
+    description: &'a str,
+    nominal: CaseJson<'a>,
+    perturbations: Vec<CaseJson<'a>>,
 }
 
 /// The trajectory CSV header.
@@ -84,53 +101,18 @@ pub fn trajectory_csv(traj: &[Sample]) -> String {
     out
 }
 
-/// Runs the study into `out`.
-pub fn run(study: &Study, out: &OutDir) -> anyhow::Result<Vec<Case>> {
-    let dt = study.launch.output_dt;
-    let mut cases = Vec::new();
-    let (o, t) = simulate(&study.nominal, dt);
-    cases.push(Case { name: "nominal".into(), set: Vec::new(), outcome: o, trajectory: t });
-    for p in &study.launch.perturbation {
-        let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
-        let l = study.with_overrides(&set).map_err(|e| anyhow::anyhow!("perturbation `{}`: {e}", p.name))?;
-        let (o, t) = simulate(&l, dt);
-        cases.push(Case { name: p.name.clone(), set, outcome: o, trajectory: t });
-    }
-    write(study, &cases, out)?;
-    Ok(cases)
-}
-
-/// One sample of a robustness study beside the nominal launch (`study replay`).
-pub fn replay(
-    study: &Study,
-    l: &Launch,
-    name: &str,
-    set: Vec<(String, f64)>,
-    out: &OutDir,
-) -> anyhow::Result<Vec<Case>> {
-    let dt = study.launch.output_dt;
-    let (o, t) = simulate(&study.nominal, dt);
-    let (o2, t2) = simulate(l, dt);
-    let cases = vec![
-        Case { name: "nominal".into(), set: Vec::new(), outcome: o, trajectory: t },
-        Case { name: name.into(), set, outcome: o2, trajectory: t2 },
-    ];
-    write(study, &cases, out)?;
-    // The replayed sample's own trajectory, beside the nominal one.
-    out.write("sample_trajectory.csv", trajectory_csv(&cases[1].trajectory))?;
-    Ok(cases)
-}
-
-fn write(study: &Study, cases: &[Case], out: &OutDir) -> anyhow::Result<()> {
-    let json = json!({
-        "study": study.name,
-        "description": study.description,
-        "nominal": case_json(&cases[0]),
-        "perturbations": cases[1..].iter().map(case_json).collect::<Vec<_>>(),
-    });
-    out.write("metrics.json", serde_json::to_string_pretty(&json)? + "\n")?;
+/// Writes `metrics.json`, the nominal `trajectory.csv` and the charts of the cases (the first is
+/// the nominal launch; `kiss` is the nominal kiss point \[m\], drawn on the position chart).
+pub fn write(study: &str, description: &str, kiss: f64, cases: &[Case], out: &OutDir) -> Result<()> {
+    let json = MetricsJson {
+        study,
+        description,
+        nominal: CaseJson::of(&cases[0]),
+        perturbations: cases[1..].iter().map(CaseJson::of).collect(),
+    };
+    out.write("metrics.json", serde_json::to_string_pretty(&serde_json::to_value(&json)?)? + "\n")?;
     out.write("trajectory.csv", trajectory_csv(&cases[0].trajectory))?;
-    charts(study, cases, out)
+    charts(kiss, cases, out)
 }
 
 fn color(i: usize) -> plotters::style::RGBColor {
@@ -150,7 +132,7 @@ fn series(traj: &[Sample], f: impl Fn(&Sample) -> f64) -> Vec<(f64, f64)> {
     traj.iter().map(|s| (s.t, f(s))).collect()
 }
 
-fn charts(study: &Study, cases: &[Case], out: &OutDir) -> anyhow::Result<()> {
+fn charts(kiss: f64, cases: &[Case], out: &OutDir) -> Result<()> {
     // Fig. 11: engine (solid) and clutch (dashed) speeds, every case.
     let mut fig =
         LineChart::new("Fig. 11 — engine (solid) and clutch (dashed) speeds", "time t [s]", "speed [rpm]");
@@ -168,7 +150,7 @@ fn charts(study: &Study, cases: &[Case], out: &OutDir) -> anyhow::Result<()> {
         .with(Series::new("clutch torque Tf", Palette::BLUE, series(nominal, |s| s.tf)));
     out.write("torques.svg", torques.render()?)?;
 
-    let kiss = study.nominal.nominal.kiss_point() * 1e3;
+    let kiss = kiss * 1e3;
     let x = LineChart::new("Nominal launch — throwout-bearing position", "time t [s]", "position x [mm]")
         .with(Series::new("position x", Palette::BLUE, series(nominal, |s| s.y[S::X] * 1e3)))
         .with(Series::dashed("reference x_ref", Palette::GREY, series(nominal, |s| s.x_ref * 1e3)))

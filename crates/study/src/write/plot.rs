@@ -1,9 +1,29 @@
 //! SVG charts (plotters, SVG backend, no system fonts). Charts render into a `String`, so tests can
-//! look at what is drawn, and files are written atomically by [`crate::output`].
+//! look at what is drawn, and files are written atomically by [`crate::exec::OutDir`].
 //!
 //! One colour means one thing across every chart: see [`Palette`].
 
 use plotters::prelude::*;
+
+impl<E: std::error::Error + Send + Sync> From<plotters::drawing::DrawingAreaErrorKind<E>> for crate::Error {
+    fn from(e: plotters::drawing::DrawingAreaErrorKind<E>) -> crate::Error {
+        crate::Error::Chart(e.to_string())
+    }
+}
+
+/// An SVG drawn by `draw` on a white page of [`SIZE`].
+pub fn svg(
+    draw: impl FnOnce(DrawingArea<SVGBackend, plotters::coord::Shift>) -> crate::Result<()>,
+) -> crate::Result<String> {
+    let mut s = String::new();
+    {
+        let root = SVGBackend::with_string(&mut s, SIZE).into_drawing_area();
+        root.fill(&WHITE)?;
+        draw(root.clone())?;
+        root.present()?;
+    }
+    Ok(s)
+}
 
 /// Colours with a fixed meaning.
 pub struct Palette;
@@ -102,7 +122,7 @@ pub type Chart<'a, 'b> = ChartContext<
 >;
 
 /// Draws the legend of a chart's labelled series in the report's style.
-pub fn legend<'a, 'b: 'a>(c: &mut Chart<'a, 'b>, position: SeriesLabelPosition) -> anyhow::Result<()> {
+pub fn legend<'a, 'b: 'a>(c: &mut Chart<'a, 'b>, position: SeriesLabelPosition) -> crate::Result<()> {
     c.configure_series_labels()
         .position(position)
         .label_font(("sans-serif", 13))
@@ -120,7 +140,7 @@ pub fn chart<'a, 'b>(
     x: std::ops::Range<f64>,
     y: std::ops::Range<f64>,
     y_area: u32,
-) -> anyhow::Result<Chart<'a, 'b>> {
+) -> crate::Result<Chart<'a, 'b>> {
     Ok(ChartBuilder::on(root)
         .caption(title, ("sans-serif", 21))
         .margin(15)
@@ -152,7 +172,7 @@ impl LineChart {
     }
 
     /// Renders to an SVG string.
-    pub fn render(&self) -> anyhow::Result<String> {
+    pub fn render(&self) -> crate::Result<String> {
         let mut svg = String::new();
         {
             let root = SVGBackend::with_string(&mut svg, SIZE).into_drawing_area();

@@ -1,0 +1,160 @@
+//! The fan-chart counts a robustness run streams: for each launch signal and each point of a
+//! fixed time grid, a histogram over the signal's range. Memory is bounded (signals × grid points
+//! × bins counters, whatever the sample count), counts add (so the order the samples arrive in,
+//! their thread or their shard does not matter), and they are journalled with the samples. The
+//! bands are read from it by `analysis` and drawn by `write`.
+
+use clutch::Sample;
+use clutch::controller::RPM;
+use clutch::launch::LaunchState as S;
+
+/// The signals drawn as fan charts: name, unit label, file stem, value of a sample, bin range.
+pub const FAN_SIGNALS: [(&str, &str, &str, f64, f64); 4] = [
+    ("engine speed", "speed [rpm]", "fan_engine_speed", 0.0, 2500.0),
+    ("clutch speed", "speed [rpm]", "fan_clutch_speed", 0.0, 2500.0),
+    ("clutch torque", "torque [N m]", "fan_clutch_torque", -100.0, 250.0),
+    ("vehicle jerk", "jerk [m/s³]", "fan_vehicle_jerk", -30.0, 30.0),
+];
+
+/// Bins per grid point and signal.
+pub const FAN_BINS: usize = 400;
+/// Fan chart grid spacing \[s\].
+pub const FAN_DT: f64 = 0.01;
+
+/// The value of signal k (in [`FAN_SIGNALS`] order) of a recorded sample, in the unit shown.
+pub fn signal_value(k: usize, s: &Sample) -> f64 {
+    match k {
+        0 => s.y[S::WE] / RPM,
+        1 => s.y[S::WC] / RPM,
+        2 => s.tf,
+        _ => s.jerk,
+    }
+}
+
+/// Streaming fan-chart bands: for each signal and each point of a fixed time grid, a histogram of
+/// fixed bins over the signal's range (values outside go to the end bins). Memory is bounded
+/// (signals × grid points × bins counters, whatever the sample count); counts add, so the result
+/// does not depend on the order the samples arrive in. A quantile read from it is exact to within
+/// one bin width: (range)/FAN_BINS, 6.25 rpm for the speeds, 0.875 N m for the torque and
+/// 0.15 m/s³ for the jerk. A launch that ended early holds its last value for the rest of the grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fan {
+    /// Grid points.
+    pub points: usize,
+    /// counts[signal][point * FAN_BINS + bin].
+    pub counts: Vec<Vec<u32>>,
+}
+
+impl Fan {
+    /// An empty fan over `[0, t_end]`.
+    pub fn new(t_end: f64) -> Fan {
+        let points = (t_end / FAN_DT + 1e-9).floor() as usize + 1;
+        Fan { points, counts: vec![vec![0; points * FAN_BINS]; FAN_SIGNALS.len()] }
+    }
+
+    fn bin(k: usize, v: f64) -> usize {
+        let (_, _, _, lo, hi) = FAN_SIGNALS[k];
+        let b = ((v - lo) / (hi - lo) * FAN_BINS as f64).floor();
+        if b.is_nan() { 0 } else { (b.max(0.0) as usize).min(FAN_BINS - 1) }
+    }
+
+    /// Adds one launch's grid samples (as recorded with spacing FAN_DT).
+    #[cfg(test)]
+    pub fn add(&mut self, traj: &[Sample]) {
+        let mut v: Vec<[f64; 4]> = traj.iter().filter_map(Fan::grid_point).collect();
+        Fan::hold(&mut v, self.points);
+        self.add_values(&v);
+    }
+
+    /// The four signals of a recorded sample if it lies on the grid (the recording also holds
+    /// the events, between grid points).
+    pub fn grid_point(s: &Sample) -> Option<[f64; 4]> {
+        (((s.t / FAN_DT).round() * FAN_DT - s.t).abs() < 1e-9)
+            .then(|| [signal_value(0, s), signal_value(1, s), signal_value(2, s), signal_value(3, s)])
+    }
+
+    /// Completes one launch's grid values to every grid point: a launch that ended early holds
+    /// its last value; one with no value at all adds nothing.
+    pub fn hold(vals: &mut Vec<[f64; 4]>, points: usize) {
+        if let Some(&last) = vals.last() {
+            vals.resize(points.max(vals.len()), last);
+        }
+    }
+
+    /// Adds one launch's grid values (from [`Fan::grid_point`] and [`Fan::hold`]).
+    pub fn add_values(&mut self, vals: &[[f64; 4]]) {
+        for (p, v) in vals.iter().enumerate().take(self.points) {
+            for (k, x) in v.iter().enumerate() {
+                self.counts[k][p * FAN_BINS + Fan::bin(k, *x)] += 1;
+            }
+        }
+    }
+
+    /// Little-endian bytes: points, then every count.
+    pub fn to_bytes(&self, rows: u64) -> Vec<u8> {
+        let mut b = Vec::with_capacity(16 + self.counts.len() * self.points * FAN_BINS * 4);
+        b.extend_from_slice(&rows.to_le_bytes());
+        b.extend_from_slice(&(self.points as u64).to_le_bytes());
+        for c in &self.counts {
+            for x in c {
+                b.extend_from_slice(&x.to_le_bytes());
+            }
+        }
+        b
+    }
+
+    /// Reads [`Fan::to_bytes`]: (rows counted, fan), or None if the bytes do not fit.
+    pub fn from_bytes(b: &[u8], points: usize) -> Option<(u64, Fan)> {
+        let want = 16 + FAN_SIGNALS.len() * points * FAN_BINS * 4;
+        if b.len() != want || u64::from_le_bytes(b[8..16].try_into().ok()?) != points as u64 {
+            return None;
+        }
+        let rows = u64::from_le_bytes(b[..8].try_into().ok()?);
+        let mut fan = Fan::new((points - 1) as f64 * FAN_DT);
+        let mut off = 16;
+        for c in fan.counts.iter_mut() {
+            for x in c.iter_mut() {
+                *x = u32::from_le_bytes(b[off..off + 4].try_into().ok()?);
+                off += 4;
+            }
+        }
+        Some((rows, fan))
+    }
+
+    /// Adds another fan's counts.
+    pub fn merge(&mut self, other: &Fan) {
+        for (a, b) in self.counts.iter_mut().zip(&other.counts) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += y;
+            }
+        }
+    }
+
+    /// The q-quantile of signal k at grid point p (bin centre).
+    pub fn quantile(&self, k: usize, p: usize, q: f64) -> f64 {
+        let (_, _, _, lo, hi) = FAN_SIGNALS[k];
+        let bins = &self.counts[k][p * FAN_BINS..(p + 1) * FAN_BINS];
+        let total: u64 = bins.iter().map(|&c| c as u64).sum();
+        if total == 0 {
+            return f64::NAN;
+        }
+        let target = q * total as f64;
+        let mut acc = 0u64;
+        for (b, &c) in bins.iter().enumerate() {
+            acc += c as u64;
+            if acc as f64 >= target {
+                return lo + (b as f64 + 0.5) * (hi - lo) / FAN_BINS as f64;
+            }
+        }
+        hi
+    }
+}
+
+
+impl Fan {
+    /// An empty fan over a study's grid: from 0 to the nominal horizon plus settling window.
+    pub fn of(study: &crate::spec::Study) -> Fan {
+        let m = &study.model.nominal.manoeuvre;
+        Fan::new(m.horizon + m.settle)
+    }
+}

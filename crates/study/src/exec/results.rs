@@ -1,0 +1,140 @@
+//! What one sample leaves, and its row of `samples.csv` (the journal has the same rows): the
+//! index, the uncertain parameters' values, every metric of [`Metrics::TABLE`], the status and
+//! its reason. NaN is written as an empty cell.
+
+use clutch::{Metrics, Status};
+
+/// One sample's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleResult {
+    /// Sample index.
+    pub index: u64,
+    /// Values of the uncertain parameters (boxed: no spare capacity, a million of them are kept).
+    pub values: Box<[f64]>,
+    /// How the launch ended (`failed` also for parameters the model rejects and for a panic).
+    pub status: Status,
+    /// Reason for anything but `locked`.
+    pub reason: Box<str>,
+    /// Metrics in [`Metrics::TABLE`] order (NaN when undefined).
+    pub metrics: [f64; Metrics::COUNT],
+}
+
+impl SampleResult {
+    /// Whether the launch failed (did not lock up cleanly).
+    pub fn failed(&self) -> bool {
+        self.status.failed()
+    }
+
+    /// A sample that produced no launch: status `failed`, every metric NaN.
+    pub fn failure(index: u64, values: Box<[f64]>, reason: impl Into<Box<str>>) -> SampleResult {
+        SampleResult {
+            index,
+            values,
+            status: Status::Failed,
+            reason: reason.into(),
+            metrics: [f64::NAN; Metrics::COUNT],
+        }
+    }
+}
+
+/// The samples.csv header for these parameter names.
+pub fn header(params: &[String]) -> Vec<String> {
+    let mut h = vec!["index".to_string()];
+    h.extend(params.iter().cloned());
+    h.extend(Metrics::NAMES.iter().map(|s| s.to_string()));
+    h.push("status".into());
+    h.push("reason".into());
+    h
+}
+
+fn fmt(v: f64) -> String {
+    if v.is_nan() { String::new() } else { format!("{v}") }
+}
+
+/// One CSV record of a result.
+pub fn record(r: &SampleResult) -> Vec<String> {
+    let mut rec = vec![r.index.to_string()];
+    rec.extend(r.values.iter().map(|v| fmt(*v)));
+    rec.extend(r.metrics.iter().map(|v| fmt(*v)));
+    rec.push(r.status.name().to_string());
+    rec.push(r.reason.to_string());
+    rec
+}
+
+/// The header and the rows as CSV bytes.
+pub fn to_csv(header: &[String], results: &[SampleResult]) -> crate::Result<Vec<u8>> {
+    let mut out = Vec::new();
+    write_csv(&mut out, header, results)?;
+    Ok(out)
+}
+
+/// Writes the header and the rows as CSV into `w`.
+pub fn write_csv(w: impl std::io::Write, header: &[String], results: &[SampleResult]) -> crate::Result<()> {
+    let mut w = csv::Writer::from_writer(w);
+    w.write_record(header)?;
+    for r in results {
+        w.write_record(record(r))?;
+    }
+    w.flush().map_err(csv::Error::from)?;
+    Ok(())
+}
+
+/// Parses result rows (after the header); rows that do not parse are dropped (a torn last row).
+pub fn parse_rows(text: &str, params: usize) -> (Vec<String>, Vec<SampleResult>) {
+    let mut rdr = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
+    let header: Vec<String> = rdr.headers().map(|h| h.iter().map(String::from).collect()).unwrap_or_default();
+    let mut out = Vec::new();
+    let m = Metrics::COUNT;
+    let want = 1 + params + m + 2;
+    for rec in rdr.records() {
+        let Ok(rec) = rec else { break };
+        if rec.len() != want {
+            continue;
+        }
+        let f = |s: &str| if s.is_empty() { Some(f64::NAN) } else { s.parse::<f64>().ok() };
+        let Ok(index) = rec[0].parse::<u64>() else { continue };
+        let values: Option<Vec<f64>> = (1..1 + params).map(|i| f(&rec[i])).collect();
+        let metrics: Option<Vec<f64>> = (1 + params..1 + params + m).map(|i| f(&rec[i])).collect();
+        let (Some(values), Some(Ok(metrics))) = (values, metrics.map(<[f64; Metrics::COUNT]>::try_from)) else {
+            continue;
+        };
+        let Some(status) = Status::from_name(&rec[want - 2]) else { continue };
+        out.push(SampleResult { index, values: values.into(), status, reason: rec[want - 1].into(), metrics });
+    }
+    (header, out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_round_trip_and_torn_rows_are_dropped() {
+        let params = vec!["clutch.mu".to_string()];
+        let mut metrics = [1.5; Metrics::COUNT];
+        metrics[0] = f64::NAN;
+        let rows = vec![
+            SampleResult {
+                index: 0,
+                values: Box::new([0.3]),
+                status: Status::Locked,
+                reason: "".into(),
+                metrics,
+            },
+            SampleResult::failure(1, Box::new([0.25]), "invalid parameters: `clutch.mu`: x, \"quoted\""),
+        ];
+        let bytes = to_csv(&header(&params), &rows).unwrap();
+        let mut text = String::from_utf8(bytes).unwrap();
+        let (h, back) = parse_rows(&text, 1);
+        assert_eq!(h, header(&params));
+        assert_eq!(back.len(), 2);
+        let (a, b) = (&back[1], &rows[1]);
+        assert_eq!((a.index, &a.values, a.status, &a.reason), (b.index, &b.values, b.status, &b.reason));
+        assert!(a.metrics.iter().all(|v| v.is_nan()));
+        assert!(back[0].metrics[0].is_nan() && back[0].metrics[1] == 1.5);
+        // A row torn by a kill (no newline, too few cells) is dropped, the others kept.
+        text.push_str("2,0.26,1.0");
+        assert_eq!(parse_rows(&text, 1).1.len(), 2);
+    }
+
+}

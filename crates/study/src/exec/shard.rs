@@ -1,0 +1,207 @@
+//! Which run a journal or a shard belongs to ([`RunMeta`], `samples.journal.json` and
+//! `shard.json`), and reading the shards of one run back for `study merge`: every check that they
+//! are of one study file, sample count and seed, and cover every index exactly once.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::fan::Fan;
+use super::results::{SampleResult, header, parse_rows};
+use crate::spec::Study;
+use crate::{Error, Result, refuse};
+
+/// The run a journal or a shard belongs to.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunMeta {
+    /// Study name.
+    pub study: String,
+    /// The study file, canonical path.
+    pub file: PathBuf,
+    /// [`fingerprint`] of the study file's text.
+    pub fingerprint: String,
+    /// Sample count of the whole run.
+    pub samples: u64,
+    /// Seed.
+    pub seed: u64,
+    /// Shard (k, n) of a sharded run, written `[k, n]`.
+    pub shard: Option<(u64, u64)>,
+}
+
+impl RunMeta {
+    /// The meta data of a run of `study` (read from `path`).
+    pub fn new(study: &Study, path: &Path, samples: u64, seed: u64, shard: Option<(u64, u64)>) -> RunMeta {
+        RunMeta {
+            study: study.name.clone(),
+            file: std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
+            fingerprint: fingerprint(&study.source.text),
+            samples,
+            seed,
+            shard,
+        }
+    }
+
+    /// Pretty JSON with sorted keys.
+    pub fn to_json(&self) -> Result<String> {
+        Ok(serde_json::to_string_pretty(&serde_json::to_value(self)?)?)
+    }
+
+    /// Reads a shard's `shard.json`.
+    pub fn read_shard(path: &Path) -> Result<RunMeta> {
+        let text =
+            std::fs::read_to_string(path).map_err(Error::io(path, "cannot read (is this a shard folder?)"))?;
+        serde_json::from_str(&text).map_err(|e| {
+            let what = if e.is_syntax() || e.is_eof() { "not valid JSON" } else { "not the shard.json of a run" };
+            Error::Context { what: format!("{}: {what}", path.display()), source: Box::new(e) }
+        })
+    }
+}
+
+/// FNV-1a 64 of the study text: identifies a study file in journals and shards.
+pub fn fingerprint(text: &str) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The shards of one run, read back and checked.
+pub struct Shards {
+    /// The run (the first shard's meta data, shard field aside).
+    pub meta: RunMeta,
+    /// The study file they ran.
+    pub study: Study,
+    /// Every sample, in index order.
+    pub results: Vec<SampleResult>,
+    /// The fan counts of all shards.
+    pub fan: Fan,
+}
+
+/// Checks the meta data of the shard folders `dirs`: one study file, sample count and seed, one
+/// shard count, each shard once. Returns the first shard's meta data.
+pub fn check_metas(dirs: &[PathBuf], metas: &[RunMeta]) -> Result<RunMeta> {
+    let Some(first) = metas.first() else { refuse!("merge needs at least one shard folder") };
+    let shard_count = |d: &Path, m: &RunMeta| match m.shard {
+        Some((_, n)) => Ok(n),
+        None => Err(Error::Refused(format!("{}: not a shard (its shard.json names no shard)", d.display()))),
+    };
+    let shards = shard_count(&dirs[0], first)?;
+    for (d, m) in dirs.iter().zip(metas) {
+        for (key, same) in [
+            ("fingerprint", m.fingerprint == first.fingerprint),
+            ("samples", m.samples == first.samples),
+            ("seed", m.seed == first.seed),
+            ("file", m.file == first.file),
+        ] {
+            if !same {
+                refuse!("{}: `{key}` differs from {}: the shards are not of one run", d.display(), dirs[0].display());
+            }
+        }
+        if shard_count(d, m)? != shards {
+            refuse!("{}: shard count differs from {}", d.display(), dirs[0].display());
+        }
+    }
+    let mut ks: Vec<u64> = metas.iter().filter_map(|m| m.shard.map(|s| s.0)).collect();
+    ks.sort();
+    if ks != (0..shards).collect::<Vec<_>>() {
+        refuse!("the shards given are {ks:?}; a merge needs every shard 0..{shards} exactly once");
+    }
+    Ok(first.clone())
+}
+
+/// Reads the shard folders of one run: their meta data, the study file they name (unchanged
+/// since), their rows and fan counts. Nothing is written.
+pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
+    let metas: Vec<RunMeta> = dirs.iter().map(|d| RunMeta::read_shard(&d.join("shard.json"))).collect::<Result<_>>()?;
+    let meta = check_metas(dirs, &metas)?;
+    let file = &meta.file;
+    let mut study = Study::load(file).map_err(|e| Error::Context {
+        what: format!("{}: the shards' study file", file.display()),
+        source: Box::new(e),
+    })?;
+    study.robust.samples = meta.samples;
+    study.robust.seed = meta.seed;
+    if fingerprint(&study.source.text) != meta.fingerprint {
+        refuse!("{}: the study file changed since the shards ran", file.display());
+    }
+    let params = study.robust.parameter_names();
+    let header = header(&params);
+    let mut results = Vec::new();
+    let mut fan = Fan::of(&study);
+    for d in dirs {
+        let fp = d.join("fan.bin");
+        let bytes = std::fs::read(&fp).map_err(Error::io(&fp, "cannot read"))?;
+        let Some((_, f)) = Fan::from_bytes(&bytes, fan.points) else {
+            refuse!("{}: not a fan file of this study", fp.display());
+        };
+        fan.merge(&f);
+        let p = d.join("samples.csv");
+        let text = std::fs::read_to_string(&p).map_err(Error::io(&p, "cannot read"))?;
+        let (h, rows) = parse_rows(&text, params.len());
+        if h != header {
+            refuse!("{}: unexpected header", p.display());
+        }
+        results.extend(rows);
+    }
+    results.sort_by_key(|r| r.index);
+    let n = meta.samples;
+    if results.len() as u64 != n || results.iter().enumerate().any(|(i, r)| r.index != i as u64) {
+        refuse!("the shards hold {} rows for {n} samples: some samples are missing or repeated", results.len());
+    }
+    Ok(Shards { meta, study, results, fan })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn meta(k: u64, n: u64) -> RunMeta {
+        RunMeta {
+            study: "s".into(),
+            file: "/s.toml".into(),
+            fingerprint: fingerprint("text"),
+            samples: 10,
+            seed: 1,
+            shard: Some((k, n)),
+        }
+    }
+
+    fn dirs(n: usize) -> Vec<PathBuf> {
+        (0..n).map(|i| PathBuf::from(format!("d{i}"))).collect()
+    }
+
+    #[test]
+    fn shards_must_be_of_one_run_and_complete() {
+        assert!(check_metas(&dirs(3), &[meta(2, 3), meta(0, 3), meta(1, 3)]).is_ok());
+        let missing = check_metas(&dirs(2), &[meta(0, 3), meta(2, 3)]).unwrap_err().to_string();
+        assert_eq!(missing, "the shards given are [0, 2]; a merge needs every shard 0..3 exactly once");
+        let twice = check_metas(&dirs(2), &[meta(0, 2), meta(0, 2)]).unwrap_err().to_string();
+        assert!(twice.contains("[0, 0]"), "{twice}");
+        let mut other = meta(1, 2);
+        other.seed = 2;
+        let e = check_metas(&dirs(2), &[meta(0, 2), other]).unwrap_err().to_string();
+        assert_eq!(e, "d1: `seed` differs from d0: the shards are not of one run");
+        let e = check_metas(&dirs(2), &[meta(0, 2), meta(1, 3)]).unwrap_err().to_string();
+        assert_eq!(e, "d1: shard count differs from d0");
+        let mut whole = meta(0, 1);
+        whole.shard = None;
+        let e = check_metas(&dirs(1), &[whole]).unwrap_err().to_string();
+        assert!(e.contains("names no shard"), "{e}");
+    }
+
+    #[test]
+    fn meta_json_has_sorted_keys_and_round_trips() {
+        let m = meta(1, 4);
+        let text = m.to_json().unwrap();
+        let keys: Vec<usize> = ["fingerprint", "file", "samples", "seed", "shard", "study"]
+            .iter()
+            .map(|k| text.find(&format!("\"{k}\"")).unwrap())
+            .collect();
+        assert!(keys.windows(2).all(|w| w[0] < w[1]), "{text}");
+        assert!(text.contains("\"shard\": [\n    1,\n    4\n  ]"), "{text}");
+        assert_eq!(serde_json::from_str::<RunMeta>(&text).unwrap(), m);
+    }
+}

@@ -1,0 +1,69 @@
+//! The `launch` study kind: one closed-loop start-up with the nominal plant and with each listed
+//! perturbation, as the paper's §IV.B and Fig. 11: `metrics.json`, `trajectory.csv` (nominal)
+//! and charts of speeds, torques, bearing position and vehicle jerk against time.
+
+use clutch::{Launch, Outcome, Sample};
+
+use crate::exec::OutDir;
+use crate::spec::Study;
+use crate::write::launch::{Case, trajectory_csv, write};
+use crate::{Error, Result};
+
+/// Runs a launch and records its trajectory.
+pub fn simulate(l: &Launch, dt: f64) -> (Outcome, Vec<Sample>) {
+    let mut traj = Vec::new();
+    let o = l.simulate(Some(dt), |s| traj.push(*s));
+    (o, traj)
+}
+
+/// Runs the study into `out` and prints a line per case.
+pub fn run(study: &Study, out: &OutDir) -> Result<()> {
+    let dt = study.launch.output_dt;
+    let mut cases = Vec::new();
+    let (o, t) = simulate(&study.model.nominal, dt);
+    cases.push(Case { name: "nominal".into(), set: Vec::new(), outcome: o, trajectory: t });
+    for p in &study.launch.perturbation {
+        let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
+        let l = study
+            .model
+            .with_overrides(&set)
+            .map_err(|e| Error::Refused(format!("perturbation `{}`: {e}", p.name)))?;
+        let (o, t) = simulate(&l, dt);
+        cases.push(Case { name: p.name.clone(), set, outcome: o, trajectory: t });
+    }
+    write_cases(study, &cases, out)?;
+    for c in &cases {
+        let m = &c.outcome.metrics;
+        eprintln!(
+            "{:>24}: {:<10} slip {:.3} s, lock {:.3} s, jerk {:.2} m/s³, dip {:.0} rpm {}",
+            c.name,
+            c.outcome.status.name(),
+            m.slip_time_s,
+            m.lock_time_s,
+            m.jerk_peak_m_s3,
+            m.engine_dip_rpm,
+            c.outcome.reason
+        );
+    }
+    Ok(())
+}
+
+fn write_cases(study: &Study, cases: &[Case], out: &OutDir) -> Result<()> {
+    write(&study.name, &study.description, study.model.nominal.nominal.kiss_point(), cases, out)
+}
+
+/// One launch of a robustness study beside the nominal launch (`study replay`): the outputs of a
+/// launch study of the two, and the replayed launch's own `sample_trajectory.csv`. Returns the
+/// replayed launch's outcome.
+pub fn replay(study: &Study, l: &Launch, name: &str, set: Vec<(String, f64)>, out: &OutDir) -> Result<Outcome> {
+    let dt = study.launch.output_dt;
+    let (o, t) = simulate(&study.model.nominal, dt);
+    let (o2, t2) = simulate(l, dt);
+    let mut cases = vec![
+        Case { name: "nominal".into(), set: Vec::new(), outcome: o, trajectory: t },
+        Case { name: name.into(), set, outcome: o2, trajectory: t2 },
+    ];
+    write_cases(study, &cases, out)?;
+    out.write("sample_trajectory.csv", trajectory_csv(&cases[1].trajectory))?;
+    Ok(cases.pop().expect("two cases").outcome)
+}

@@ -1,0 +1,131 @@
+//! The `robustness` study kind: sampled launches over the uncertain parameters ([`crate::plan`]),
+//! run and journalled ([`crate::exec`]), their statistics and gate verdicts
+//! ([`crate::analysis`]), written as `summary.json`, `junit.xml`, charts and `index.html`
+//! ([`crate::write`]). Also the shard merge, the replay of one sample and the benchmark.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
+
+use crate::analysis::{Summary, verdicts};
+use crate::exec::{self, Fan, OutDir, RunOptions, SampleResult, phase, shard};
+use crate::plan::Plan;
+use crate::spec::Study;
+use crate::write::{junit_xml, report};
+use crate::{Result, refuse};
+
+/// Largest sample count accepted.
+pub const MAX_SAMPLES: u64 = 100_000_000;
+
+/// Checks a sample count given on the command line.
+pub fn check_samples(samples: u64) -> Result<()> {
+    if samples == 0 || samples > MAX_SAMPLES {
+        refuse!("--samples {samples}: must lie in [1, {MAX_SAMPLES}]");
+    }
+    Ok(())
+}
+
+/// Runs a robustness study (or one shard of it) into `out`. Returns whether every gate passed
+/// (always true for a shard).
+pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) -> Result<bool> {
+    let plan = Plan::new(study, opts.samples, opts.seed)?;
+    let run = exec::run(&plan, study_path, out, opts)?;
+    let passed = match opts.shard {
+        Some(_) => true,
+        None => finish(study, study_path, &run.results, &run.fan, out)?,
+    };
+    exec::remove_journal(out);
+    Ok(passed)
+}
+
+/// Writes summary.json, junit.xml and the report from complete results; prints the verdicts;
+/// returns whether all gates passed.
+pub fn finish(study: &Study, study_path: &Path, results: &[SampleResult], fan: &Fan, out: &OutDir) -> Result<bool> {
+    let t0 = std::time::Instant::now();
+    let summary = Summary::new(&study.name, &study.robust, results, verdicts(&study.robust, results));
+    phase::add(&phase::STATISTICS, t0);
+    let t0 = std::time::Instant::now();
+    out.write("summary.json", summary.to_json()?)?;
+    out.write("junit.xml", junit_xml(&study.name, &summary.gates))?;
+    let mut nominal = Vec::new();
+    // Recorded as the samples are, so the nominal line and the bands read the same jerk.
+    study.model.nominal.simulate_signals(exec::fan::FAN_DT, |s| nominal.push(*s));
+    let path = study_path.display().to_string();
+    report::write(study, &path, results, &summary, Some((fan, &nominal)), out)?;
+    phase::add(&phase::REPORT, t0);
+    for v in &summary.gates {
+        eprintln!("{} gate: {} — {}", if v.passed { "PASS" } else { "FAIL" }, v.name, v.detail);
+    }
+    eprintln!("{} samples, {} failed", results.len(), summary.failed);
+    Ok(summary.passed())
+}
+
+/// Merges shard folders into `out`: the unsharded outputs. Returns whether all gates passed.
+pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
+    let s = shard::read(dirs)?;
+    // The output folder is made only once the shards are known to be complete and consistent.
+    let out = OutDir::create(out)?;
+    let _lock = out.lock()?;
+    let header = exec::results::header(&s.study.robust.parameter_names());
+    out.write_with("samples.csv", |w| exec::results::write_csv(w, &header, &s.results))?;
+    finish(&s.study, &s.meta.file, &s.results, &s.fan, &out)
+}
+
+/// Re-runs sample `sample` of a run with `samples` samples and `seed` alone, with its
+/// trajectory and charts beside the nominal launch.
+pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -> Result<()> {
+    if sample >= samples {
+        refuse!("--sample {sample}: the study has {samples} samples (0..{})", samples - 1);
+    }
+    let plan = Plan::new(study, samples, seed)?;
+    let values = plan.values(sample);
+    let l = plan.launch(&values).map_err(|e| crate::Error::Refused(format!("sample {sample}: {e}")))?;
+    let out = OutDir::create(out)?;
+    let set: Vec<(String, f64)> = study.robust.parameter_names().into_iter().zip(values).collect();
+    let o = crate::kinds::launch::replay(study, &l, &format!("sample {sample}"), set, &out)?;
+    eprintln!("sample {sample}: {} {}; wrote {}", o.status.name(), o.reason, out.path().display());
+    Ok(())
+}
+
+/// Times a robustness study of `samples` samples on the current rayon pool, writing into a
+/// temporary folder that is removed afterwards; prints launches per second, evaluations per
+/// launch, peak memory and the phases.
+pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
+    let dir = std::env::temp_dir().join(format!("study-bench-{}", std::process::id()));
+    let out = OutDir::create(&dir)?;
+    let threads = rayon::current_num_threads();
+    let t0 = std::time::Instant::now();
+    let plan = Plan::new(study, samples, study.robust.seed)?;
+    for i in 0..samples {
+        std::hint::black_box(plan.values(i));
+    }
+    let sampling = t0.elapsed().as_secs_f64();
+    let opts = RunOptions { samples, seed: study.robust.seed, shard: None, resume: false, quiet: true };
+    let t1 = std::time::Instant::now();
+    let ran = run(study, study_path, &out, &opts);
+    let wall = t1.elapsed().as_secs_f64();
+    std::fs::remove_dir_all(&dir).ok();
+    ran?;
+    let secs = |p: &AtomicU64| p.load(Relaxed) as f64 * 1e-9;
+    let sim = secs(&phase::SIMULATE);
+    let evals = phase::RHS_EVALS.load(Relaxed) as f64 / samples as f64;
+    let peak = std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|t| {
+            t.lines().find(|l| l.starts_with("VmHWM")).map(|l| l.split_whitespace().nth(1).unwrap_or("?").to_string())
+        })
+        .unwrap_or_else(|| "?".into());
+    let n = samples;
+    println!("study            {}", study.name);
+    println!("samples          {n}  threads {threads}");
+    println!("wall (run)       {wall:.3} s   {:.0} launches/s (report included)", n as f64 / wall);
+    println!("simulation       {sim:.3} s   {:.0} launches/s", n as f64 / sim);
+    println!("evaluations      {evals:.0} right-hand sides per launch");
+    println!("peak memory      {peak} kB (VmHWM)");
+    println!(
+        "phases           sampling {sampling:.3} s (again inside simulation), simulation {sim:.3} s, journal {:.3} s (overlaps the simulation), statistics {:.3} s, report {:.3} s",
+        secs(&phase::JOURNAL),
+        secs(&phase::STATISTICS),
+        secs(&phase::REPORT)
+    );
+    Ok(())
+}

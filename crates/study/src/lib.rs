@@ -1,0 +1,108 @@
+//! # study — robustness studies of the `clutch` model
+//!
+//! Reads a study file, runs the model over it and writes charts, CSV, JSON, JUnit and an HTML
+//! report. The physics lives in the `clutch` crate; this crate is a one-way pipeline whose stages
+//! each use only the earlier ones (`tests/module_graph.rs` fails the build otherwise):
+//!
+//! 1. [`spec`] — read and check study files: the text and located errors, the model sections and
+//!    parameter paths, every kind's settings, the uncertain parameters, the design and the gates.
+//! 2. [`plan`] — sample index → design point → parameter values → a checked [`clutch::Launch`].
+//!    No I/O.
+//! 3. [`exec`] — run samples in parallel, journal and resume, shards and merge, progress, the
+//!    output folder; what each sample leaves: [`exec::SampleResult`] and the fan-chart counts.
+//! 4. [`analysis`] — statistics, gate verdicts and sensitivity as typed structs deriving
+//!    `Serialize` ([`analysis::Summary`] is `summary.json`).
+//! 5. [`write`] — JSON, CSV, JUnit, charts and HTML, from the typed results only.
+//! 6. [`kinds`] — one module per study kind (`characteristic`, `launch`, `robustness`), each
+//!    composing the stages, computing kept apart from drawing.
+//!
+//! The binary (`main.rs`) parses the command line and dispatches to [`kinds`].
+//!
+//! Same study file and seed give the same bytes whatever the thread count or sharding: sample i
+//! is point i of the design and is computed alone; statistics are reduced in index order.
+
+use std::path::PathBuf;
+
+pub mod analysis;
+pub mod exec;
+pub mod kinds;
+pub mod plan;
+pub mod spec;
+pub mod write;
+
+/// Everything that can go wrong in a study, as users read it (`error: {self}`, then each
+/// `source()` as `caused by: …`).
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A study file breaks a rule (located: file, line, column, key).
+    #[error(transparent)]
+    File(#[from] spec::FileError),
+    /// The study file cannot be read.
+    #[error("{}: cannot read the study file: {err}", path.display())]
+    ReadStudy {
+        /// The file as given.
+        path: PathBuf,
+        /// Why.
+        err: std::io::Error,
+    },
+    /// A file or folder operation failed.
+    #[error("{}: {what}", path.display())]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What was attempted ("cannot write", ...).
+        what: &'static str,
+        /// The operating system's reason.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Filling an output file failed (the cause follows).
+    #[error("{}: cannot write", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What failed while filling it.
+        #[source]
+        source: Box<Error>,
+    },
+    /// Something failed, said in the study's words; the cause follows.
+    #[error("{what}")]
+    Context {
+        /// What failed.
+        what: String,
+        /// Why.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// Writing or reading CSV failed.
+    #[error(transparent)]
+    Csv(#[from] csv::Error),
+    /// Writing JSON failed.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// Drawing a chart failed.
+    #[error("chart: {0}")]
+    Chart(String),
+    /// A run, resume, merge or command was refused; the reason says what to do.
+    #[error("{0}")]
+    Refused(String),
+}
+
+impl Error {
+    /// An I/O error on `path` with what was attempted.
+    pub fn io(path: impl Into<PathBuf>, what: &'static str) -> impl FnOnce(std::io::Error) -> Error {
+        let path = path.into();
+        move |source| Error::Io { path, what, source }
+    }
+}
+
+/// Results of this crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Returns early with [`Error::Refused`] and a formatted reason.
+macro_rules! refuse {
+    ($($arg:tt)*) => {
+        return Err($crate::Error::Refused(format!($($arg)*)))
+    };
+}
+pub(crate) use refuse;
