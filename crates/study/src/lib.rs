@@ -31,20 +31,13 @@ pub mod spec;
 pub mod write;
 
 /// Everything that can go wrong in a study, as users read it (`error: {self}`, then each
-/// `source()` as `caused by: …`).
+/// `source()` as `caused by: …`). It gathers the errors of every stage after [`spec`], which has
+/// its own ([`spec::SpecError`]) and uses nothing of the crate root.
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
-    /// A study file breaks a rule (located: file, line, column, key).
+    /// A study file cannot be read or breaks a rule (located: file, line, column, key).
     #[error(transparent)]
-    File(#[from] spec::FileError),
-    /// The study file cannot be read.
-    #[error("{}: cannot read the study file: {err}", path.display())]
-    ReadStudy {
-        /// The file as given.
-        path: PathBuf,
-        /// Why.
-        err: std::io::Error,
-    },
+    Spec(#[from] spec::SpecError),
     /// A file or folder operation failed.
     #[error("{}: {what}", path.display())]
     Io {

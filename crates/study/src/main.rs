@@ -163,7 +163,13 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Replay { file, sample, out, samples, seed } => {
             let s = robustness_study(&file, "replay")?;
-            robustness::replay(&s, sample, samples.unwrap_or(s.robust.samples), seed.unwrap_or(s.robust.seed), &out)?;
+            robustness::replay(
+                &s,
+                sample,
+                samples.unwrap_or(s.robust.samples),
+                seed.unwrap_or(s.robust.seed),
+                &out,
+            )?;
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -55,10 +55,13 @@ fn verdict(g: &Gate, results: &[SampleResult], n: u64) -> Verdict {
     match &g.rule {
         Rule::Statistic { metric, statistic: stat, limit, upper } => {
             let worst = if *upper { f64::INFINITY } else { f64::NEG_INFINITY };
-            let vals: Vec<f64> = results
-                .iter()
-                .map(|r| if r.failed() || !r.metrics[*metric].is_finite() { worst } else { r.metrics[*metric] })
-                .collect();
+            let vals: Vec<f64> =
+                results
+                    .iter()
+                    .map(|r| {
+                        if r.failed() || !r.metrics[*metric].is_finite() { worst } else { r.metrics[*metric] }
+                    })
+                    .collect();
             let value = statistic_of(*stat, &vals, worst);
             let passed = if *upper { value <= *limit } else { value >= *limit };
             let failed = results.iter().filter(|r| r.failed()).count();

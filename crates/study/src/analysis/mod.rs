@@ -137,8 +137,10 @@ impl Summary {
             let defined = || results.iter().filter(|r| r.metrics[m].is_finite());
             let vals: Vec<f64> = defined().map(|r| r.metrics[m]).collect();
             metrics.push(metric_summary(&vals));
-            let xs: Vec<Vec<f64>> = (0..names.len()).map(|j| defined().map(|r| r.values[j]).collect()).collect();
-            sensitivity.push(names.iter().zip(&xs).map(|(p, x)| (p.clone(), stats::spearman(x, &vals))).collect());
+            let xs: Vec<Vec<f64>> =
+                (0..names.len()).map(|j| defined().map(|r| r.values[j]).collect()).collect();
+            sensitivity
+                .push(names.iter().zip(&xs).map(|(p, x)| (p.clone(), stats::spearman(x, &vals))).collect());
             let mut src = BTreeMap::new();
             if let Some((coef, r2)) = stats::src(&xs, &vals) {
                 src.extend(names.iter().cloned().zip(coef));
@@ -217,7 +219,10 @@ pub struct Bands {
 
 /// The bands of signal k.
 pub fn bands(fan: &Fan, k: usize) -> Bands {
-    Bands { signal: k, quantiles: FAN_QUANTILES.map(|q| (0..fan.points).map(|p| fan.quantile(k, p, q)).collect()) }
+    Bands {
+        signal: k,
+        quantiles: FAN_QUANTILES.map(|q| (0..fan.points).map(|p| fan.quantile(k, p, q)).collect()),
+    }
 }
 
 #[cfg(test)]
@@ -236,7 +241,13 @@ mod tests {
         };
         let mut metrics = [1.0; Metrics::COUNT];
         metrics[0] = 2.0;
-        let ok = SampleResult { index: 0, values: Box::new([]), status: Status::Locked, reason: "".into(), metrics };
+        let ok = SampleResult {
+            index: 0,
+            values: Box::new([]),
+            status: Status::Locked,
+            reason: "".into(),
+            metrics,
+        };
         let bad = SampleResult::failure(1, Box::new([]), "stalled");
         let s = Summary::new("t", &robust, &[ok, bad], Vec::new());
         assert_eq!((s.samples, s.failed, s.count(Status::Failed), s.count(Status::Stalled)), (2, 1, 1, 0));

@@ -150,7 +150,6 @@ impl Fan {
     }
 }
 
-
 impl Fan {
     /// An empty fan over a study's grid: from 0 to the nominal horizon plus settling window.
     pub fn of(study: &crate::spec::Study) -> Fan {

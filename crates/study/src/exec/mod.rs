@@ -197,7 +197,8 @@ impl Journal {
         for grid in &extra {
             fan.add_values(grid);
         }
-        let mut done: Vec<SampleResult> = rows.into_iter().filter(|r| r.index >= lo && r.index < hi).collect();
+        let mut done: Vec<SampleResult> =
+            rows.into_iter().filter(|r| r.index >= lo && r.index < hi).collect();
         done.sort_by_key(|r| r.index);
         done.dedup_by_key(|r| r.index);
         Ok(done)
@@ -211,7 +212,6 @@ impl Journal {
         }
         std::fs::rename(&self.fan_tmp, &self.fan).map_err(Error::io(&self.fan, "cannot rename into place"))
     }
-
 }
 
 /// Removes a finished run's journal from its output folder (once every output is written, so a
@@ -257,7 +257,8 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     };
     // Rewrite the journal with exactly the complete rows, then append.
     std::fs::write(&journal.meta, meta.to_json()?).map_err(Error::io(&journal.meta, "cannot write"))?;
-    std::fs::write(&journal.rows, to_csv(&header, &done)?).map_err(Error::io(&journal.rows, "cannot write"))?;
+    std::fs::write(&journal.rows, to_csv(&header, &done)?)
+        .map_err(Error::io(&journal.rows, "cannot write"))?;
     let mut jf = std::fs::OpenOptions::new()
         .append(true)
         .open(&journal.rows)

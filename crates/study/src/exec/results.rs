@@ -95,11 +95,18 @@ pub fn parse_rows(text: &str, params: usize) -> (Vec<String>, Vec<SampleResult>)
         let Ok(index) = rec[0].parse::<u64>() else { continue };
         let values: Option<Vec<f64>> = (1..1 + params).map(|i| f(&rec[i])).collect();
         let metrics: Option<Vec<f64>> = (1 + params..1 + params + m).map(|i| f(&rec[i])).collect();
-        let (Some(values), Some(Ok(metrics))) = (values, metrics.map(<[f64; Metrics::COUNT]>::try_from)) else {
+        let (Some(values), Some(Ok(metrics))) = (values, metrics.map(<[f64; Metrics::COUNT]>::try_from))
+        else {
             continue;
         };
         let Some(status) = Status::from_name(&rec[want - 2]) else { continue };
-        out.push(SampleResult { index, values: values.into(), status, reason: rec[want - 1].into(), metrics });
+        out.push(SampleResult {
+            index,
+            values: values.into(),
+            status,
+            reason: rec[want - 1].into(),
+            metrics,
+        });
     }
     (header, out)
 }
@@ -136,5 +143,4 @@ mod tests {
         text.push_str("2,0.26,1.0");
         assert_eq!(parse_rows(&text, 1).1.len(), 2);
     }
-
 }

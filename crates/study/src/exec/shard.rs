@@ -49,10 +49,11 @@ impl RunMeta {
 
     /// Reads a shard's `shard.json`.
     pub fn read_shard(path: &Path) -> Result<RunMeta> {
-        let text =
-            std::fs::read_to_string(path).map_err(Error::io(path, "cannot read (is this a shard folder?)"))?;
+        let text = std::fs::read_to_string(path)
+            .map_err(Error::io(path, "cannot read (is this a shard folder?)"))?;
         serde_json::from_str(&text).map_err(|e| {
-            let what = if e.is_syntax() || e.is_eof() { "not valid JSON" } else { "not the shard.json of a run" };
+            let what =
+                if e.is_syntax() || e.is_eof() { "not valid JSON" } else { "not the shard.json of a run" };
             Error::Context { what: format!("{}: {what}", path.display()), source: Box::new(e) }
         })
     }
@@ -97,7 +98,11 @@ pub fn check_metas(dirs: &[PathBuf], metas: &[RunMeta]) -> Result<RunMeta> {
             ("file", m.file == first.file),
         ] {
             if !same {
-                refuse!("{}: `{key}` differs from {}: the shards are not of one run", d.display(), dirs[0].display());
+                refuse!(
+                    "{}: `{key}` differs from {}: the shards are not of one run",
+                    d.display(),
+                    dirs[0].display()
+                );
             }
         }
         if shard_count(d, m)? != shards {
@@ -115,7 +120,8 @@ pub fn check_metas(dirs: &[PathBuf], metas: &[RunMeta]) -> Result<RunMeta> {
 /// Reads the shard folders of one run: their meta data, the study file they name (unchanged
 /// since), their rows and fan counts. Nothing is written.
 pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
-    let metas: Vec<RunMeta> = dirs.iter().map(|d| RunMeta::read_shard(&d.join("shard.json"))).collect::<Result<_>>()?;
+    let metas: Vec<RunMeta> =
+        dirs.iter().map(|d| RunMeta::read_shard(&d.join("shard.json"))).collect::<Result<_>>()?;
     let meta = check_metas(dirs, &metas)?;
     let file = &meta.file;
     let mut study = Study::load(file).map_err(|e| Error::Context {
@@ -149,7 +155,10 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
     results.sort_by_key(|r| r.index);
     let n = meta.samples;
     if results.len() as u64 != n || results.iter().enumerate().any(|(i, r)| r.index != i as u64) {
-        refuse!("the shards hold {} rows for {n} samples: some samples are missing or repeated", results.len());
+        refuse!(
+            "the shards hold {} rows for {n} samples: some samples are missing or repeated",
+            results.len()
+        );
     }
     Ok(Shards { meta, study, results, fan })
 }
@@ -196,7 +205,7 @@ mod tests {
     fn meta_json_has_sorted_keys_and_round_trips() {
         let m = meta(1, 4);
         let text = m.to_json().unwrap();
-        let keys: Vec<usize> = ["fingerprint", "file", "samples", "seed", "shard", "study"]
+        let keys: Vec<usize> = ["file", "fingerprint", "samples", "seed", "shard", "study"]
             .iter()
             .map(|k| text.find(&format!("\"{k}\"")).unwrap())
             .collect();

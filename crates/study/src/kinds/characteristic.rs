@@ -105,8 +105,10 @@ pub fn compute(study: &Study) -> Figures {
     let inner_radius = ContactEvolution::CONTACT
         .into_iter()
         .map(|e| {
-            let pts =
-                (0..=400).map(|i| fmax * i as f64 / 400.0).map(|f| (f, pad.inner_radius(e, f) * 1e3)).collect();
+            let pts = (0..=400)
+                .map(|i| fmax * i as f64 / 400.0)
+                .map(|f| (f, pad.inner_radius(e, f) * 1e3))
+                .collect();
             (e, pts)
         })
         .collect();

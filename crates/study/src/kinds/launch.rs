@@ -55,7 +55,13 @@ fn write_cases(study: &Study, cases: &[Case], out: &OutDir) -> Result<()> {
 /// One launch of a robustness study beside the nominal launch (`study replay`): the outputs of a
 /// launch study of the two, and the replayed launch's own `sample_trajectory.csv`. Returns the
 /// replayed launch's outcome.
-pub fn replay(study: &Study, l: &Launch, name: &str, set: Vec<(String, f64)>, out: &OutDir) -> Result<Outcome> {
+pub fn replay(
+    study: &Study,
+    l: &Launch,
+    name: &str,
+    set: Vec<(String, f64)>,
+    out: &OutDir,
+) -> Result<Outcome> {
     let dt = study.launch.output_dt;
     let (o, t) = simulate(&study.model.nominal, dt);
     let (o2, t2) = simulate(l, dt);

@@ -39,7 +39,13 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
 
 /// Writes summary.json, junit.xml and the report from complete results; prints the verdicts;
 /// returns whether all gates passed.
-pub fn finish(study: &Study, study_path: &Path, results: &[SampleResult], fan: &Fan, out: &OutDir) -> Result<bool> {
+pub fn finish(
+    study: &Study,
+    study_path: &Path,
+    results: &[SampleResult],
+    fan: &Fan,
+    out: &OutDir,
+) -> Result<bool> {
     let t0 = std::time::Instant::now();
     let summary = Summary::new(&study.name, &study.robust, results, verdicts(&study.robust, results));
     phase::add(&phase::STATISTICS, t0);
@@ -111,7 +117,9 @@ pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
     let peak = std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|t| {
-            t.lines().find(|l| l.starts_with("VmHWM")).map(|l| l.split_whitespace().nth(1).unwrap_or("?").to_string())
+            t.lines()
+                .find(|l| l.starts_with("VmHWM"))
+                .map(|l| l.split_whitespace().nth(1).unwrap_or("?").to_string())
         })
         .unwrap_or_else(|| "?".into());
     let n = samples;

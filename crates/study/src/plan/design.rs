@@ -35,8 +35,8 @@
 use rand::{Rng, RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-pub use crate::spec::{Design, DesignError};
 use crate::spec::robust::SOBOL_MAX_DIMS;
+pub use crate::spec::{Design, DesignError};
 
 // The rule `spec` checks is the table embedded here.
 const _: () = assert!(SOBOL_MAX_DIMS == 1 + JOE_KUO.len());
@@ -44,7 +44,6 @@ const _: () = assert!(SOBOL_MAX_DIMS == 1 + JOE_KUO.len());
 /// Word position in a sample's stream from which the design draws its own
 /// randomness, far beyond anything a caller of [`sample_rng`] consumes.
 const DESIGN_WORD_POS: u128 = 1 << 64;
-
 
 /// Largest `f64` below 1.
 const ONE_MINUS: f64 = 1.0 - f64::EPSILON / 2.0;

@@ -119,11 +119,7 @@ impl Dist {
             Dist::Triangular { low, mode, high } => {
                 finite(&[("low", low), ("mode", mode), ("high", high)])?;
                 order(low, high)?;
-                if mode >= low && mode <= high {
-                    Ok(())
-                } else {
-                    err("mode", "must lie in [low, high]")
-                }
+                if mode >= low && mode <= high { Ok(()) } else { err("mode", "must lie in [low, high]") }
             }
             Dist::Discrete { ref values, ref weights } => {
                 if values.is_empty() {

@@ -17,9 +17,10 @@ pub mod source;
 pub use dist::Dist;
 pub use model::{MODEL_SECTIONS, Model, OverrideError};
 pub use robust::{Design, DesignError, Gate, Robust, Rule, Statistic, Uncertain};
-pub use source::{FileError, Source};
+pub use source::{FileError, Source, SpecError};
 
 use model::ModelFile;
+
 use source::inline_csv_table;
 
 /// What a study computes.
@@ -152,7 +153,7 @@ pub const MAX_POINTS: usize = 1_000_000;
 
 impl Study {
     /// Reads and checks a study file.
-    pub fn load(path: &Path) -> crate::Result<Study> {
+    pub fn load(path: &Path) -> Result<Study, SpecError> {
         let source = Source::read(path)?;
         Ok(Study::check(source)?)
     }

@@ -103,7 +103,10 @@ impl Model {
             set_path(&mut table, path, *value)?;
         }
         let file: ModelFile = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-            OverrideError::Schema { key: e.path().to_string(), message: e.inner().message().trim().to_string() }
+            OverrideError::Schema {
+                key: e.path().to_string(),
+                message: e.inner().message().trim().to_string(),
+            }
         })?;
         let plant = Clutch::new(file.clutch).map_err(|e| OverrideError::rule("clutch.", e))?;
         let l = Launch {

@@ -155,7 +155,8 @@ pub enum QuantileName {
 
 impl QuantileName {
     /// Every reported quantile, in output order.
-    pub const ALL: [QuantileName; 4] = [QuantileName::P05, QuantileName::P50, QuantileName::P95, QuantileName::P99];
+    pub const ALL: [QuantileName; 4] =
+        [QuantileName::P05, QuantileName::P50, QuantileName::P95, QuantileName::P99];
 
     /// Name in files and JSON (`p95`).
     pub fn name(self) -> &'static str {

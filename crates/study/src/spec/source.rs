@@ -41,6 +41,22 @@ impl fmt::Display for FileError {
 
 impl std::error::Error for FileError {}
 
+/// Why a study file cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecError {
+    /// The file cannot be read.
+    #[error("{}: cannot read the study file: {err}", path.display())]
+    Read {
+        /// The file as given.
+        path: PathBuf,
+        /// Why.
+        err: std::io::Error,
+    },
+    /// The file breaks a rule.
+    #[error(transparent)]
+    File(#[from] FileError),
+}
+
 /// A study file's text, kept for locating keys in error messages.
 pub struct Source {
     /// Path as given.
@@ -51,9 +67,9 @@ pub struct Source {
 
 impl Source {
     /// Reads a file.
-    pub fn read(path: &Path) -> crate::Result<Source> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|err| crate::Error::ReadStudy { path: path.to_path_buf(), err })?;
+    pub fn read(path: &Path) -> Result<Source, SpecError> {
+        let text =
+            std::fs::read_to_string(path).map_err(|err| SpecError::Read { path: path.to_path_buf(), err })?;
         Ok(Source { path: path.to_path_buf(), text })
     }
 

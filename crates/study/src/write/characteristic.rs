@@ -41,7 +41,8 @@ fn evolution_color(e: ContactEvolution) -> plotters::style::RGBColor {
 pub fn write(f: &Figures, out: &OutDir) -> Result<()> {
     let rows = &f.rows;
     let col = |j: usize| -> Curve { rows.iter().map(|r| (r[0], r[j])).collect() };
-    let engaged = |pts: Curve| -> Curve { pts.into_iter().filter(|(x, _)| *x * 1e-3 < f.kiss_point).collect() };
+    let engaged =
+        |pts: Curve| -> Curve { pts.into_iter().filter(|(x, _)| *x * 1e-3 < f.kiss_point).collect() };
     let [closing, opening] = &f.branches;
     let fig5 = LineChart::new(
         "Fig. 5 — Belleville characteristic",

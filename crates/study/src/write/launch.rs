@@ -10,9 +10,9 @@ use clutch::{Outcome, Sample};
 use serde::Serialize;
 
 use super::plot::{LineChart, Palette, Series};
+use crate::Result;
 use crate::analysis::PerMetric;
 use crate::exec::OutDir;
-use crate::Result;
 
 /// One simulated case.
 pub struct Case {

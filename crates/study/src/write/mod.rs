@@ -31,7 +31,10 @@ pub fn junit_xml(study_name: &str, verdicts: &[Verdict]) -> String {
             escape(&v.name)
         ));
         if v.passed {
-            x.push_str(&format!(">\n      <system-out>{}</system-out>\n    </testcase>\n", escape(&v.detail)));
+            x.push_str(&format!(
+                ">\n      <system-out>{}</system-out>\n    </testcase>\n",
+                escape(&v.detail)
+            ));
         } else {
             x.push_str(&format!(
                 ">\n      <failure message=\"{}\">{}</failure>\n    </testcase>\n",

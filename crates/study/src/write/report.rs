@@ -16,12 +16,12 @@ use rayon::prelude::*;
 use clutch::{Metrics, Sample, Status};
 
 use super::plot::{Palette, chart, legend, svg};
+use crate::Result;
 use crate::analysis::{Bands, Summary, bands};
 use crate::exec::fan::{FAN_DT, FAN_SIGNALS, Fan, signal_value};
 use crate::exec::{OutDir, SampleResult};
 use crate::spec::robust::QuantileName;
 use crate::spec::{Robust, Rule, Study};
-use crate::Result;
 
 fn range(vals: &[f64], extra: &[f64]) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -239,7 +239,9 @@ pub fn fan_chart(b: &Bands, nominal: &[Sample]) -> Result<String> {
     let points = b.quantiles[0].len();
     let t = |p: usize| p as f64 * FAN_DT;
     // Quantile q of FAN_QUANTILES (0.05, 0.25, 0.5, 0.75, 0.95) over time.
-    let band = |q: usize| -> Vec<(f64, f64)> { b.quantiles[q].iter().enumerate().map(|(p, v)| (t(p), *v)).collect() };
+    let band = |q: usize| -> Vec<(f64, f64)> {
+        b.quantiles[q].iter().enumerate().map(|(p, v)| (t(p), *v)).collect()
+    };
     let nom: Vec<(f64, f64)> = nominal.iter().map(|s| (s.t, signal_value(k, s))).collect();
     let all: Vec<f64> = band(0).iter().chain(band(4).iter()).chain(nom.iter()).map(|p| p.1).collect();
     let (lo, hi) = range(&all, &[]);
@@ -278,11 +280,7 @@ fn slug(s: &str) -> String {
 const PARALLEL_CHARTS_MAX: usize = 200_000;
 
 /// `f(0..n)`, on the rayon pool or in order; results in index order either way.
-fn jobs(
-    n: usize,
-    parallel: bool,
-    f: impl Fn(usize) -> Result<String> + Sync + Send,
-) -> Vec<Result<String>> {
+fn jobs(n: usize, parallel: bool, f: impl Fn(usize) -> Result<String> + Sync + Send) -> Vec<Result<String>> {
     if parallel { (0..n).into_par_iter().map(f).collect() } else { (0..n).map(f).collect() }
 }
 
@@ -428,7 +426,9 @@ fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summar
 
 /// The statistics table: one row per metric of the table.
 fn statistics_html(summary: &Summary) -> String {
-    let mut t = String::from("<h2>Statistics</h2>\n<table><tr><th>metric</th><th>n</th><th>mean</th><th>std</th><th>min</th><th>p05</th><th>p50</th><th>p95</th><th>p99</th><th>max</th><th>p95 95 % CI</th></tr>\n");
+    let mut t = String::from(
+        "<h2>Statistics</h2>\n<table><tr><th>metric</th><th>n</th><th>mean</th><th>std</th><th>min</th><th>p05</th><th>p50</th><th>p95</th><th>p99</th><th>max</th><th>p95 95 % CI</th></tr>\n",
+    );
     let dash = || "—".to_string();
     for (name, m) in Metrics::NAMES.iter().zip(&summary.metrics.0) {
         let f = |v: f64| if v.is_finite() { format!("{v:.4}") } else { dash() };
@@ -441,10 +441,11 @@ fn statistics_html(summary: &Summary) -> String {
                 c
             }
         };
-        let ci = m.stats.as_ref().and_then(|s| s.ci95[QuantileName::P95.name()]).map_or_else(dash, |[a, b]| {
-            let g = |v: f64| if v.is_finite() { format!("{v:.4}") } else { "NaN".to_string() };
-            format!("[{}, {}]", g(a), g(b))
-        });
+        let ci =
+            m.stats.as_ref().and_then(|s| s.ci95[QuantileName::P95.name()]).map_or_else(dash, |[a, b]| {
+                let g = |v: f64| if v.is_finite() { format!("{v:.4}") } else { "NaN".to_string() };
+                format!("[{}, {}]", g(a), g(b))
+            });
         t.push_str(&format!("<tr><td>{name}</td><td>{}</td>", m.n));
         for c in cells {
             t.push_str(&format!("<td>{c}</td>"));
@@ -495,9 +496,9 @@ fn metric_charts(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::exec::fan::FAN_BINS;
     use clutch::controller::RPM;
     use clutch::launch::LaunchState as S;
-    use crate::exec::fan::FAN_BINS;
 
     #[test]
     fn histogram_shows_gate_lines_and_labels() {
