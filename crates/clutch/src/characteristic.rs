@@ -27,9 +27,10 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::ParamError;
 use crate::belleville::{Spring, SpringModel};
 use crate::friction::{FrictionModel, Pad};
-use crate::{HermiteTable, ParamError};
+use crate::hermite::HermiteTable;
 
 /// Every parameter of the static characteristic.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -261,7 +262,7 @@ impl Clutch {
     pub fn full_contact_position(&self, z: f64) -> Option<f64> {
         let f_full = self.params.pad.f_full;
         (self.clamp_load(0.0, z) >= f_full)
-            .then(|| self.position_for_load(f_full, z, None, crate::NEWTON_STEP).0)
+            .then(|| self.position_for_load(f_full, z, None, crate::newton::NEWTON_STEP).0)
     }
 
     /// Position x \[m\] whose slipping torque on state z equals `torque` \[N m\]: the inverse of
@@ -297,7 +298,7 @@ impl Clutch {
             Some(t) => (torque * t.eval(torque), 0.0),
             None => {
                 let guess = start.map(|w| w.load + (torque - w.torque) * w.load_rate);
-                p.pad.load_and_rate_for_torque(p.model, p.mu, torque, guess, crate::NEWTON_STEP)
+                p.pad.load_and_rate_for_torque(p.model, p.mu, torque, guess, crate::newton::NEWTON_STEP)
             }
         };
         // F̃n(0, z) from the spring's cached load at x = 0 (the kiss point is > 0).
@@ -310,7 +311,7 @@ impl Clutch {
             return self.mid_inverse(t, bearing / (1.0 + k * z));
         }
         let guess = start.map(|w| w.x + (bearing - w.bearing) * w.x_rate);
-        let (x, x_rate) = self.position_for_load(f, z, guess, crate::NEWTON_STEP);
+        let (x, x_rate) = self.position_for_load(f, z, guess, crate::newton::NEWTON_STEP);
         // A rate from a degenerate last Newton point (exact hit, bisection exit) is not a tangent:
         // predict with the last solution alone then.
         let tangent = |r: f64| if r.is_finite() { r } else { 0.0 };
@@ -405,7 +406,7 @@ impl Clutch {
         if self.spring.bearing_load(self.kiss, z) < target {
             return self.kiss;
         }
-        self.position_for_load(0.0, z, guess, crate::NEWTON_STEP).0
+        self.position_for_load(0.0, z, guess, crate::newton::NEWTON_STEP).0
     }
 
     /// The smallest position in [0, x̄] with clamp load `f` \[N\] on state z (0 ≤ f < F̃n(0, z)),
@@ -420,7 +421,7 @@ impl Clutch {
         let l0 = self.spring.bearing_load_at_zero(z);
         let lk = self.fn0_w / self.params.rho_b;
         let guess = guess.unwrap_or(self.kiss * ((target - l0) / (lk - l0)).clamp(0.0, 1.0));
-        let (x, slope) = crate::newton_bracketed(g, 0.0, self.kiss, guess, step_tol * self.kiss);
+        let (x, slope) = crate::newton::newton_bracketed(g, 0.0, self.kiss, guess, step_tol * self.kiss);
         (x, 1.0 / slope)
     }
 }

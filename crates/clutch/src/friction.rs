@@ -237,7 +237,7 @@ impl Pad {
         torque: f64,
         guess: Option<f64>,
     ) -> f64 {
-        self.load_and_rate_for_torque(model, mu, torque, guess, crate::NEWTON_STEP).0
+        self.load_and_rate_for_torque(model, mu, torque, guess, crate::newton::NEWTON_STEP).0
     }
 
     /// [`Pad::load_for_torque_from`] and dF̃n/dT at the solution \[N/(N m)\] (for the next guess;
@@ -268,7 +268,7 @@ impl Pad {
         // First guess: the torque over the mean of the end radii's torque rates.
         let guess = guess
             .unwrap_or_else(|| torque / (self.faces * mu * 0.5 * (self.friction_radius(model, 0.0) + r_hi)));
-        let (f, slope) = crate::newton_bracketed(g, 0.0, self.f_full, guess, step_tol * self.f_full);
+        let (f, slope) = crate::newton::newton_bracketed(g, 0.0, self.f_full, guess, step_tol * self.f_full);
         (f, 1.0 / slope)
     }
 

@@ -1,0 +1,36 @@
+//! The error of a parameter check.
+
+/// A parameter that breaks a rule. `field` is the dotted path of the parameter inside the
+/// parameter struct being checked (`pad.r0`, `spring.hysteresis.width`, ...).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field} = {value}: {rule}")]
+pub struct ParamError {
+    /// Dotted path of the offending field.
+    pub field: String,
+    /// The value found.
+    pub value: f64,
+    /// The rule it breaks.
+    pub rule: String,
+}
+
+impl ParamError {
+    /// A new error for `field`.
+    pub fn new(field: &str, value: f64, rule: &str) -> ParamError {
+        ParamError { field: field.to_string(), value, rule: rule.to_string() }
+    }
+
+    /// Checks `value > 0` and finite.
+    pub fn positive(field: &str, value: f64) -> Result<(), ParamError> {
+        if value > 0.0 && value.is_finite() {
+            Ok(())
+        } else {
+            Err(ParamError::new(field, value, "must be finite and > 0"))
+        }
+    }
+
+    /// Prefixes the field path with the enclosing struct's field.
+    pub fn within(mut self, parent: &str) -> ParamError {
+        self.field = format!("{parent}.{}", self.field);
+        self
+    }
+}
