@@ -23,7 +23,7 @@
 //!
 //! with T̂f the controller's nominal characteristic (nominal parameters, on the hysteresis state ẑ
 //! that the controller estimates from the measured x with the nominal spring's law, or on the
-//! closing branch: [`Controller::hysteresis_observer`]) while the plant has the true one. Both PI loops have back-calculation anti-windup: the integrator
+//! closing branch: [`Decoupling::hysteresis_observer`]) while the plant has the true one. Both PI loops have back-calculation anti-windup: the integrator
 //! `İ = ki e + (u_sat − u)/Tt` bleeds off what the saturation cuts. The clutch loop saturates where
 //! the inverse does, at [0, T̂f(x_min)]; the engine loop at [te_min, te_max].
 //!
@@ -34,18 +34,28 @@
 //!
 //! The actuator is first order, `ẋ = (x_ref − x)/τa`; the engine torque a first-order lag
 //! `Ṫe = (sat(Te_ref) − Te)/τe`.
+//!
+//! A control law is a [`Controller`]: it reads the measurements, the references and its own
+//! states ([`Inputs`]) and returns the commands and its states' rates ([`Command`]), in the slip
+//! or the post-lock [`Phase`]. [`Decoupling`], the law above, is the first; its parameters are the
+//! study file's `[controller]` section.
 
 use serde::{Deserialize, Serialize};
 
 use crate::ParamError;
+use crate::characteristic::{Clutch, WarmStart};
+use crate::driveline::Driveline;
 
 /// rpm → rad/s.
 pub const RPM: f64 = std::f64::consts::PI / 30.0;
 
 /// Controller gains, actuator and engine.
+///
+/// The decoupling controller of the module doc, the first [`Controller`]; the study file's
+/// `[controller]` section.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Controller {
+pub struct Decoupling {
     /// Clutch-speed loop proportional gain \[N m s/rad\]. Default 40 (MODEL.md §4).
     pub clutch_kp: f64,
     /// Clutch-speed loop integral gain \[N m/rad\]. Default 200.
@@ -79,9 +89,9 @@ pub struct Controller {
     pub hysteresis_observer: bool,
 }
 
-impl Default for Controller {
+impl Default for Decoupling {
     fn default() -> Self {
-        Controller {
+        Decoupling {
             clutch_kp: 40.0,
             clutch_ki: 200.0,
             engine_kp: 8.0,
@@ -98,7 +108,7 @@ impl Default for Controller {
     }
 }
 
-impl Controller {
+impl Decoupling {
     /// Checks gains ≥ 0, time constants > 0, ordered limits.
     pub fn validate(&self) -> Result<(), ParamError> {
         for (f, v) in [
@@ -131,6 +141,142 @@ impl Controller {
             return Err(ParamError::new("te_max", self.te_max, "must be finite and > te_min"));
         }
         Ok(())
+    }
+}
+
+/// The controller's phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// Until the first lock-up: the slip law.
+    Slip,
+    /// From the first lock-up on: the post-lock law.
+    PostLock,
+}
+
+/// The controller's own states, integrated with the plant's \[N m, N m, -\].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct States {
+    /// Clutch-loop integrator \[N m\].
+    pub ic: f64,
+    /// Engine-loop integrator \[N m\].
+    pub ie: f64,
+    /// Estimate ẑ of the hysteresis state, from the measured x \[-\].
+    pub z_hat: f64,
+}
+
+/// What a controller reads at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inputs {
+    /// Measured engine speed ωe \[rad/s\].
+    pub we: f64,
+    /// Measured clutch speed ωc \[rad/s\].
+    pub wc: f64,
+    /// Measured bearing position x \[m\].
+    pub x: f64,
+    /// The references and their slopes (ωe_ref, ω̇e_ref, ωc_ref, ω̇c_ref) of
+    /// [`Manoeuvre::references`] \[rad/s, rad/s²\].
+    pub refs: [f64; 4],
+    /// The controller's states.
+    pub states: States,
+}
+
+/// The controller's nominal model of the plant.
+#[derive(Clone, Copy, Debug)]
+pub struct Nominal<'a> {
+    /// The nominal characteristic T̂f.
+    pub clutch: &'a Clutch,
+    /// The nominal driveline (Je, Jv, βe, TL, ratios of the feed-forward).
+    pub driveline: &'a Driveline,
+}
+
+/// What a controller commands at one instant, and its integrators' rates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Command {
+    /// Bearing position reference x_ref \[m\].
+    pub x_ref: f64,
+    /// Engine torque reference after saturation \[N m\].
+    pub te_ref: f64,
+    /// Rate of the clutch-loop integrator \[N m/s\].
+    pub d_ic: f64,
+    /// Rate of the engine-loop integrator \[N m/s\].
+    pub d_ie: f64,
+}
+
+/// A launch control law (MODEL.md §4).
+pub trait Controller {
+    /// The commands and the integrators' rates at one instant in `phase`. `warm`: where the last
+    /// inverse of the nominal characteristic ended (read as the first guess, updated).
+    fn command(&self, u: &Inputs, phase: Phase, nominal: Nominal<'_>, warm: &WarmStart) -> Command;
+
+    /// Rate of the hysteresis estimate ẑ \[1/s\] at the measured bearing speed `dx` \[m/s\].
+    fn estimate_rate(&self, z_hat: f64, dx: f64, nominal: Nominal<'_>) -> f64;
+
+    /// The states to go on with when the phase turns to post-lock at the first lock-up, from the
+    /// inputs `u` there and the slip law's command `slip` at `u`: bumpless transfer, the engine
+    /// torque command stays continuous.
+    fn lock_up(&self, u: &Inputs, slip: &Command, nominal: Nominal<'_>) -> States;
+}
+
+/// The post-lock engine feed-forward `(Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe` \[N m\] (nominal
+/// model `nd`, reference slope `dwe_ref` \[rad/s²\], engine speed `we` \[rad/s\]).
+#[inline]
+fn post_lock_feedforward(nd: &Driveline, dwe_ref: f64, we: f64) -> f64 {
+    (nd.je + nd.jv()) * dwe_ref + nd.tl / nd.ratio() + nd.beta_e * we
+}
+
+impl Controller for Decoupling {
+    /// Slip phase: the clutch-speed loop `Tc_ref = Jv ω̇c_ref + TL/(ig id) + PIc(ωc_ref − ωc)`
+    /// through the nominal inverse `x_ref = T̂f⁻¹(Tc_ref)` clipped to [x_min, x_max], and the
+    /// engine-speed loop with the decoupling feed-forward
+    /// `Te_ref = T̂f(x) + Je ω̇e_ref + βe ωe + PIe(ωe_ref − ωe)`. Post-lock phase: x_ref = x_min,
+    /// `Te_ref = (Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe + PIe(ωe_ref − ωe)`. Te_ref saturates at
+    /// [te_min, te_max]; both integrators have back-calculation anti-windup
+    /// `İ = ki e + (u_sat − u)/Tt` (MODEL.md §4).
+    #[inline]
+    fn command(&self, u: &Inputs, phase: Phase, nominal: Nominal<'_>, warm: &WarmStart) -> Command {
+        let (c, nd) = (self, nominal.driveline);
+        let [we_ref, dwe_ref, wc_ref, dwc_ref] = u.refs;
+        let ee = we_ref - u.we;
+        let (x_ref, te_ref_raw, d_ic) = match phase {
+            Phase::Slip => {
+                let ec = wc_ref - u.wc;
+                let uc = nd.jv() * dwc_ref + nd.tl / nd.ratio() + c.clutch_kp * ec + u.states.ic;
+                let zh = u.states.z_hat;
+                // The torque command saturates at [0, T̂f(x_min)], the range of the clipped nominal
+                // inverse; T̂f is decreasing in x, so the upper bound is only needed (and only
+                // evaluated) when the inverse lands at or below x_min.
+                let uc_pos = uc.max(0.0);
+                let x_inv = nominal.clutch.position_for_torque_from(uc_pos, zh, warm);
+                let x_ref = x_inv.clamp(c.x_min, c.x_max);
+                let uc_sat =
+                    if x_inv > c.x_min { uc_pos } else { uc_pos.min(nominal.clutch.torque(c.x_min, zh)) };
+                let d_ic = c.clutch_ki * ec + (uc_sat - uc) / c.antiwindup_time;
+                let delta = nd.je * dwe_ref + nd.beta_e * u.we + c.engine_kp * ee + u.states.ie;
+                (x_ref, nominal.clutch.torque(u.x, zh) + delta, d_ic)
+            }
+            Phase::PostLock => {
+                (c.x_min, post_lock_feedforward(nd, dwe_ref, u.we) + c.engine_kp * ee + u.states.ie, 0.0)
+            }
+        };
+        let te_ref = te_ref_raw.clamp(c.te_min, c.te_max);
+        let d_ie = c.engine_ki * ee + (te_ref - te_ref_raw) / c.antiwindup_time;
+        Command { x_ref, te_ref, d_ic, d_ie }
+    }
+
+    /// The nominal spring's hysteresis law on the measured x when `hysteresis_observer` is set;
+    /// else ẑ stays on the closing branch (rate 0).
+    #[inline]
+    fn estimate_rate(&self, z_hat: f64, dx: f64, nominal: Nominal<'_>) -> f64 {
+        if self.hysteresis_observer { nominal.clutch.params().spring.hysteresis.rate(z_hat, dx) } else { 0.0 }
+    }
+
+    /// Re-sets the engine-loop integrator so that the post-lock Te_ref equals the slip law's at
+    /// lock-up: `Ie = Te_ref − ((Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe) − kp,e (ωe_ref − ωe)`.
+    fn lock_up(&self, u: &Inputs, slip: &Command, nominal: Nominal<'_>) -> States {
+        let ee = u.refs[0] - u.we;
+        let ie =
+            slip.te_ref - post_lock_feedforward(nominal.driveline, u.refs[1], u.we) - self.engine_kp * ee;
+        States { ie, ..u.states }
     }
 }
 

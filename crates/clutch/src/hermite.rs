@@ -31,7 +31,6 @@ impl HermiteTable {
     }
 
     /// u(v) for v in [v0, v1] (outside, the end intervals' cubics extrapolate).
-    #[inline]
     pub(crate) fn eval(&self, v: f64) -> f64 {
         let s = (v - self.v0) * self.inv_dv;
         let i = (s.max(0.0) as usize).min(self.cubics.len() - 1);

@@ -27,7 +27,7 @@ pub mod ode;
 
 pub use belleville::{Bearing, Diaphragm, Hysteresis, Interp, Spring, SpringModel, Table, Wear};
 pub use characteristic::{Clutch, ClutchParams};
-pub use controller::{Controller, Manoeuvre};
+pub use controller::{Controller, Decoupling, Manoeuvre};
 pub use driveline::{Driveline, DrivelineModel};
 pub use error::ParamError;
 pub use friction::{ContactEvolution, FrictionModel, Pad, PressureModel};

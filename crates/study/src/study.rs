@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use clutch::{Clutch, ClutchParams, Controller, Driveline, Launch, Manoeuvre, Solver};
+use clutch::{Clutch, ClutchParams, Decoupling as Controller, Driveline, Launch, Manoeuvre, Solver};
 use serde::Deserialize;
 
 use crate::config::{FileError, Source, inline_csv_table};

@@ -1,0 +1,235 @@
+//! One closed-loop vehicle start-up as a hybrid stick/slip simulation (MODEL.md §3–§5).
+//!
+//! # State
+//! One fixed-size state serves both driveline models ([`LaunchState`] names the slots): the six
+//! driveline states of (1), the bearing position x, the hysteresis state z, the engine torque Te,
+//! the two PI integrators, the controller's hysteresis estimate ẑ, and five work integrals (friction loss, engine work, engine friction,
+//! driveshaft damping, road load) used for the friction-energy metric and the energy balance. The
+//! reduced model keeps ωm = ωc, ωw = ωc/(ig id) and zero shaft twists, so the same outputs exist.
+//!
+//! # Modes
+//! Slip forward (ωe > ωc, Tf = +Tf(x, z)), slip backward (Tf = −Tf(x, z)), locked (ωe = ωc). The
+//! friction torque is never smoothed: a mode ends at a located event (a zero crossing found on the
+//! integrator's dense output):
+//! - slipping, the slip speed reaches zero: the clutch locks if the holding torque lies within the
+//!   static capacity faces µs Rµ F̃n; otherwise the slip reverses;
+//! - locked, the holding torque leaves the capacity: the clutch breaks away in its direction.
+//!
+//! Other events: first torque transmission (clamp load turns positive), engine stall, the horizon.
+//! The chatter guard ends the run with status `failed` after `max_switches` mode switches, so
+//! a Zeno sequence cannot hang it.
+//!
+//! # Metrics (MODEL.md §5)
+//! Sampled at every accepted step at n ≥ 3 equally spaced points of the dense output, at most
+//! 1/300 s apart (`PROBE_DT`), and at every event:
+//! - `slip_time_s`: first torque transmission to the first lock-up; `lock_time_s`: t of lock-up;
+//! - `jerk_peak_m_s3`: max |da/dt| of a = rw ω̇w over the run, from the model: full model
+//!   `Jw ω̈w = ig id dT̃m/dt − TL'(ωw) ω̇w` with dT̃m/dt from the state derivative; reduced model from
+//!   the derivative of (3b), where dTf/dt is the directional derivative of the characteristic along
+//!   (ẋ, ż);
+//! - `lurch_m_s2`: the step of the clutch-side acceleration at lock-up, as vehicle acceleration,
+//!   `rw |ω̇c(t⁺) − ω̇c(t⁻)| / (ig id)`;
+//! - `engine_overshoot_rpm`, `engine_dip_rpm`: max of ωe − ωe_ref and of ωe_ref − ωe during slip
+//!   (0 when never above / below); `min_engine_speed_rpm`: min ωe over the run;
+//! - `driveline_overshoot_pct`: after lock-up, `100 · max(ωc − ωf, 0)/ωf`, ωf the final speed;
+//! - `friction_energy_j`: ∫ |Tf (ωe − ωc)| dt.
+//!
+//! Metrics that do not exist for a run (slip time without lock-up) are NaN.
+
+mod events;
+mod lockup;
+mod metrics;
+mod rhs;
+mod sim;
+mod state;
+
+use nalgebra::SVector;
+use serde::{Deserialize, Serialize};
+
+pub use metrics::{MetricInfo, Metrics, Status};
+pub use state::{LaunchState, Mode, N, STATE_SCALE, Sample};
+
+use crate::ParamError;
+use crate::characteristic::Clutch;
+use crate::controller::{Decoupling, Manoeuvre, Phase, RPM};
+use crate::driveline::{Driveline, DrivelineModel};
+use crate::ode::Counters;
+use rhs::Rhs;
+use sim::Sim;
+use state::LaunchState as S;
+
+/// Integrator settings of a launch.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Solver {
+    /// Relative tolerance. Default 1e-6: slip time converged to well below 1 ms (see the tests).
+    pub rtol: f64,
+    /// Absolute tolerance as a fraction of each state's scale ([`STATE_SCALE`]: 100 rad/s for
+    /// the engine and clutch speeds, 1 mm for x, 100 N m for torques, ...), so that a state
+    /// passing through or starting from zero (the clutch speed at rest, the integrators) is held
+    /// to the same significance as the others. The five work integrals are quadratures for the
+    /// metrics and the energy balance, not error-controlled. Default 1e-8 (1e-6 rad/s, 1e-11 m,
+    /// 1e-6 N m).
+    pub atol: f64,
+    /// Accepted-step budget per launch. Default 200000.
+    pub max_steps: u64,
+    /// Event location tolerance in time \[s\]. Default 1e-10.
+    pub event_tol: f64,
+}
+
+impl Default for Solver {
+    fn default() -> Self {
+        Solver { rtol: 1e-6, atol: 1e-8, max_steps: 200_000, event_tol: 1e-10 }
+    }
+}
+
+impl Solver {
+    /// Checks tolerances in (0, 1) and a positive budget.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (f, v) in [("rtol", self.rtol), ("atol", self.atol)] {
+            if !(v > 0.0 && v < 1.0) {
+                return Err(ParamError::new(f, v, "must lie in (0, 1)"));
+            }
+        }
+        if self.max_steps == 0 {
+            return Err(ParamError::new("max_steps", 0.0, "must be >= 1"));
+        }
+        ParamError::positive("event_tol", self.event_tol)
+    }
+}
+
+/// Everything a launch needs: the plant, the controller's nominal model, the manoeuvre.
+#[derive(Clone, Debug)]
+pub struct Launch {
+    /// The true clutch.
+    pub plant: Clutch,
+    /// The true driveline.
+    pub driveline: Driveline,
+    /// The controller's nominal characteristic T̂f.
+    pub nominal: Clutch,
+    /// The controller's nominal driveline (Je, Jv, βe, TL, ratios of the feed-forward).
+    pub nominal_driveline: Driveline,
+    /// Gains and actuators.
+    pub controller: Decoupling,
+    /// References and limits.
+    pub manoeuvre: Manoeuvre,
+    /// Integrator settings.
+    pub solver: Solver,
+}
+
+/// The result of one launch.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// How it ended.
+    pub status: Status,
+    /// Why, for anything but `locked`.
+    pub reason: String,
+    /// Metrics.
+    pub metrics: Metrics,
+    /// Integrator counters.
+    pub counters: Counters,
+    /// Final time \[s\].
+    pub t_end: f64,
+    /// Final state.
+    pub y_end: SVector<f64, N>,
+}
+
+impl Launch {
+    /// The paper's launch: Table I clutch and driveline (of the given model), the default
+    /// controller and manoeuvre, the plant equal to the controller's nominal model.
+    pub fn paper(model: DrivelineModel) -> Launch {
+        let nominal = Clutch::new(crate::ClutchParams::default()).expect("the paper's clutch is valid");
+        let d = Driveline { model, ..Driveline::default() };
+        Launch {
+            plant: nominal.clone(),
+            driveline: d,
+            nominal,
+            nominal_driveline: d,
+            controller: Decoupling::default(),
+            manoeuvre: Manoeuvre::default(),
+            solver: Solver::default(),
+        }
+    }
+
+    /// Checks the parts that the clutches do not check themselves.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.driveline.validate().map_err(|e| e.within("driveline"))?;
+        self.nominal_driveline.validate().map_err(|e| e.within("driveline"))?;
+        self.controller.validate().map_err(|e| e.within("controller"))?;
+        self.manoeuvre.validate().map_err(|e| e.within("manoeuvre"))?;
+        self.solver.validate().map_err(|e| e.within("solver"))?;
+        if let Some(ol) = self.manoeuvre.open_loop
+            && !(ol.x >= self.controller.x_min && ol.x <= self.controller.x_max)
+        {
+            return Err(ParamError::new(
+                "manoeuvre.open_loop.x",
+                ol.x,
+                "must lie within [controller.x_min, controller.x_max]",
+            ));
+        }
+        if let Some(x) = self.manoeuvre.x_start
+            && !(x >= self.controller.x_min && x <= self.controller.x_max)
+        {
+            return Err(ParamError::new(
+                "manoeuvre.x_start",
+                x,
+                "must lie within [controller.x_min, controller.x_max]",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The right-hand side at (t, y) in forward slip and the slip phase, cold-started (one
+    /// evaluation as the integrator sees it; for benchmarks and checks).
+    pub fn derivative(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
+        let cold = std::cell::Cell::new(None);
+        let mut dy = SVector::<f64, N>::zeros();
+        Rhs { l: self, mode: Mode::SlipForward, phase: Phase::Slip, warm: &cold }.eval(t, y, &mut dy);
+        dy
+    }
+
+    /// The initial state: engine at its start speed, driveline at rest (or at the clutch start
+    /// speed), actuator at x_start, hysteresis on the closing branch, engine torque at its
+    /// steady-state value βe ωe0, integrators at zero.
+    pub fn initial_state(&self) -> SVector<f64, N> {
+        let m = &self.manoeuvre;
+        let d = &self.driveline;
+        let mut y = SVector::<f64, N>::zeros();
+        y[S::WE] = m.engine_start_rpm * RPM;
+        let wc = m.clutch_start_rpm * RPM;
+        y[S::WC] = wc;
+        y[S::WM] = wc;
+        y[S::WW] = wc / d.ratio();
+        y[S::X] = m.x_start.unwrap_or(self.controller.x_max);
+        y[S::Z] = -1.0;
+        y[S::Z_HAT] = -1.0;
+        y[S::TE] = match m.open_loop {
+            Some(ol) => ol.te,
+            None => (d.beta_e * y[S::WE]).clamp(self.controller.te_min, self.controller.te_max),
+        };
+        y
+    }
+
+    /// Runs the launch. `grid`: if given, `observe` is called on a fixed time grid of that
+    /// spacing \[s\] (from t = 0, dense output), plus once at every event; pass `None` and a no-op to
+    /// skip all recording.
+    pub fn simulate(&self, grid: Option<f64>, mut observe: impl FnMut(&Sample)) -> Outcome {
+        let warm = std::cell::Cell::new(None);
+        let mut sim = Sim::new(self, &warm, false);
+        let result = sim.run(grid, &mut observe);
+        sim.finish(result)
+    }
+
+    /// [`Launch::simulate`] recording only the plant's signals between events: the grid points
+    /// (after t = 0) come from the dense output alone — state, Tf (or the holding torque),
+    /// acceleration and jerk from the interpolated state and derivative, as the metric probes
+    /// take them — and their controller fields `te_ref` and `x_ref` are NaN: no right-hand side,
+    /// no inverse characteristic, for studies that keep the speeds, torque and jerk of every
+    /// launch. The run itself, its metrics and the events' records are those of `simulate`.
+    pub fn simulate_signals(&self, grid: f64, mut observe: impl FnMut(&Sample)) -> Outcome {
+        let warm = std::cell::Cell::new(None);
+        let mut sim = Sim::new(self, &warm, true);
+        let result = sim.run(Some(grid), &mut observe);
+        sim.finish(result)
+    }
+}

@@ -1,0 +1,132 @@
+//! The right-hand side of a launch in one mode and phase: the controller (or the open-loop
+//! inputs), the actuator and engine lags, the plant's clutch and the driveline (MODEL.md §3–§4).
+
+use nalgebra::SVector;
+
+use super::Launch;
+use super::state::{LaunchState as S, Mode, N, controller_states, shafts};
+use crate::characteristic::WarmStart;
+use crate::controller::{Command, Controller, Inputs, Nominal, Phase};
+use crate::driveline::ClutchSide;
+use crate::ode::System;
+
+/// The right-hand side in one mode and phase.
+pub(super) struct Rhs<'a> {
+    pub(super) l: &'a Launch,
+    pub(super) mode: Mode,
+    pub(super) phase: Phase,
+    /// Warm start of the controller's inverse characteristic (where the last inverse ended).
+    pub(super) warm: &'a WarmStart,
+}
+
+/// Everything the right-hand side computes besides the derivative.
+#[derive(Clone, Copy)]
+pub(super) struct Aux {
+    /// Transmitted clutch torque ([`Rhs::transmitted`]) \[N m\].
+    pub(super) tf: f64,
+    /// What the controller commanded (the open-loop inputs in an open-loop engagement).
+    pub(super) command: Command,
+    /// Engine speed reference \[rad/s\].
+    pub(super) we_ref: f64,
+    /// Clutch speed reference \[rad/s\].
+    pub(super) wc_ref: f64,
+}
+
+impl Rhs<'_> {
+    /// The controller's nominal model.
+    pub(super) fn nominal(&self) -> Nominal<'_> {
+        Nominal { clutch: &self.l.nominal, driveline: &self.l.nominal_driveline }
+    }
+
+    /// What the controller reads at (t, y).
+    #[inline]
+    pub(super) fn inputs(&self, t: f64, y: &SVector<f64, N>) -> Inputs {
+        let refs = self.l.manoeuvre.references(t);
+        Inputs { we: y[S::WE], wc: y[S::WC], x: y[S::X], refs, states: controller_states(y) }
+    }
+
+    /// Torque the clutch transmits in the current mode \[N m\]: ±Tf(x, z) while slipping, the
+    /// holding torque while locked.
+    #[inline]
+    pub(super) fn transmitted(&self, y: &SVector<f64, N>) -> f64 {
+        let tf = || self.l.plant.torque(y[S::X], y[S::Z]);
+        match self.mode {
+            Mode::SlipForward => tf(),
+            Mode::SlipBackward => -tf(),
+            Mode::Locked => self.holding(y, y[S::TE]),
+        }
+    }
+
+    /// Holding torque needed to keep the clutch locked at engine torque `te` \[N m\]
+    /// ([`Driveline::holding_torque`](crate::Driveline::holding_torque)).
+    #[inline]
+    pub(super) fn holding(&self, y: &SVector<f64, N>, te: f64) -> f64 {
+        self.l.driveline.holding_torque(te, y[S::WE], y[S::TH_CM], y[S::WW])
+    }
+
+    /// The derivative at (t, y) into `dy`: the controller's command (MODEL.md §4; open loop: the
+    /// constant inputs, integrators frozen), the actuator `ẋ = (x_ref − x)/τa`, the plant's
+    /// hysteresis ż and the controller's estimate ẑ, the engine lag `Ṫe = (Te_ref − Te)/τe`, the
+    /// driveline (1)–(4) with Tf of the mode, and the work integrals.
+    pub(super) fn eval(&self, t: f64, y: &SVector<f64, N>, dy: &mut SVector<f64, N>) -> Aux {
+        let l = self.l;
+        let (d, c, m) = (&l.driveline, &l.controller, &l.manoeuvre);
+        let (we, wc, x, z, te) = (y[S::WE], y[S::WC], y[S::X], y[S::Z], y[S::TE]);
+        let inputs = self.inputs(t, y);
+
+        // Controller.
+        let command = match m.open_loop {
+            Some(ol) => Command { x_ref: ol.x, te_ref: ol.te, d_ic: 0.0, d_ie: 0.0 },
+            None => c.command(&inputs, self.phase, self.nominal(), self.warm),
+        };
+        let dx = (command.x_ref - x) / c.actuator_tau;
+
+        // Plant.
+        let tf = self.transmitted(y);
+        let ww = y[S::WW];
+        let r = d.derivatives(&shafts(y), te, tf, self.mode == Mode::Locked);
+        dy[S::WE] = r.d.we;
+        dy[S::WC] = r.d.wc;
+        dy[S::TH_CM] = r.d.th_cm;
+        dy[S::WM] = r.d.wm;
+        dy[S::TH_MW] = r.d.th_mw;
+        dy[S::WW] = r.d.ww;
+        dy[S::W_BMW] = r.damping_power;
+        dy[S::X] = dx;
+        dy[S::Z] = l.plant.params().spring.hysteresis.rate(z, dx);
+        dy[S::Z_HAT] = c.estimate_rate(y[S::Z_HAT], dx, self.nominal());
+        dy[S::TE] = (command.te_ref - te) / c.engine_tau;
+        dy[S::IC] = command.d_ic;
+        dy[S::IE] = command.d_ie;
+        // |Tf (ωe − ωc)| with the mode's sign rather than abs(): equal while the mode holds, and
+        // smooth through the slip's zero, so the dense output is exact to order at the lock-up
+        // event that ends the mode (abs() would put a kink inside that step).
+        dy[S::E_FRIC] = if self.mode == Mode::Locked { 0.0 } else { tf * (we - wc) };
+        dy[S::W_ENG] = te * we;
+        dy[S::W_BE] = d.beta_e * we * we;
+        dy[S::W_LOAD] = r.road_load * ww;
+        Aux { tf, command, we_ref: inputs.refs[0], wc_ref: inputs.refs[2] }
+    }
+
+    /// Vehicle acceleration and jerk ([`Driveline::accel_jerk`](crate::Driveline::accel_jerk))
+    /// from components of the state, `y(i)`, and of its derivative, `dy(i)` (probes pass the
+    /// dense output's, one component at a time; only those the model needs are read).
+    #[inline]
+    pub(super) fn accel_jerk(&self, y: impl Fn(usize) -> f64, dy: impl Fn(usize) -> f64) -> (f64, f64) {
+        let clutch_side = || match self.mode {
+            Mode::Locked => ClutchSide::Locked { dte: dy(S::TE), dwe: dy(S::WE) },
+            // Directional derivative of Tf along (ẋ, ż), exact (Clutch::torque_rate).
+            slip => {
+                let rate = self.l.plant.torque_rate(y(S::X), y(S::Z), dy(S::X), dy(S::Z));
+                ClutchSide::Slipping { dtf: if slip == Mode::SlipForward { rate } else { -rate } }
+            }
+        };
+        self.l.driveline.accel_jerk(y(S::WW), dy(S::WW), || (dy(S::TH_MW), dy(S::WM)), clutch_side)
+    }
+}
+
+impl System<N> for Rhs<'_> {
+    fn rhs(&self, t: f64, y: &SVector<f64, N>, dy: &mut SVector<f64, N>) {
+        self.eval(t, y, dy);
+    }
+}

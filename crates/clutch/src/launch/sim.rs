@@ -1,0 +1,302 @@
+//! The simulation loop: steps of the integrator, the events located in each, the metric probes on
+//! the dense output and the output grid.
+
+use nalgebra::SVector;
+
+use super::events::{self, Event, Guards};
+use super::lockup;
+use super::metrics::{Running, Status};
+use super::rhs::Rhs;
+use super::state::{LaunchState as S, Mode, N, STATE_SCALE, Sample};
+use super::{Launch, Outcome};
+use crate::characteristic::WarmStart;
+use crate::controller::Phase;
+use crate::ode::{Dopri5, Options};
+
+/// Largest step after lock-up \[s\] (10 ms before). The event scan then samples the break-away
+/// guard every 2.5 ms (8 points a step): an excursion of the holding torque past the capacity
+/// shorter than that can be missed (before lock-up the scan resolution stays 1.25 ms).
+const H_MAX_POST_LOCK: f64 = 0.02;
+
+/// Largest spacing of the metric probes on the dense output \[s\]: peaks (jerk, dip, overshoot)
+/// are maxima over probes, so their resolution is this, whatever the step size. 1/300 s keeps the
+/// probe density of three probes in a 10 ms step.
+const PROBE_DT: f64 = 0.01 / 3.0;
+
+/// How the run ended, or will: `Err` ends it early, with the status and the reason.
+pub(super) type RunEnd = Result<Status, (Status, String)>;
+
+/// The running simulation.
+pub(super) struct Sim<'a> {
+    l: &'a Launch,
+    warm: &'a WarmStart,
+    /// Warm start of the inverse for probes and recorded points.
+    probe_warm: WarmStart,
+    ode: Dopri5<N>,
+    mode: Mode,
+    phase: Phase,
+    switches: u32,
+    t_first: Option<f64>,
+    t_lock: Option<f64>,
+    metrics: Running,
+    next_grid: f64,
+    /// Grid points from the dense output alone ([`Launch::simulate_signals`]).
+    signals_only: bool,
+}
+
+impl<'a> Sim<'a> {
+    pub(super) fn new(l: &'a Launch, warm: &'a WarmStart, signals_only: bool) -> Sim<'a> {
+        let y0 = l.initial_state();
+        let opts = Options {
+            rtol: l.solver.rtol,
+            atol: l.solver.atol,
+            max_steps: l.solver.max_steps,
+            h_max: 0.01,
+            ..Options::default()
+        };
+        let mode = if y0[S::WE] > y0[S::WC] {
+            Mode::SlipForward
+        } else if y0[S::WE] < y0[S::WC] {
+            Mode::SlipBackward
+        } else {
+            lockup::stick_or_slip(&Rhs { l, mode: Mode::Locked, phase: Phase::Slip, warm }, &y0)
+        };
+        let rhs = Rhs { l, mode, phase: Phase::Slip, warm };
+        Sim {
+            l,
+            warm,
+            probe_warm: std::cell::Cell::new(None),
+            ode: {
+                let mut ode = Dopri5::new(&rhs, 0.0, y0, opts);
+                ode.set_atol(SVector::from(STATE_SCALE) * l.solver.atol);
+                ode
+            },
+            mode,
+            phase: Phase::Slip,
+            switches: 0,
+            t_first: None,
+            t_lock: None,
+            metrics: Running::new(),
+            next_grid: 0.0,
+            signals_only,
+        }
+    }
+
+    fn rhs(&self) -> Rhs<'a> {
+        Rhs { l: self.l, mode: self.mode, phase: self.phase, warm: self.warm }
+    }
+
+    /// Steps to the horizon (or to the end of the settling window after lock-up), handling the
+    /// earliest event of each step; `grid` and `observe` as in [`Launch::simulate`].
+    pub(super) fn run(&mut self, grid: Option<f64>, observe: &mut impl FnMut(&Sample)) -> RunEnd {
+        let m = self.l.manoeuvre;
+        let tol = self.l.solver.event_tol;
+        let y0 = *self.ode.y();
+        self.probe(0.0, &y0, observe, grid.is_some(), true);
+        if let Some(dt) = grid {
+            self.next_grid = dt;
+        }
+        let mut g_prev = Guards::at(&self.rhs(), &y0);
+        if g_prev.first > 0.0 {
+            self.t_first = Some(0.0);
+        }
+        loop {
+            let t_stop = match self.t_lock {
+                None => m.horizon,
+                Some(tl) => tl + m.settle,
+            };
+            let t0 = self.ode.t();
+            if t0 >= t_stop {
+                return Ok(if self.t_lock.is_some() { Status::Locked } else { Status::NoLockUp });
+            }
+            let rhs = self.rhs();
+            let t1 = match self.ode.step(&rhs, t_stop) {
+                Ok(t) => t,
+                Err(e) => return Err((Status::Failed, format!("integration: {e}"))),
+            };
+            let g1 = Guards::at(&rhs, self.ode.y());
+            let event = events::earliest(&self.ode, &rhs, &g_prev, &g1, self.t_first.is_none(), tol);
+
+            // Probe the dense output inside the step (and the grid points up to the event or end).
+            let t_probe_end = event.map_or(t1, |(te, _)| te);
+            self.sample_step(t0, t_probe_end, grid, observe);
+
+            g_prev = match event {
+                None => g1,
+                Some((te, event)) => self.event(te, event, grid.is_some(), observe)?,
+            };
+        }
+    }
+
+    /// Ends the step at the event `event` located at `te` and handles it. Returns the guards to
+    /// go on from, or how the run ends. `record`: pass the event's point to `observe`.
+    fn event(
+        &mut self,
+        te: f64,
+        event: Event,
+        record: bool,
+        observe: &mut impl FnMut(&Sample),
+    ) -> Result<Guards, (Status, String)> {
+        self.ode.truncate_at(te);
+        let ye = *self.ode.y();
+        match event {
+            Event::FirstTransmission => {
+                self.t_first = Some(te);
+                // The metrics at the event itself (te is just past the root, so the state
+                // transmits): the jerk jumps there, and its peak right after contact must not
+                // depend on where the next step's probes fall.
+                self.probe(te, &ye, observe, record, true);
+                // The first-transmission guard is satisfied from here on.
+                Ok(Guards::at(&self.rhs(), &ye))
+            }
+            Event::Stall => {
+                self.probe(te, &ye, observe, record, true);
+                let stall_rpm = self.l.manoeuvre.stall_rpm;
+                Err((Status::Stalled, format!("engine speed fell below {stall_rpm} rpm at t = {te:.4} s")))
+            }
+            Event::Mode => self.switch_mode(te, ye, record, observe),
+        }
+    }
+
+    /// A mode switch at `te`, state `y`: the chatter guard, the next mode (lock-up:
+    /// [`Sim::lock_up`]), the integrator restarted there. Returns the new mode's guards.
+    fn switch_mode(
+        &mut self,
+        te: f64,
+        mut y: SVector<f64, N>,
+        record: bool,
+        observe: &mut impl FnMut(&Sample),
+    ) -> Result<Guards, (Status, String)> {
+        let max_switches = self.l.manoeuvre.max_switches;
+        self.switches += 1;
+        if self.switches > max_switches {
+            return Err((
+                Status::Failed,
+                format!("chatter guard: more than {max_switches} mode switches by t = {te:.6} s"),
+            ));
+        }
+        let new_mode = lockup::next_mode(&self.rhs(), &y);
+        if new_mode == Mode::Locked && self.mode != Mode::Locked {
+            self.lock_up(te, &mut y);
+        } else {
+            self.mode = new_mode;
+        }
+        let rhs = self.rhs();
+        self.ode.reset(&rhs, te, y);
+        self.probe(te, &y, observe, record, true);
+        let mut g = Guards::at(&self.rhs(), &y);
+        // Just after a switch the guard sits at its root: nudge it to the new mode's side.
+        if g.mode <= 0.0 {
+            g.mode = f64::MIN_POSITIVE;
+        }
+        Ok(g)
+    }
+
+    /// The clutch locks at t: the speeds jump to their momentum-conserving common value, the
+    /// first lock-up turns the controller to its post-lock phase by bumpless transfer (and the
+    /// step limit to [`H_MAX_POST_LOCK`]), and the lurch is the jump of ω̇c.
+    fn lock_up(&mut self, t: f64, y: &mut SVector<f64, N>) {
+        let before = lockup::accel_c(&self.rhs(), t, y);
+        lockup::conserve_momentum(&self.l.driveline, y);
+        if self.t_lock.is_none() {
+            self.t_lock = Some(t);
+            lockup::bumpless_transfer(&self.rhs(), t, y);
+            self.phase = Phase::PostLock;
+            self.ode.set_h_max(H_MAX_POST_LOCK);
+        }
+        self.mode = Mode::Locked;
+        let after = lockup::accel_c(&self.rhs(), t, y);
+        self.metrics.lock_up(&self.l.driveline, before, after);
+    }
+
+    /// Updates the running metrics at one point, and records it on the grid.
+    ///
+    /// `metrics`: update the running metrics (dense points and events; grid points only record, so
+    /// the metrics do not depend on the output grid). `record`: pass the point to `observe`.
+    fn probe(
+        &mut self,
+        t: f64,
+        y: &SVector<f64, N>,
+        observe: &mut impl FnMut(&Sample),
+        record: bool,
+        metrics: bool,
+    ) {
+        // Probes keep their own warm start: the integrator's must not depend on which points are
+        // probed or recorded, or the output grid would move the integration path.
+        let r = Rhs { warm: &self.probe_warm, ..self.rhs() };
+        let mut dy = SVector::<f64, N>::zeros();
+        let aux = r.eval(t, y, &mut dy);
+        let (accel, jerk) = r.accel_jerk(|i| y[i], |i| dy[i]);
+        if metrics {
+            self.metrics.update(&self.l.manoeuvre, self.phase, y[S::WE], y[S::WC], jerk, aux.we_ref);
+        }
+        if record {
+            observe(&Sample {
+                t,
+                y: *y,
+                mode: self.mode,
+                tf: aux.tf,
+                te_ref: aux.command.te_ref,
+                x_ref: aux.command.x_ref,
+                we_ref: aux.we_ref,
+                wc_ref: aux.wc_ref,
+                accel,
+                jerk,
+            });
+        }
+    }
+
+    /// A grid point of [`Launch::simulate_signals`] at t in the last step, y = y(t).
+    fn signals(&self, t: f64, y: &SVector<f64, N>) -> Sample {
+        let r = self.rhs();
+        let at = self.ode.dense_at(t);
+        let (accel, jerk) = r.accel_jerk(|i| y[i], |i| at.derivative(i));
+        let tf = r.transmitted(y);
+        let [we_ref, _, wc_ref, _] = self.l.manoeuvre.references(t);
+        let nan = f64::NAN;
+        Sample { t, y: *y, mode: self.mode, tf, te_ref: nan, x_ref: nan, we_ref, wc_ref, accel, jerk }
+    }
+
+    /// Probes the dense output at n ≥ 3 equally spaced points of the step ending at `t1`, at
+    /// most [`PROBE_DT`] apart, and on the output grid.
+    fn sample_step(&mut self, t0: f64, t1: f64, grid: Option<f64>, observe: &mut impl FnMut(&Sample)) {
+        let n = (((t1 - t0) / PROBE_DT).ceil() as usize).max(3);
+        for k in 1..=n {
+            let t = t0 + (t1 - t0) * k as f64 / n as f64;
+            // Inside a step the dense output gives the state and its derivative: no evaluation,
+            // and only the components the metrics read.
+            let at = self.ode.dense_at(t);
+            let y = |i| at.value(i);
+            let (_, jerk) = self.rhs().accel_jerk(y, |i| at.derivative(i));
+            let (we, wc) = (y(S::WE), y(S::WC));
+            let m = &self.l.manoeuvre;
+            self.metrics.update(m, self.phase, we, wc, jerk, m.references(t)[0]);
+        }
+        if let Some(dt) = grid {
+            while self.next_grid <= t1 {
+                let t = self.next_grid;
+                let y = self.ode.interpolate(t);
+                if self.signals_only {
+                    observe(&self.signals(t, &y));
+                } else {
+                    self.probe(t, &y, observe, true, false);
+                }
+                self.next_grid += dt;
+            }
+        }
+    }
+
+    /// The outcome of a run that ended with `result`.
+    pub(super) fn finish(self, result: RunEnd) -> Outcome {
+        let y = *self.ode.y();
+        let (status, reason) = match result {
+            Ok(Status::NoLockUp) => {
+                (Status::NoLockUp, format!("no lock-up within the horizon of {} s", self.l.manoeuvre.horizon))
+            }
+            Ok(s) => (s, String::new()),
+            Err((s, r)) => (s, r),
+        };
+        let metrics = self.metrics.metrics(self.t_first, self.t_lock, y[S::E_FRIC]);
+        Outcome { status, reason, metrics, counters: self.ode.counters(), t_end: self.ode.t(), y_end: y }
+    }
+}
