@@ -13,6 +13,29 @@
 //!    friction radius and the torque Tf = faces µ Rµ(F̃n) F̃n (12)–(24) ([`friction`]).
 //!
 //! Units are SI throughout: m, N, N m, rad/s, kg m².
+//!
+//! # The launch
+//! A closed-loop vehicle start-up ([`launch`], MODEL.md §3–§5) joins that characteristic to:
+//! - the driveline (1)–(4): its right-hand side, the holding torque while locked and the jerk
+//!   model ([`driveline`]);
+//! - the control law behind the [`Controller`] trait, with the decoupling controller
+//!   [`Decoupling`] as its implementation, and the manoeuvre's references ([`controller`]);
+//! - the explicit Runge–Kutta integrator with dense output and event location it runs on
+//!   ([`ode`]).
+//!
+//! # Modules
+//! | module | what |
+//! | --- | --- |
+//! | [`belleville`] | diaphragm spring load Fto(x, z), hysteresis, wear |
+//! | [`characteristic`] | clamp load, torque Tf(x, z), capacity, inverse characteristic |
+//! | [`friction`] | pressure distribution, friction radius, torque of the pad |
+//! | [`driveline`] | driveline parameters and equations |
+//! | [`controller`] | the [`Controller`] trait, [`Decoupling`], the [`Manoeuvre`] |
+//! | [`launch`] | one launch: state layout, right-hand side, events, lock-up, metrics, the loop |
+//! | [`ode`] | Dormand–Prince 5(4) with dense output and root location |
+//!
+//! Every `validate` returns a [`ParamError`] naming the field. Internal helpers: cubic Hermite
+//! tables (`hermite`) and the bracketed Newton iteration (`newton`) of the inverse maps.
 
 pub mod belleville;
 pub mod characteristic;

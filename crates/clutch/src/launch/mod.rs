@@ -35,6 +35,12 @@
 //! - `friction_energy_j`: ∫ |Tf (ωe − ωc)| dt.
 //!
 //! Metrics that do not exist for a run (slip time without lock-up) are NaN.
+//!
+//! # Parts
+//! `state` (the state layout, [`Mode`], [`Sample`]), `rhs` (the right-hand side: controller,
+//! actuator and engine lags, plant clutch, driveline), `events` (the guards and the location of
+//! the earliest event in a step), `lockup` (stick or slip, the momentum-conserving lock-up, the
+//! bumpless transfer), `metrics` ([`Metrics`], [`Status`], the running maxima), `sim` (the loop).
 
 mod events;
 mod lockup;
