@@ -5,8 +5,7 @@
 
 use std::path::Path;
 
-use clutch::Controller as Decoupling; // TEMP
-use clutch::{Clutch, ClutchParams, Driveline, Manoeuvre, Solver};
+use clutch::{Clutch, ClutchParams, Decoupling, Driveline, Manoeuvre, Solver};
 use serde::Deserialize;
 
 pub mod dist;

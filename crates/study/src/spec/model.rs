@@ -2,8 +2,7 @@
 //! `[solver]`) and parameter paths into them: the nominal launch, and any launch with parameters
 //! replaced by path (`clutch.pad.r0 = 0.2`), checked by the model's own rules.
 
-use clutch::Controller as Decoupling; // TEMP until the clutch split lands
-use clutch::{Clutch, ClutchParams, Driveline, Launch, Manoeuvre, ParamError, Solver};
+use clutch::{Clutch, ClutchParams, Decoupling, Driveline, Launch, Manoeuvre, ParamError, Solver};
 use serde::Deserialize;
 
 /// The top-level sections that hold model parameters: the roots of parameter paths.
