@@ -1,5 +1,5 @@
 //! The Belleville (diaphragm) spring: bearing-load characteristic, hysteresis and wear
-//! (paper §III.B, Fig. 5; MODEL.md §2).
+//! (paper §III.B, Fig. 5; docs/model.md §2).
 //!
 //! # Bearing load
 //! The throwout-bearing load Fto(x) \[N\] against the bearing position x \[m\] rises almost linearly,
@@ -35,7 +35,7 @@
 //! diaphragm's installed deflection falls from s_inst to s_inst − w and the pre-charge follows the
 //! spring's own curve: `Fn0(w) = Fn0 · F(s_inst − w) / F(s_inst)`. A new clutch is installed near
 //! the flat point (s_inst = h0, past the load maximum), so Fn0 first rises with wear, peaks, then
-//! falls — the shape MODEL.md §2 asks for. The kiss point moves with Fn0(w) (the bearing has to lift
+//! falls — the shape docs/model.md §2 describes. The kiss point moves with Fn0(w) (the bearing has to lift
 //! a different load); for an actuator whose position origin does not follow the fingers, the bearing
 //! characteristic also shifts by `bearing_shift_ratio · w` (default 0: a self-adjusting release).
 

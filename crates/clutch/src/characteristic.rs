@@ -1,5 +1,5 @@
 //! The clutch characteristic: from throwout-bearing position to transmissible torque
-//! (paper (7)–(12), (16); MODEL.md §1).
+//! (paper (7)–(12), (16); docs/model.md §1).
 //!
 //! ```text
 //!   Fn(x, z)  = Fn0(w) − ρB Fto(x, z)                      (10), Fto from the spring, z hysteresis

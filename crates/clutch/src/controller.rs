@@ -1,4 +1,4 @@
-//! The decoupling launch controller (paper §IV.B, refs. [7], [10]; MODEL.md §4) and the manoeuvre.
+//! The decoupling launch controller (paper §IV.B, refs. [7], [10]; docs/model.md §4) and the manoeuvre.
 //!
 //! Measured: ωe, ωc, x. References ωe_ref(t), ωc_ref(t) follow one smoothstep
 //! `S(u) = 3u² − 2u³`, u = t/T (C¹, zero slope at both ends):
@@ -56,7 +56,7 @@ pub const RPM: f64 = std::f64::consts::PI / 30.0;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Decoupling {
-    /// Clutch-speed loop proportional gain \[N m s/rad\]. Default 40 (MODEL.md §4).
+    /// Clutch-speed loop proportional gain \[N m s/rad\]. Default 40 (docs/model.md §4).
     pub clutch_kp: f64,
     /// Clutch-speed loop integral gain \[N m/rad\]. Default 200.
     pub clutch_ki: f64,
@@ -202,7 +202,7 @@ pub struct Command {
     pub d_ie: f64,
 }
 
-/// A launch control law (MODEL.md §4).
+/// A launch control law (docs/model.md §4).
 pub trait Controller {
     /// The commands and the integrators' rates at one instant in `phase`. `warm`: where the last
     /// inverse of the nominal characteristic ended (read as the first guess, updated).
@@ -231,7 +231,7 @@ impl Controller for Decoupling {
     /// `Te_ref = T̂f(x) + Je ω̇e_ref + βe ωe + PIe(ωe_ref − ωe)`. Post-lock phase: x_ref = x_min,
     /// `Te_ref = (Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe + PIe(ωe_ref − ωe)`. Te_ref saturates at
     /// [te_min, te_max]; both integrators have back-calculation anti-windup
-    /// `İ = ki e + (u_sat − u)/Tt` (MODEL.md §4).
+    /// `İ = ki e + (u_sat − u)/Tt` (docs/model.md §4).
     #[inline]
     fn command(&self, u: &Inputs, phase: Phase, nominal: Nominal<'_>, warm: &WarmStart) -> Command {
         let (c, nd) = (self, nominal.driveline);
@@ -293,7 +293,7 @@ pub struct Manoeuvre {
     /// Duration T of the smoothstep \[s\]. Default 2.0.
     pub duration: f64,
     /// Slip crossing δ \[rpm\]: the clutch reference ends δ above the engine's so the slip
-    /// reference crosses zero. Default 10 (lock-up reference at 0.953 T).
+    /// reference crosses zero. Default 10 (lock-up reference at 0.952 T).
     pub lock_margin_rpm: f64,
     /// Lock-up must happen before this time \[s\], else the status is `no-lock-up`. Default 3.0.
     pub horizon: f64,

@@ -248,7 +248,7 @@ impl Driveline {
         }
     }
 
-    /// Vehicle acceleration a = rw ω̇w \[m/s²\] and jerk da/dt = rw ω̈w \[m/s³\] (MODEL.md §5), from
+    /// Vehicle acceleration a = rw ω̇w \[m/s²\] and jerk da/dt = rw ω̈w \[m/s³\] (docs/model.md §5), from
     /// ωw and ω̇w and, read only by the model that needs them, the shafts' rates
     /// `shafts() = (Δθ̇mw, ω̇m)` (full) or the clutch side's (reduced):
     /// - full: `Jw ω̈w = ig id dT̃m/dt − TL'(ωw) ω̇w`, `dT̃m/dt = (kmw Δθ̇mw + βmw (ω̇m/(ig id) − ω̇w))/(ig id)`;

@@ -115,7 +115,7 @@ pub struct Pad {
     /// 10 % of the pad area, R0 = sqrt(R2² − 0.1 (R2² − R1²)) (paper §IV.A).
     pub r0: f64,
     /// Full-contact clamp load F̂ \[N\] (20c): from it on, the whole pad touches. The paper gives no
-    /// value; default 1500 = 0.5 · Fn0 (MODEL.md §1).
+    /// value; default 1500 = 0.5 · Fn0 (docs/model.md §1).
     pub f_full: f64,
     /// Number of friction faces in series. Default 2 (a dry clutch disk has two faces).
     pub faces: f64,

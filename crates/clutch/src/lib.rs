@@ -1,8 +1,9 @@
 //! # clutch — dry-clutch torque transmissibility and vehicle launch
 //!
 //! The model of Taglialatela Scafati, Vasca, Iannelli and Senatore, "Modeling torque
-//! transmissibility for automotive dry clutch engagement" (ACC 2008), as stated in the project's
-//! `MODEL.md`. Physics only: no I/O.
+//! transmissibility for automotive dry clutch engagement" (ACC 2008), as documented in the
+//! repository's `docs/model.md` (every equation with the paper's number, every parameter with its
+//! unit and default, every choice made where the paper is silent). Physics only: no I/O.
 //!
 //! From the throwout-bearing position x to the torque the clutch transmits:
 //! 1. the Belleville spring gives the bearing load Fto(x, z) with hysteresis state z and wear w
@@ -15,7 +16,7 @@
 //! Units are SI throughout: m, N, N m, rad/s, kg m².
 //!
 //! # The launch
-//! A closed-loop vehicle start-up ([`launch`], MODEL.md §3–§5) joins that characteristic to:
+//! A closed-loop vehicle start-up ([`launch`], docs/model.md §3–§5) joins that characteristic to:
 //! - the driveline (1)–(4): its right-hand side, the holding torque while locked and the jerk
 //!   model ([`driveline`]);
 //! - the control law behind the [`Controller`] trait, with the decoupling controller

@@ -1,4 +1,4 @@
-//! The metrics of a launch (MODEL.md §5), their table, the running maxima and minima the probes
+//! The metrics of a launch (docs/model.md §5), their table, the running maxima and minima the probes
 //! update, and how a launch ended.
 
 use serde::{Deserialize, Serialize};
@@ -45,7 +45,7 @@ impl Status {
     }
 }
 
-/// The metrics of one start-up (MODEL.md §5). NaN where undefined.
+/// The metrics of one start-up (docs/model.md §5). NaN where undefined.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Metrics {
     /// First torque transmission to lock-up \[s\].

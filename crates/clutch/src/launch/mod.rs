@@ -1,4 +1,4 @@
-//! One closed-loop vehicle start-up as a hybrid stick/slip simulation (MODEL.md §3–§5).
+//! One closed-loop vehicle start-up as a hybrid stick/slip simulation (docs/model.md §3–§5).
 //!
 //! # State
 //! One fixed-size state serves both driveline models ([`LaunchState`] names the slots): the six
@@ -19,7 +19,7 @@
 //! The chatter guard ends the run with status `failed` after `max_switches` mode switches, so
 //! a Zeno sequence cannot hang it.
 //!
-//! # Metrics (MODEL.md §5)
+//! # Metrics (docs/model.md §5)
 //! Sampled at every accepted step at n ≥ 3 equally spaced points of the dense output, at most
 //! 1/300 s apart (`PROBE_DT`), and at every event:
 //! - `slip_time_s`: first torque transmission to the first lock-up; `lock_time_s`: t of lock-up;

@@ -1,5 +1,5 @@
 //! The right-hand side of a launch in one mode and phase: the controller (or the open-loop
-//! inputs), the actuator and engine lags, the plant's clutch and the driveline (MODEL.md §3–§4).
+//! inputs), the actuator and engine lags, the plant's clutch and the driveline (docs/model.md §3–§4).
 
 use nalgebra::SVector;
 
@@ -64,7 +64,7 @@ impl Rhs<'_> {
         self.l.driveline.holding_torque(te, y[S::WE], y[S::TH_CM], y[S::WW])
     }
 
-    /// The derivative at (t, y) into `dy`: the controller's command (MODEL.md §4; open loop: the
+    /// The derivative at (t, y) into `dy`: the controller's command (docs/model.md §4; open loop: the
     /// constant inputs, integrators frozen), the actuator `ẋ = (x_ref − x)/τa`, the plant's
     /// hysteresis ż and the controller's estimate ẑ, the engine lag `Ṫe = (Te_ref − Te)/τe`, the
     /// driveline (1)–(4) with Tf of the mode, and the work integrals.

@@ -116,3 +116,103 @@ fn probability_verdict(g: &Gate, k: u64, n: u64, limit: f64, confidence: f64, wh
         ),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::Design;
+    use crate::spec::robust::QuantileName;
+    use clutch::Status;
+
+    /// Results whose metric 0 is 1, 2, …, n, and `failed` failed samples after them.
+    fn results(n: usize, failed: usize) -> Vec<SampleResult> {
+        let mut out: Vec<SampleResult> = (0..n)
+            .map(|i| {
+                let mut metrics = [f64::NAN; Metrics::COUNT];
+                metrics[0] = (i + 1) as f64;
+                SampleResult {
+                    index: i as u64,
+                    values: Box::new([]),
+                    status: Status::Locked,
+                    reason: "".into(),
+                    metrics,
+                }
+            })
+            .collect();
+        out.extend((0..failed).map(|j| SampleResult::failure((n + j) as u64, Box::new([]), "stalled")));
+        out
+    }
+
+    fn robust(rules: Vec<Rule>) -> Robust {
+        Robust {
+            samples: 0,
+            seed: 0,
+            design: Design::MonteCarlo,
+            nominal_follows_plant: false,
+            uncertain: Vec::new(),
+            gates: rules.into_iter().map(|rule| Gate { name: "g".into(), rule }).collect(),
+        }
+    }
+
+    fn stat(statistic: Statistic, limit: f64, upper: bool) -> Rule {
+        Rule::Statistic { metric: 0, statistic, limit, upper }
+    }
+
+    const P95: Statistic = Statistic::Quantile(QuantileName::P95);
+
+    #[test]
+    fn statistic_gates_on_exact_values() {
+        // 1..=100: type-7 p95 = 1 + 0.95 · 99 = 95.05, mean 50.5, max 100.
+        let r = results(100, 0);
+        let v = verdicts(&robust(vec![stat(P95, 95.05, true), stat(P95, 95.0, true)]), &r);
+        assert!((v[0].value - 95.05).abs() < 1e-12 && v[0].passed && !v[1].passed);
+        let v =
+            verdicts(&robust(vec![stat(Statistic::Mean, 50.5, true), stat(Statistic::Min, 1.0, false)]), &r);
+        assert!(v[0].passed && v[0].value == 50.5 && v[1].passed && v[1].value == 1.0);
+        let v = verdicts(&robust(vec![stat(Statistic::Max, 99.0, true)]), &r);
+        assert!(!v[0].passed && v[0].value == 100.0);
+        assert!(v[0].detail.contains("0 failed samples counted as +inf"), "{}", v[0].detail);
+    }
+
+    #[test]
+    fn failed_samples_count_as_infinite_against_the_gate() {
+        // 20 clean samples and 1 failed: p95 (h = 19) is the 20th order statistic, 20: a clean
+        // value. This was NaN (0 × inf) and failed the gate.
+        let r = results(20, 1);
+        let v = verdicts(&robust(vec![stat(P95, 100.0, true)]), &r);
+        assert_eq!(v[0].value, 20.0);
+        assert!(v[0].passed, "{}", v[0].detail);
+        assert!(v[0].detail.contains("1 failed samples counted as +inf"));
+        // The max, mean and std see the failure as +inf (at_most) and fail.
+        for s in [Statistic::Max, Statistic::Mean, Statistic::Std] {
+            let v = verdicts(&robust(vec![stat(s, 1e300, true)]), &r);
+            assert!(!v[0].passed && v[0].value == f64::INFINITY, "{s:?}: {}", v[0].value);
+        }
+        // at_least: the failure is -inf, so the min is -inf and fails; p05 still sees clean values.
+        let v = verdicts(&robust(vec![stat(Statistic::Min, 0.0, false)]), &r);
+        assert!(!v[0].passed && v[0].value == f64::NEG_INFINITY);
+        let v = verdicts(&robust(vec![stat(Statistic::Quantile(QuantileName::P05), 1.0, false)]), &r);
+        assert!(v[0].value.is_finite() && v[0].passed, "{}", v[0].value);
+        // With two failed samples in 21 the p95 lies between 19 and +inf: +inf, fails.
+        let v = verdicts(&robust(vec![stat(P95, 100.0, true)]), &results(19, 2));
+        assert!(!v[0].passed && v[0].value == f64::INFINITY);
+    }
+
+    #[test]
+    fn probability_gates_count_failures_as_events() {
+        // 1..=100 with threshold 90: 10 exceed, plus 2 failed samples → 12 of 102.
+        let r = results(100, 2);
+        let rule = Rule::Exceedance { metric: 0, threshold: 90.0, limit: 0.2, confidence: 0.95 };
+        let v = verdicts(&robust(vec![rule, Rule::Failure { limit: 0.01, confidence: 0.95 }]), &r);
+        assert_eq!(v[0].estimate, Some(12.0 / 102.0));
+        assert_eq!(v[0].value, stats::clopper_pearson_upper(12, 102, 0.95));
+        assert!(v[0].passed, "{}", v[0].detail);
+        assert_eq!(v[1].estimate, Some(2.0 / 102.0));
+        assert!(!v[1].passed, "2 failures in 102 cannot bound P(failure) by 1 %");
+        // No failure in n samples: the bound is 1 − 0.05^(1/n) ≤ 0.01 from n ≥ ln 0.05 / ln 0.99
+        // = 298.07 (the rule of three, 3/n): 298 clean samples do not pass a 1 % gate, 299 do.
+        let gate = robust(vec![Rule::Failure { limit: 0.01, confidence: 0.95 }]);
+        assert!(!verdicts(&gate, &results(298, 0))[0].passed);
+        assert!(verdicts(&gate, &results(299, 0))[0].passed);
+    }
+}

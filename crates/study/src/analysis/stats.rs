@@ -243,6 +243,7 @@ mod tests {
     use rand::{RngExt, SeedableRng};
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Normal, StandardNormal};
+    use statrs::distribution::Discrete;
 
     fn normals(n: usize, seed: u64) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -348,6 +349,40 @@ mod tests {
         // R: binom.test(3, 50)$conf.int = 0.01254859 0.16548195
         let (lo, hi) = clopper_pearson(3, 50, 0.95);
         assert!(close(lo, 0.012_548_59, 1e-7) && close(hi, 0.165_481_95, 1e-7), "{lo} {hi}");
+    }
+
+    #[test]
+    fn clopper_pearson_one_sided_bound_covers_exactly() {
+        // The exact coverage of the one-sided upper bound: P(p <= U(K)) with K ~ Binomial(n, p),
+        // summed over every k, is at least the confidence for every p (the bound is exact, so
+        // conservative by discreteness only), and comes close to it for some p.
+        for (n, conf) in [(20u64, 0.95f64), (200, 0.95), (50, 0.9)] {
+            let mut lowest: f64 = 1.0;
+            for j in 1..200 {
+                let p = j as f64 / 200.0;
+                let b = Binomial::new(p, n).unwrap();
+                let cover: f64 =
+                    (0..=n).filter(|&k| p <= clopper_pearson_upper(k, n, conf)).map(|k| b.pmf(k)).sum();
+                assert!(cover >= conf - 1e-9, "n {n} p {p}: coverage {cover} below {conf}");
+                lowest = lowest.min(cover);
+            }
+            assert!(lowest < conf + 0.02, "n {n}: the bound is needlessly wide (lowest coverage {lowest})");
+        }
+    }
+
+    #[test]
+    fn quantiles_with_infinite_order_statistics_are_not_nan() {
+        // Failed samples counted as +inf by a gate: 21 values, one +inf. p95: h = 19 falls on an
+        // order statistic, so the quantile is that value, not x + 0 × inf = NaN.
+        let mut v: Vec<f64> = (0..20).map(|i| i as f64).collect();
+        v.push(f64::INFINITY);
+        assert_eq!(quantile_sorted(&v, 0.95), 19.0);
+        // Between a finite value and +inf the quantile is +inf; between two +inf it is +inf.
+        assert_eq!(quantile_sorted(&v, 0.97), f64::INFINITY);
+        let w = [1.0, f64::INFINITY, f64::INFINITY];
+        assert_eq!(quantile_sorted(&w, 0.75), f64::INFINITY);
+        let u = [f64::NEG_INFINITY, f64::NEG_INFINITY, 2.0];
+        assert_eq!(quantile_sorted(&u, 0.25), f64::NEG_INFINITY);
     }
 
     #[test]

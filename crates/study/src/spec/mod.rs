@@ -260,6 +260,82 @@ fn check_characteristic(source: &Source, c: &CharacteristicSettings) -> Result<(
 }
 
 #[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The first error of a study text.
+    fn first_error(text: &str) -> FileError {
+        match Study::check(Source { path: "s.toml".into(), text: text.into() }) {
+            Ok(_) => panic!("accepted:\n{text}"),
+            Err(e) => e,
+        }
+    }
+
+    const GOOD: &str = "name = \"s\"\nkind = \"robustness\"\nsamples = 8\n\n[clutch]\nmu = 0.3\n\n[[uncertain]]\npath = \"clutch.mu\"\ndist = { kind = \"uniform\", low = 0.25, high = 0.32 }\n\n[[gate]]\nmetric = \"slip_time_s\"\nstatistic = \"p95\"\nat_most = 2.5\n";
+
+    #[test]
+    fn a_good_file_loads_and_keeps_its_values() {
+        let s = Study::check(Source { path: "s.toml".into(), text: GOOD.into() }).unwrap();
+        assert_eq!((s.kind, s.robust.samples, s.robust.gates.len()), (Kind::Robustness, 8, 1));
+        assert_eq!(s.clutch.params().mu, 0.3);
+    }
+
+    #[test]
+    fn errors_come_in_reading_order() {
+        // Each case breaks the good file in two places: the first error reported is the earlier
+        // stage's (syntax, then schema, then the clutch, then the model, then the robustness
+        // sections), whatever the line order.
+        let cases = [
+            // syntax before an unknown key
+            (GOOD.replace("samples = 8", "samples = 8\nbogus = 1\nx = = 1"), "", "TOML syntax error"),
+            // an unknown key (schema) before a clutch rule
+            (GOOD.replace("mu = 0.3", "mu = 3.0\nmu_typo = 1"), "clutch.mu_typo", "unknown field"),
+            // the clutch's rule before a gate's
+            (GOOD.replace("mu = 0.3", "mu = 3.0").replace("\"p95\"", "\"p96\""), "clutch.mu", ""),
+            // the name before the clutch
+            (GOOD.replace("name = \"s\"", "name = \"a b\"").replace("mu = 0.3", "mu = 3.0"), "name", ""),
+            // the driveline (model) before the uncertain parameters
+            (
+                GOOD.replace("[clutch]", "[driveline]\nje = -1\n\n[clutch]")
+                    .replace("low = 0.25", "low = 0.5"),
+                "driveline.je",
+                "",
+            ),
+            // uncertain parameters before the gates
+            (
+                GOOD.replace("low = 0.25", "low = 0.5").replace("\"p95\"", "\"p96\""),
+                "uncertain[0].dist.high",
+                "",
+            ),
+            // the gates before the design
+            (
+                GOOD.replace("samples = 8", "samples = 8\ndesign = \"latin-hypercube\"")
+                    .replace("\"p95\"", "\"p96\""),
+                "gate[0].statistic",
+                "must be one of mean, std, min, max, p05, p50, p95, p99",
+            ),
+        ];
+        for (text, key, rule) in cases {
+            let e = first_error(&text);
+            assert_eq!(e.key, key, "{e}");
+            assert!(e.rule.contains(rule), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_rule_broken_by_a_default_says_so() {
+        // r1 moved past the default r0: the rule is r0's, located at its table, and says that r0
+        // is not in the file.
+        let e = first_error(&GOOD.replace("mu = 0.3", "mu = 0.3\n\n[clutch.pad]\nr1 = 0.106"));
+        assert_eq!((e.key.as_str(), e.line), ("clutch.pad.r0", 8), "{e}");
+        assert!(e.rule.contains("must lie strictly between r1 and r2"), "{e}");
+        assert!(e.rule.ends_with("(the key is not in the file: this is its default or preset value)"), "{e}");
+        let e = first_error(&GOOD.replace("samples = 8", "samples = 0"));
+        assert_eq!((e.key.as_str(), e.line), ("samples", 3), "{e}");
+    }
+}
+
+#[cfg(test)]
 mod fuzz {
     //! A mutation campaign on the study loader: the bundled studies, mutated at random (bytes
     //! flipped, lines dropped or duplicated, numbers replaced by extreme values), must each load
