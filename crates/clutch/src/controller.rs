@@ -1,4 +1,4 @@
-//! The decoupling launch controller (paper §IV.B, refs. [7], [10]; docs/model.md §4) and the manoeuvre.
+//! The decoupling launch controller (paper §IV.B, refs. \[7\], \[10\]; docs/model.md §4) and the manoeuvre.
 //!
 //! Measured: ωe, ωc, x. References ωe_ref(t), ωc_ref(t) follow one smoothstep
 //! `S(u) = 3u² − 2u³`, u = t/T (C¹, zero slope at both ends):

@@ -12,7 +12,7 @@
 //!    output folder; what each sample leaves: [`exec::SampleResult`] and the fan-chart counts.
 //! 4. [`analysis`] — statistics, gate verdicts and sensitivity as typed structs deriving
 //!    `Serialize` ([`analysis::Summary`] is `summary.json`).
-//! 5. [`write`] — JSON, CSV, JUnit, charts and HTML, from the typed results only.
+//! 5. [`write`](mod@write) — JSON, CSV, JUnit, charts and HTML, from the typed results only.
 //! 6. [`kinds`] — one module per study kind (`characteristic`, `launch`, `robustness`), each
 //!    composing the stages, computing kept apart from drawing.
 //!

@@ -57,11 +57,9 @@ pub use state::{LaunchState, Mode, N, STATE_SCALE, Sample};
 
 use crate::ParamError;
 use crate::characteristic::Clutch;
-use crate::controller::{Decoupling, Manoeuvre, Phase, RPM};
+use crate::controller::{Decoupling, Manoeuvre, RPM};
 use crate::driveline::{Driveline, DrivelineModel};
 use crate::ode::Counters;
-use rhs::Rhs;
-use sim::Sim;
 use state::LaunchState as S;
 
 /// Integrator settings of a launch.
@@ -185,15 +183,6 @@ impl Launch {
         Ok(())
     }
 
-    /// The right-hand side at (t, y) in forward slip and the slip phase, cold-started (one
-    /// evaluation as the integrator sees it; for benchmarks and checks).
-    pub fn derivative(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
-        let cold = std::cell::Cell::new(None);
-        let mut dy = SVector::<f64, N>::zeros();
-        Rhs { l: self, mode: Mode::SlipForward, phase: Phase::Slip, warm: &cold }.eval(t, y, &mut dy);
-        dy
-    }
-
     /// The initial state: engine at its start speed, driveline at rest (or at the clutch start
     /// speed), actuator at x_start, hysteresis on the closing branch, engine torque at its
     /// steady-state value βe ωe0, integrators at zero.
@@ -214,28 +203,5 @@ impl Launch {
             None => (d.beta_e * y[S::WE]).clamp(self.controller.te_min, self.controller.te_max),
         };
         y
-    }
-
-    /// Runs the launch. `grid`: if given, `observe` is called on a fixed time grid of that
-    /// spacing \[s\] (from t = 0, dense output), plus once at every event; pass `None` and a no-op to
-    /// skip all recording.
-    pub fn simulate(&self, grid: Option<f64>, mut observe: impl FnMut(&Sample)) -> Outcome {
-        let warm = std::cell::Cell::new(None);
-        let mut sim = Sim::new(self, &warm, false);
-        let result = sim.run(grid, &mut observe);
-        sim.finish(result)
-    }
-
-    /// [`Launch::simulate`] recording only the plant's signals between events: the grid points
-    /// (after t = 0) come from the dense output alone — state, Tf (or the holding torque),
-    /// acceleration and jerk from the interpolated state and derivative, as the metric probes
-    /// take them — and their controller fields `te_ref` and `x_ref` are NaN: no right-hand side,
-    /// no inverse characteristic, for studies that keep the speeds, torque and jerk of every
-    /// launch. The run itself, its metrics and the events' records are those of `simulate`.
-    pub fn simulate_signals(&self, grid: f64, mut observe: impl FnMut(&Sample)) -> Outcome {
-        let warm = std::cell::Cell::new(None);
-        let mut sim = Sim::new(self, &warm, true);
-        let result = sim.run(Some(grid), &mut observe);
-        sim.finish(result)
     }
 }

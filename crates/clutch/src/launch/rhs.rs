@@ -130,3 +130,14 @@ impl System<N> for Rhs<'_> {
         self.eval(t, y, dy);
     }
 }
+
+impl Launch {
+    /// The right-hand side at (t, y) in forward slip and the slip phase, cold-started (one
+    /// evaluation as the integrator sees it; for benchmarks and checks).
+    pub fn derivative(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
+        let cold = std::cell::Cell::new(None);
+        let mut dy = SVector::<f64, N>::zeros();
+        Rhs { l: self, mode: Mode::SlipForward, phase: Phase::Slip, warm: &cold }.eval(t, y, &mut dy);
+        dy
+    }
+}

@@ -300,3 +300,28 @@ impl<'a> Sim<'a> {
         Outcome { status, reason, metrics, counters: self.ode.counters(), t_end: self.ode.t(), y_end: y }
     }
 }
+
+impl Launch {
+    /// Runs the launch. `grid`: if given, `observe` is called on a fixed time grid of that
+    /// spacing \[s\] (from t = 0, dense output), plus once at every event; pass `None` and a no-op to
+    /// skip all recording.
+    pub fn simulate(&self, grid: Option<f64>, mut observe: impl FnMut(&Sample)) -> Outcome {
+        let warm = std::cell::Cell::new(None);
+        let mut sim = Sim::new(self, &warm, false);
+        let result = sim.run(grid, &mut observe);
+        sim.finish(result)
+    }
+
+    /// [`Launch::simulate`] recording only the plant's signals between events: the grid points
+    /// (after t = 0) come from the dense output alone — state, Tf (or the holding torque),
+    /// acceleration and jerk from the interpolated state and derivative, as the metric probes
+    /// take them — and their controller fields `te_ref` and `x_ref` are NaN: no right-hand side,
+    /// no inverse characteristic, for studies that keep the speeds, torque and jerk of every
+    /// launch. The run itself, its metrics and the events' records are those of `simulate`.
+    pub fn simulate_signals(&self, grid: f64, mut observe: impl FnMut(&Sample)) -> Outcome {
+        let warm = std::cell::Cell::new(None);
+        let mut sim = Sim::new(self, &warm, true);
+        let result = sim.run(Some(grid), &mut observe);
+        sim.finish(result)
+    }
+}

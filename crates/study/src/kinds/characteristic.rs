@@ -118,7 +118,7 @@ pub fn compute(study: &Study) -> Figures {
         .r0_fractions
         .iter()
         .map(|f| {
-            let mut p = pad.clone();
+            let mut p = *pad;
             p.r0 = p.r2 - f * (p.r2 - p.r1);
             let pts = xs
                 .iter()
