@@ -112,9 +112,24 @@ fn robustness_study(file: &std::path::Path, command: &str) -> anyhow::Result<Stu
     Ok(s)
 }
 
-/// Exit status: 0 success, 1 a gate failed, 2 any error (printed by `main`).
-fn run(cli: Cli) -> anyhow::Result<ExitCode> {
-    let gate_failed = ExitCode::from(1);
+/// The exit status.
+#[derive(Clone, Copy)]
+enum Exit {
+    /// Done; every gate passed.
+    Success = 0,
+    /// A robustness gate failed.
+    GateFailed = 1,
+    /// Any error (bad study file, bad command line, I/O), printed by `main`.
+    Error = 2,
+}
+
+impl From<Exit> for ExitCode {
+    fn from(e: Exit) -> ExitCode {
+        ExitCode::from(e as u8)
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<Exit> {
     match cli.command {
         Command::Check { file } => {
             let s = Study::load(&file)?;
@@ -146,7 +161,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             })?;
             if !passed {
                 eprintln!("{}: a gate failed; wrote {}", file.display(), out.path().display());
-                return Ok(gate_failed);
+                return Ok(Exit::GateFailed);
             }
             eprintln!("{}: wrote {}", file.display(), out.path().display());
         }
@@ -158,7 +173,7 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         }
         Command::Merge { dirs, out } => {
             if !robustness::merge(&dirs, &out)? {
-                return Ok(gate_failed);
+                return Ok(Exit::GateFailed);
             }
         }
         Command::Replay { file, sample, out, samples, seed } => {
@@ -172,20 +187,20 @@ fn run(cli: Cli) -> anyhow::Result<ExitCode> {
             )?;
         }
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(Exit::Success)
 }
 
 fn main() -> ExitCode {
     refuse_cpu_without_x86_64_v3();
     let cli = Cli::parse();
     match run(cli) {
-        Ok(code) => code,
+        Ok(exit) => exit.into(),
         Err(e) => {
             eprintln!("error: {e}");
             for cause in e.chain().skip(1) {
                 eprintln!("  caused by: {cause}");
             }
-            ExitCode::from(2)
+            Exit::Error.into()
         }
     }
 }
