@@ -16,6 +16,9 @@ pub const FAN_SIGNALS: [(&str, &str, &str, f64, f64); 4] = [
     ("vehicle jerk", "jerk [m/s³]", "fan_vehicle_jerk", -30.0, 30.0),
 ];
 
+/// The values of every signal of [`FAN_SIGNALS`] at one grid point.
+pub type Signals = [f64; FAN_SIGNALS.len()];
+
 /// Bins per grid point and signal.
 pub const FAN_BINS: usize = 400;
 /// Fan chart grid spacing \[s\].
@@ -61,28 +64,28 @@ impl Fan {
     /// Adds one launch's grid samples (as recorded with spacing FAN_DT).
     #[cfg(test)]
     pub fn add(&mut self, traj: &[Sample]) {
-        let mut v: Vec<[f64; 4]> = traj.iter().filter_map(Fan::grid_point).collect();
+        let mut v: Vec<Signals> = traj.iter().filter_map(Fan::grid_point).collect();
         Fan::hold(&mut v, self.points);
         self.add_values(&v);
     }
 
     /// The four signals of a recorded sample if it lies on the grid (the recording also holds
     /// the events, between grid points).
-    pub fn grid_point(s: &Sample) -> Option<[f64; 4]> {
+    pub fn grid_point(s: &Sample) -> Option<Signals> {
         (((s.t / FAN_DT).round() * FAN_DT - s.t).abs() < 1e-9)
-            .then(|| [signal_value(0, s), signal_value(1, s), signal_value(2, s), signal_value(3, s)])
+            .then(|| std::array::from_fn(|k| signal_value(k, s)))
     }
 
     /// Completes one launch's grid values to every grid point: a launch that ended early holds
     /// its last value; one with no value at all adds nothing.
-    pub fn hold(vals: &mut Vec<[f64; 4]>, points: usize) {
+    pub fn hold(vals: &mut Vec<Signals>, points: usize) {
         if let Some(&last) = vals.last() {
             vals.resize(points.max(vals.len()), last);
         }
     }
 
     /// Adds one launch's grid values (from [`Fan::grid_point`] and [`Fan::hold`]).
-    pub fn add_values(&mut self, vals: &[[f64; 4]]) {
+    pub fn add_values(&mut self, vals: &[Signals]) {
         for (p, v) in vals.iter().enumerate().take(self.points) {
             for (k, x) in v.iter().enumerate() {
                 self.counts[k][p * FAN_BINS + Fan::bin(k, *x)] += 1;

@@ -31,6 +31,7 @@ pub use shard::RunMeta;
 
 use crate::plan::Plan;
 use crate::{Error, Result, refuse};
+use fan::Signals;
 use results::{header, parse_rows, record, to_csv, write_csv};
 
 /// Time spent per phase \[ns\] and right-hand-side evaluations, summed over a process (for
@@ -106,7 +107,7 @@ pub struct Run {
 /// Runs sample i: its result, and its values on the `points` of the fan-chart grid. A sample
 /// whose parameters the model rejects, or whose simulation panics, is a `failed` result with
 /// the reason; it never aborts the run.
-pub fn run_sample(plan: &Plan, i: u64, points: usize) -> (SampleResult, Vec<[f64; 4]>) {
+pub fn run_sample(plan: &Plan, i: u64, points: usize) -> (SampleResult, Vec<Signals>) {
     let values: Box<[f64]> = plan.values(i).into();
     // Only the fan-chart values of the grid points are kept (32 bytes a point, not a Sample).
     let mut grid = Vec::with_capacity(points);
@@ -192,7 +193,7 @@ impl Journal {
             }
             _ => 0,
         };
-        let extra: Vec<Vec<[f64; 4]>> =
+        let extra: Vec<Vec<Signals>> =
             rows[counted..].par_iter().map(|r| run_sample(plan, r.index, fan.points).1).collect();
         for grid in &extra {
             fan.add_values(grid);
@@ -276,7 +277,7 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     // simulates), so no core waits on it; a kill loses at most the two chunks in flight.
     let points = fan.points;
     let mut chunks = todo.chunks(CHUNK as usize);
-    let mut pending: Vec<(SampleResult, Vec<[f64; 4]>)> = Vec::new();
+    let mut pending: Vec<(SampleResult, Vec<Signals>)> = Vec::new();
     loop {
         let next = chunks.next();
         let t0 = std::time::Instant::now();
