@@ -34,40 +34,15 @@ pub struct MetricSummary {
     pub stats: Option<MetricStats>,
 }
 
-/// Moments, extremes and quantiles of one metric.
+/// Moments, extremes and quantiles of one metric, with the quantiles' confidence intervals.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MetricStats {
-    /// Arithmetic mean.
-    pub mean: f64,
-    /// Sample standard deviation (n − 1); NaN (null) for one sample.
-    pub std: f64,
-    /// Smallest value.
-    pub min: f64,
-    /// Largest value.
-    pub max: f64,
-    /// 5 % quantile (type 7).
-    pub p05: f64,
-    /// Median.
-    pub p50: f64,
-    /// 95 % quantile.
-    pub p95: f64,
-    /// 99 % quantile.
-    pub p99: f64,
+    /// Mean, std, min, max and the type-7 quantiles p05, p50, p95, p99.
+    #[serde(flatten)]
+    pub summary: stats::Summary,
     /// Distribution-free 95 % confidence intervals of the quantiles, by name (`p95`); null where
     /// the sample is too small for that coverage.
     pub ci95: BTreeMap<&'static str, Option<[f64; 2]>>,
-}
-
-impl MetricStats {
-    /// The value of a reported quantile.
-    pub fn quantile(&self, q: QuantileName) -> f64 {
-        match q {
-            QuantileName::P05 => self.p05,
-            QuantileName::P50 => self.p50,
-            QuantileName::P95 => self.p95,
-            QuantileName::P99 => self.p99,
-        }
-    }
 }
 
 /// A probability estimated from k events in n samples, with its 95 % Clopper–Pearson interval.
@@ -188,20 +163,7 @@ fn metric_summary(vals: &[f64]) -> MetricSummary {
         .iter()
         .map(|q| (q.name(), stats::quantile_ci(&sorted, q.p(), 0.95).map(|(a, b)| [a, b])))
         .collect();
-    MetricSummary {
-        n: s.n,
-        stats: Some(MetricStats {
-            mean: s.mean,
-            std: s.std,
-            min: s.min,
-            max: s.max,
-            p05: s.p05,
-            p50: s.p50,
-            p95: s.p95,
-            p99: s.p99,
-            ci95,
-        }),
-    }
+    MetricSummary { n: s.n, stats: Some(MetricStats { summary: s, ci95 }) }
 }
 
 /// The quantiles a fan chart draws: its bands' edges and the median.

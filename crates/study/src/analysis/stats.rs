@@ -23,10 +23,12 @@
 use nalgebra::{DMatrix, DVector};
 use statrs::distribution::{Beta, Binomial, ContinuousCDF, DiscreteCDF};
 
-/// Summary statistics of one column of finite values.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Summary statistics of one column of finite values (serialised without `n`, which its
+/// container states).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Summary {
     /// Number of values.
+    #[serde(skip)]
     pub n: usize,
     /// Arithmetic mean.
     pub mean: f64,
@@ -44,6 +46,19 @@ pub struct Summary {
     pub p95: f64,
     /// 99 % quantile (type 7).
     pub p99: f64,
+}
+
+impl Summary {
+    /// The value of a reported quantile.
+    pub fn quantile(&self, q: crate::spec::robust::QuantileName) -> f64 {
+        use crate::spec::robust::QuantileName as Q;
+        match q {
+            Q::P05 => self.p05,
+            Q::P50 => self.p50,
+            Q::P95 => self.p95,
+            Q::P99 => self.p99,
+        }
+    }
 }
 
 /// Summary of `values`, which must all be finite (the caller filters).

@@ -434,7 +434,8 @@ fn statistics_html(summary: &Summary) -> String {
         let f = |v: f64| if v.is_finite() { format!("{v:.4}") } else { dash() };
         let cells = match &m.stats {
             None => vec![dash(); 8],
-            Some(s) => {
+            Some(st) => {
+                let s = &st.summary;
                 let mut c = vec![f(s.mean), f(s.std), f(s.min)];
                 c.extend(QuantileName::ALL.iter().map(|q| f(s.quantile(*q))));
                 c.push(f(s.max));
