@@ -203,6 +203,7 @@ mod tests {
         };
         let mut metrics = [1.0; Metrics::COUNT];
         metrics[0] = 2.0;
+        metrics[1] = f64::NAN;
         let ok = SampleResult {
             index: 0,
             values: Box::new([]),
@@ -220,6 +221,8 @@ mod tests {
         assert_eq!(v["metrics"]["slip_time_s"]["mean"], 2.0);
         assert!(v["metrics"]["slip_time_s"]["std"].is_null());
         assert!(v["metrics"]["slip_time_s"]["ci95"]["p95"].is_null());
+        // A metric no sample defines: its count alone.
+        assert_eq!(v["metrics"]["lock_time_s"], serde_json::json!({ "n": 0 }));
         assert_eq!(v["failure_probability"]["estimate"], 0.5);
         assert_eq!(v["status_counts"]["failed"], 1);
         // Keys in sorted order at the top level.
