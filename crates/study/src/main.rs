@@ -196,9 +196,11 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(exit) => exit.into(),
         Err(e) => {
-            eprintln!("error: {e}");
+            // Keys and names quoted from a study file may hold control characters: never raw.
+            let show = |s: String| study::write::visible(&s, &[]);
+            eprintln!("error: {}", show(e.to_string()));
             for cause in e.chain().skip(1) {
-                eprintln!("  caused by: {cause}");
+                eprintln!("  caused by: {}", show(cause.to_string()));
             }
             Exit::Error.into()
         }

@@ -169,6 +169,22 @@ impl Metrics {
         ]
     }
 
+    /// Every metric undefined (NaN): a launch that did not run.
+    pub fn undefined() -> Metrics {
+        let nan = f64::NAN;
+        Metrics {
+            slip_time_s: nan,
+            lock_time_s: nan,
+            jerk_peak_m_s3: nan,
+            lurch_m_s2: nan,
+            engine_overshoot_rpm: nan,
+            engine_dip_rpm: nan,
+            min_engine_speed_rpm: nan,
+            driveline_overshoot_pct: nan,
+            friction_energy_j: nan,
+        }
+    }
+
     /// Index of a metric by name.
     pub fn index(name: &str) -> Option<usize> {
         Metrics::NAMES.iter().position(|m| *m == name)

@@ -66,18 +66,20 @@ use state::LaunchState as S;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Solver {
-    /// Relative tolerance. Default 1e-6: slip time converged to well below 1 ms (see the tests).
+    /// Relative tolerance, in [[`Solver::MIN_RTOL`], 1). Default 1e-6: slip time converged to well
+    /// below 1 ms (see the tests).
     pub rtol: f64,
     /// Absolute tolerance as a fraction of each state's scale ([`STATE_SCALE`]: 100 rad/s for
     /// the engine and clutch speeds, 1 mm for x, 100 N m for torques, ...), so that a state
     /// passing through or starting from zero (the clutch speed at rest, the integrators) is held
     /// to the same significance as the others. The five work integrals are quadratures for the
     /// metrics and the energy balance, not error-controlled. Default 1e-8 (1e-6 rad/s, 1e-11 m,
-    /// 1e-6 N m).
+    /// 1e-6 N m). In [[`Solver::MIN_ATOL`], 1).
     pub atol: f64,
-    /// Accepted-step budget per launch. Default 200000.
+    /// Step budget per launch (accepted and rejected tries), in [1, [`Solver::MAX_STEPS`]]: a
+    /// launch that needs more ends `failed`. Default 200000.
     pub max_steps: u64,
-    /// Event location tolerance in time \[s\]. Default 1e-10.
+    /// Event location tolerance in time \[s\], in (0, [`Solver::MAX_EVENT_TOL`]]. Default 1e-10.
     pub event_tol: f64,
 }
 
@@ -88,17 +90,52 @@ impl Default for Solver {
 }
 
 impl Solver {
-    /// Checks tolerances in (0, 1) and a positive budget.
+    /// Smallest relative tolerance: about 45 machine epsilons. A tighter one cannot be met in
+    /// f64 arithmetic: every launch would end at the step-size floor.
+    pub const MIN_RTOL: f64 = 1e-14;
+    /// Smallest absolute tolerance (a fraction of the state scales, the smallest of which is
+    /// 1e-3): the per-state tolerances stay normal positive numbers (5e-324 · 1e-3 is 0).
+    pub const MIN_ATOL: f64 = 1e-20;
+    /// Largest step budget: 2·10^6 tries, ten times the default, a few seconds of one core. A
+    /// launch's run time is bounded by it.
+    pub const MAX_STEPS: u64 = 2_000_000;
+    /// Largest event tolerance \[s\]: 1 ms, ten times the finest metric resolution would allow.
+    pub const MAX_EVENT_TOL: f64 = 1e-3;
+
+    /// Checks tolerances in (0, 1) and above their floors, the budget and the event tolerance
+    /// within their limits.
     pub fn validate(&self) -> Result<(), ParamError> {
-        for (f, v) in [("rtol", self.rtol), ("atol", self.atol)] {
+        for (f, v, min) in [("rtol", self.rtol, Solver::MIN_RTOL), ("atol", self.atol, Solver::MIN_ATOL)] {
             if !(v > 0.0 && v < 1.0) {
                 return Err(ParamError::new(f, v, "must lie in (0, 1)"));
+            }
+            if v < min {
+                return Err(ParamError::new(
+                    f,
+                    v,
+                    &format!("must be at least {min:e}: a smaller tolerance cannot be met in f64 arithmetic"),
+                ));
             }
         }
         if self.max_steps == 0 {
             return Err(ParamError::new("max_steps", 0.0, "must be >= 1"));
         }
-        ParamError::positive("event_tol", self.event_tol)
+        if self.max_steps > Solver::MAX_STEPS {
+            return Err(ParamError::new(
+                "max_steps",
+                self.max_steps as f64,
+                &format!("must be at most {} (the run time of a launch is bounded by it)", Solver::MAX_STEPS),
+            ));
+        }
+        ParamError::positive("event_tol", self.event_tol)?;
+        if self.event_tol > Solver::MAX_EVENT_TOL {
+            return Err(ParamError::new(
+                "event_tol",
+                self.event_tol,
+                &format!("must be at most {} s", Solver::MAX_EVENT_TOL),
+            ));
+        }
+        Ok(())
     }
 }
 

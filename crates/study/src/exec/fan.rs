@@ -21,8 +21,7 @@ pub type Signals = [f64; FAN_SIGNALS.len()];
 
 /// Bins per grid point and signal.
 pub const FAN_BINS: usize = 400;
-/// Fan chart grid spacing \[s\].
-pub const FAN_DT: f64 = 0.01;
+pub use crate::spec::FAN_DT;
 
 /// The value of signal k (in [`FAN_SIGNALS`] order) of a recorded sample, in the unit shown.
 pub fn signal_value(k: usize, s: &Sample) -> f64 {

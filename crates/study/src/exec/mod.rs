@@ -104,6 +104,50 @@ pub struct Run {
     pub meta: RunMeta,
 }
 
+thread_local! {
+    /// Whether this thread is inside [`caught`] (its panics are reported as outcomes, not printed).
+    static CATCHING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs one simulation, turning a panic inside the model into a `failed` outcome whose reason
+/// is "the simulation panicked: " and the panic's message. Such a panic is not printed (a
+/// process-wide panic hook, installed on first use, stays silent inside `caught` and prints as
+/// usual everywhere else). Used for every launch a study runs: samples, the nominal, perturbed
+/// and replayed launches.
+pub fn caught(sim: impl FnOnce() -> clutch::Outcome) -> clutch::Outcome {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let default = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !CATCHING.with(|c| c.get()) {
+                default(info);
+            }
+        }));
+    });
+    let was = CATCHING.with(|c| c.replace(true));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(sim));
+    CATCHING.with(|c| c.set(was));
+    result.unwrap_or_else(|payload| {
+        let msg = payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        clutch::Outcome {
+            status: clutch::Status::Failed,
+            reason: if msg.is_empty() {
+                "the simulation panicked".into()
+            } else {
+                format!("the simulation panicked: {msg}")
+            },
+            metrics: clutch::Metrics::undefined(),
+            counters: Default::default(),
+            t_end: f64::NAN,
+            y_end: nalgebra::SVector::repeat(f64::NAN),
+        }
+    })
+}
+
 /// Runs sample i: its result, and its values on the `points` of the fan-chart grid. A sample
 /// whose parameters the model rejects, or whose simulation panics, is a `failed` result with
 /// the reason; it never aborts the run.
@@ -115,19 +159,20 @@ pub fn run_sample(plan: &Plan, i: u64, points: usize) -> (SampleResult, Vec<Sign
         Err(e) => SampleResult::failure(i, values, format!("invalid parameters: {e}")),
         Ok(l) => {
             // A panic inside the model must not abort the study: it becomes this sample's failure.
-            let sim = || l.simulate_signals(fan::FAN_DT, |s| grid.extend(Fan::grid_point(s)));
-            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(sim)) {
-                Ok(o) => {
-                    phase::RHS_EVALS.fetch_add(o.counters.rhs_evals, std::sync::atomic::Ordering::Relaxed);
-                    SampleResult {
-                        index: i,
-                        values,
-                        status: o.status,
-                        reason: o.reason.into(),
-                        metrics: o.metrics.values(),
-                    }
+            // Only the nominal's grid is kept: a sample with a longer horizon records no more.
+            let record = |s: &clutch::Sample| {
+                if grid.len() < points {
+                    grid.extend(Fan::grid_point(s))
                 }
-                Err(_) => SampleResult::failure(i, values, "the simulation panicked"),
+            };
+            let o = caught(|| l.simulate_signals(fan::FAN_DT, record));
+            phase::RHS_EVALS.fetch_add(o.counters.rhs_evals, std::sync::atomic::Ordering::Relaxed);
+            SampleResult {
+                index: i,
+                values,
+                status: o.status,
+                reason: o.reason.into(),
+                metrics: o.metrics.values(),
             }
         }
     };

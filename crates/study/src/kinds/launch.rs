@@ -9,10 +9,11 @@ use crate::spec::Study;
 use crate::write::launch::{Case, trajectory_csv, write};
 use crate::{Error, Result};
 
-/// Runs a launch and records its trajectory.
+/// Runs a launch and records its trajectory (a panic in the model is a `failed` outcome with the
+/// trajectory recorded up to it).
 pub fn simulate(l: &Launch, dt: f64) -> (Outcome, Vec<Sample>) {
     let mut traj = Vec::new();
-    let o = l.simulate(Some(dt), |s| traj.push(*s));
+    let o = crate::exec::caught(|| l.simulate(Some(dt), |s| traj.push(*s)));
     (o, traj)
 }
 
@@ -36,7 +37,7 @@ pub fn run(study: &Study, out: &OutDir) -> Result<()> {
         let m = &c.outcome.metrics;
         eprintln!(
             "{:>24}: {:<10} slip {:.3} s, lock {:.3} s, jerk {:.2} m/s³, dip {:.0} rpm {}",
-            c.name,
+            crate::write::visible(&c.name, &[]),
             c.outcome.status.name(),
             m.slip_time_s,
             m.lock_time_s,

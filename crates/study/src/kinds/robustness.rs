@@ -54,12 +54,16 @@ pub fn finish(
     out.write("junit.xml", junit_xml(&study.name, &summary.gates))?;
     let mut nominal = Vec::new();
     // Recorded as the samples are, so the nominal line and the bands read the same jerk.
-    study.model.nominal.simulate_signals(exec::fan::FAN_DT, |s| nominal.push(*s));
+    let o = exec::caught(|| study.model.nominal.simulate_signals(exec::fan::FAN_DT, |s| nominal.push(*s)));
+    if o.status == clutch::Status::Failed {
+        eprintln!("warning: the nominal launch failed ({}); the fan charts show it up to there", o.reason);
+    }
     let path = study_path.display().to_string();
     report::write(study, &path, results, &summary, Some((fan, &nominal)), out)?;
     phase::add(&phase::REPORT, t0);
     for v in &summary.gates {
-        eprintln!("{} gate: {} — {}", if v.passed { "PASS" } else { "FAIL" }, v.name, v.detail);
+        let (name, detail) = (crate::write::visible(&v.name, &[]), crate::write::visible(&v.detail, &[]));
+        eprintln!("{} gate: {name} — {detail}", if v.passed { "PASS" } else { "FAIL" });
     }
     eprintln!("{} samples, {} failed", results.len(), summary.failed);
     Ok(summary.passed())

@@ -339,8 +339,8 @@ mod tests {
             Err(DesignError::TooManySamples { .. })
         ));
         assert_eq!(
-            Sampler::new(Design::LatinHypercube, 64, 1 << 25, 1).unwrap_err(),
-            DesignError::TooManySamples { n: 1 << 25, max: 1 << 24 }
+            Sampler::new(Design::LatinHypercube, 64, 1 << 23, 1).unwrap_err(),
+            DesignError::TooManySamples { n: 1 << 23, max: 1 << 22 }
         );
         assert!(!DesignError::NoSamples.to_string().is_empty());
     }

@@ -86,8 +86,27 @@ fn std_normal() -> Normal {
 }
 
 impl Dist {
-    /// Checks the parameters. Error: (key inside the distribution, rule).
+    /// Checks the parameters, then that every value the distribution can give is a finite number
+    /// (its quantiles at the extreme design points, 1e-30 and 1 − 2⁻⁵³, and the median: the
+    /// quantile is monotone, so between them it is finite too), so no arithmetic of a draw
+    /// overflows. Error: the key inside the distribution and the rule.
     pub fn validate(&self) -> Result<(), DistError> {
+        self.validate_parameters()?;
+        let key = match self {
+            Dist::Normal { .. } | Dist::TruncatedNormal { .. } => "sd",
+            Dist::Lognormal { .. } => "sigma",
+            Dist::Discrete { .. } => "values",
+            Dist::Uniform { .. } | Dist::Triangular { .. } => "high",
+        };
+        for u in [1e-30, 0.5, 1.0 - f64::EPSILON / 2.0] {
+            if !self.quantile(u).is_finite() {
+                return err(key, "the distribution reaches values beyond the f64 range: make it narrower");
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_parameters(&self) -> Result<(), DistError> {
         let order = |low: f64, high: f64| {
             if high > low { Ok(()) } else { err("high", "must exceed low") }
         };
@@ -132,7 +151,7 @@ impl Dist {
                     if w.len() != values.len() {
                         return err("weights", "must have one weight per value");
                     }
-                    if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) || w.iter().sum::<f64>() <= 0.0 {
+                    if w.iter().any(|x| !(x.is_finite() && *x >= 0.0)) || w.iter().all(|x| *x == 0.0) {
                         return err("weights", "must be finite, >= 0 and not all 0");
                     }
                 }
@@ -161,10 +180,13 @@ impl Dist {
                 }
             }
             Dist::Discrete { ref values, ref weights } => {
-                let total: f64 = weights.as_ref().map_or(values.len() as f64, |w| w.iter().sum());
+                // Weights relative to the largest, so their sum cannot overflow (≤ the count).
+                let max = weights.as_ref().map_or(1.0, |w| w.iter().fold(0.0, |m: f64, x| m.max(*x)));
+                let total: f64 =
+                    weights.as_ref().map_or(values.len() as f64, |w| w.iter().map(|x| x / max).sum());
                 let mut acc = 0.0;
                 for (i, v) in values.iter().enumerate() {
-                    acc += weights.as_ref().map_or(1.0, |w| w[i]) / total;
+                    acc += weights.as_ref().map_or(1.0, |w| w[i] / max) / total;
                     if u < acc {
                         return *v;
                     }

@@ -182,7 +182,7 @@ impl Study {
             return Err(source.error("name", "must be non-empty and use only letters, digits, '-' and '_'"));
         }
         let clutch = Clutch::new(file.clutch.clone()).map_err(|e| {
-            let rule = format!("{} (got {})", e.rule, e.value);
+            let rule = format!("{} (got {})", e.rule, source::number(e.value));
             match &csv_table {
                 // The rows came from the CSV file: say so, at the `csv` key.
                 Some(csv) if e.field.starts_with("spring.bearing.") => source.error(
@@ -204,16 +204,39 @@ impl Study {
                 solver: file.solver,
             },
         )
-        .map_err(|e| source.error(&e.field, format!("{} (got {})", e.rule, e.value)))?;
+        .map_err(|e| source.error(&e.field, format!("{} (got {})", e.rule, source::number(e.value))))?;
         let l = &file.launch;
         if !(l.output_dt > 0.0 && l.output_dt.is_finite()) {
             return Err(source.error("launch.output_dt", "must be finite and > 0 (seconds)"));
         }
+        check_trajectory(&source, "", &model.nominal.manoeuvre, l.output_dt)?;
         for (i, p) in l.perturbation.iter().enumerate() {
             let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
-            model
-                .with_overrides(&set)
-                .map_err(|e| source.error(&format!("launch.perturbation[{i}].set"), e.to_string()))?;
+            let key = format!("launch.perturbation[{i}].set");
+            let launch = model.with_overrides(&set).map_err(|e| source.error(&key, e.to_string()))?;
+            check_trajectory(
+                &source,
+                &format!(" (perturbation `{}`)", p.name),
+                &launch.manoeuvre,
+                l.output_dt,
+            )?;
+        }
+        if file.kind == Kind::Robustness {
+            let m = &model.nominal.manoeuvre;
+            let points = (m.horizon + m.settle) / FAN_DT;
+            if points > MAX_FAN_POINTS as f64 {
+                return Err(source.error(
+                    "manoeuvre.horizon",
+                    format!(
+                        "the fan charts' grid of (horizon + settle) / {} s would have {} points, more than {MAX_FAN_POINTS} (horizon + settle at most {} s; here {} + {} s)",
+                        FAN_DT,
+                        source::number(points.floor()),
+                        MAX_FAN_POINTS as f64 * FAN_DT,
+                        source::number(m.horizon),
+                        source::number(m.settle)
+                    ),
+                ));
+            }
         }
         let robust = robust::RobustFile {
             samples: file.samples,
@@ -236,6 +259,36 @@ impl Study {
             source,
         })
     }
+}
+
+/// Most rows of a trajectory (`trajectory.csv`, the launch charts): 200 000, about 80 MB of CSV.
+pub const MAX_TRAJECTORY_ROWS: f64 = 200_000.0;
+
+/// Grid spacing of the signals a robustness study records from every launch for its fan charts
+/// \[s\].
+pub const FAN_DT: f64 = 0.01;
+
+/// Most grid points of a robustness study's fan charts: 20 000 (200 s at 10 ms), 128 MB of counts.
+pub const MAX_FAN_POINTS: usize = 20_000;
+
+/// A launch recorded every `dt` over its horizon and settling window stays within
+/// [`MAX_TRAJECTORY_ROWS`].
+fn check_trajectory(source: &Source, case: &str, m: &Manoeuvre, dt: f64) -> Result<(), FileError> {
+    let rows = (m.horizon + m.settle) / dt;
+    if rows > MAX_TRAJECTORY_ROWS {
+        return Err(source.error(
+            "launch.output_dt",
+            format!(
+                "the trajectory{case} would have {} rows of (horizon + settle) / output_dt = ({} + {}) s / {} s, more than {MAX_TRAJECTORY_ROWS}: make output_dt at least {} s",
+                source::number(rows.floor()),
+                source::number(m.horizon),
+                source::number(m.settle),
+                source::number(dt),
+                source::number((m.horizon + m.settle) / MAX_TRAJECTORY_ROWS),
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The `[characteristic]` settings' rules.

@@ -49,7 +49,7 @@ pub enum OverrideError {
         message: String,
     },
     /// A value breaks one of the model's rules.
-    #[error("`{key}`: {rule} (got {value})")]
+    #[error("`{key}`: {rule} (got {})", super::source::number(*value))]
     Rule {
         /// Dotted key from the file's root.
         key: String,

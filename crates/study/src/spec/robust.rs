@@ -24,8 +24,8 @@ pub enum Design {
 /// Number of Sobol' dimensions whose direction numbers `plan::design` embeds.
 pub const SOBOL_MAX_DIMS: usize = 64;
 
-/// Cap on the Latin hypercube's permutation table (`dims × n` entries of 4 bytes: 4 GiB).
-pub const LHS_MAX_ENTRIES: u64 = 1 << 30;
+/// Cap on the Latin hypercube's permutation table (`dims × n` entries of 4 bytes: 1 GiB).
+pub const LHS_MAX_ENTRIES: u64 = 1 << 28;
 
 /// Why a design cannot have these dimensions and samples.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

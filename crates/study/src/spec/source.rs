@@ -180,6 +180,13 @@ fn span_start(span: &Range<usize>) -> usize {
     span.start
 }
 
+/// A number as error messages quote it: as written for magnitudes from 1e-5 to 1e16 (and 0),
+/// in exponent form beyond (`1e308`, not 309 digits; `5e-324`, not 323 zeros).
+pub fn number(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) { format!("{v}") } else { format!("{v:e}") }
+}
+
 /// `a.b` from `a` and `b`, dropping serde_path_to_error's `.` for the root.
 pub fn join(prefix: &str, rest: &str) -> String {
     let rest = if rest == "." { "" } else { rest };

@@ -9,9 +9,30 @@ pub mod launch;
 pub mod plot;
 pub mod report;
 
-/// Escapes text for XML and HTML (text and attribute values).
+/// `s` with every control character but those in `keep`, and the non-characters U+FFFE and
+/// U+FFFF, written as `\u{..}`: text from a study file (gate names, descriptions, keys) that may
+/// hold TOML escapes such as `\u0007` or `\u001b`, made safe for a terminal, XML and HTML.
+pub fn visible(s: &str, keep: &[char]) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if (c.is_control() && !keep.contains(&c)) || c == '\u{fffe}' || c == '\u{ffff}' {
+            out.push_str(&format!("\\u{{{:x}}}", c as u32));
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Escapes text for XML and HTML (text and attribute values): the markup characters as
+/// entities, control characters other than tab, newline and carriage return (not allowed in
+/// XML 1.0) as `\u{..}`.
 pub fn escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    visible(s, &['\t', '\n', '\r'])
+        .replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// junit.xml: one test case per gate.
@@ -71,5 +92,9 @@ mod tests {
         assert!(x.contains("<failure message=\"value 2.5 against limit 2.2\">"), "{x}");
         assert!(x.contains("name=\"p95 &quot;slip&quot;\""), "{x}");
         assert_eq!(x.matches("<testcase ").count(), 2);
+        // Control characters (legal TOML escapes) never reach the XML.
+        let x = junit_xml("s", &[verdict("bell\u{7} nul\u{0} esc\u{1b}[31m", false)]);
+        assert!(x.contains("name=\"bell\\u{7} nul\\u{0} esc\\u{1b}[31m\""), "{x}");
+        assert!(!x.chars().any(|c| c.is_control() && c != '\n'), "{x:?}");
     }
 }

@@ -92,25 +92,46 @@ pub struct LineChart {
 /// Chart size in px.
 pub const SIZE: (u32, u32) = (800, 500);
 
+/// Largest magnitude a chart draws: a value beyond it is left out like a NaN, so that every axis
+/// has ticks f64 can represent (plotters' tick search does not end on a range near ±1e308).
+pub const MAX_DRAWN: f64 = 1e100;
+
+/// Whether a chart draws this value: finite and within ±[`MAX_DRAWN`].
+pub fn drawable(v: f64) -> bool {
+    v.is_finite() && v.abs() <= MAX_DRAWN
+}
+
+/// The axis range from `lo` to `hi` (the extremes of the drawable values; ±∞ when there is none),
+/// padded by `frac` of its width on each side. A single value gets ±5 % of its magnitude (at
+/// least ±0.05), a range narrower than 1e-9 of its magnitude is widened to that, and no value
+/// gives 0..1: every axis is drawable.
+pub fn axis(lo: f64, hi: f64, frac: f64) -> (f64, f64) {
+    if !(lo.is_finite() && hi.is_finite()) {
+        return (0.0, 1.0);
+    }
+    let d = if hi > lo { (hi - lo) * frac } else { lo.abs().max(1.0) * 0.05 };
+    let (lo, hi) = (lo - d, hi + d);
+    let min_width = 1e-9 * lo.abs().max(hi.abs());
+    if hi - lo < min_width {
+        let c = 0.5 * (lo + hi);
+        (c - min_width, c + min_width)
+    } else {
+        (lo, hi)
+    }
+}
+
+/// The extremes of the drawable values (±∞ when there is none).
+pub fn extremes(vals: impl IntoIterator<Item = f64>) -> (f64, f64) {
+    vals.into_iter()
+        .filter(|v| drawable(*v))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+}
+
 fn bounds(series: &[Series]) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
-    let (mut x0, mut x1, mut y0, mut y1) =
-        (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
-    for (x, y) in series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| x.is_finite() && y.is_finite())
-    {
-        x0 = x0.min(*x);
-        x1 = x1.max(*x);
-        y0 = y0.min(*y);
-        y1 = y1.max(*y);
-    }
-    if !x0.is_finite() {
-        return (0.0..1.0, 0.0..1.0);
-    }
-    let pad = |a: f64, b: f64, frac: f64| {
-        let d = if b > a { (b - a) * frac } else { a.abs().max(1.0) * 0.05 };
-        (a - d, b + d)
-    };
-    let (x0, x1) = if x1 > x0 { (x0, x1) } else { pad(x0, x1, 0.0) };
-    let (y0, y1) = pad(y0, y1, 0.05);
+    let pts = || series.iter().flat_map(|s| s.points.iter()).filter(|(x, y)| drawable(*x) && drawable(*y));
+    let (x0, x1) = extremes(pts().map(|p| p.0));
+    let (y0, y1) = extremes(pts().map(|p| p.1));
+    let ((x0, x1), (y0, y1)) = (axis(x0, x1, 0.0), axis(y0, y1, 0.05));
     (x0..x1, y0..y1)
 }
 
@@ -189,7 +210,7 @@ impl LineChart {
                 .draw()?;
             for s in &self.series {
                 let style = ShapeStyle::from(&s.color).stroke_width(2);
-                let pts = s.points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite());
+                let pts = s.points.iter().copied().filter(|(x, y)| drawable(*x) && drawable(*y));
                 let color = s.color;
                 let drawn = if s.dashed {
                     chart.draw_series(DashedLineSeries::new(pts, 6, 4, style))?

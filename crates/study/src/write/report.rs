@@ -15,7 +15,7 @@ use rayon::prelude::*;
 
 use clutch::{Metrics, Sample, Status};
 
-use super::plot::{Palette, chart, legend, svg};
+use super::plot::{Palette, axis, chart, drawable, extremes, legend, svg};
 use crate::Result;
 use crate::analysis::{Bands, Summary, bands};
 use crate::exec::fan::{FAN_DT, FAN_SIGNALS, Fan, signal_value};
@@ -24,16 +24,8 @@ use crate::spec::robust::QuantileName;
 use crate::spec::{Robust, Rule, Study};
 
 fn range(vals: &[f64], extra: &[f64]) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for v in vals.iter().chain(extra).filter(|v| v.is_finite()) {
-        lo = lo.min(*v);
-        hi = hi.max(*v);
-    }
-    if !lo.is_finite() {
-        return (0.0, 1.0);
-    }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { lo.abs().max(1.0) * 0.05 };
-    (lo - pad, hi + pad)
+    let (lo, hi) = extremes(vals.iter().chain(extra).copied());
+    axis(lo, hi, 0.05)
 }
 
 /// Gate limits drawn on a metric's axis: (value, label).
@@ -56,7 +48,7 @@ pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> Result<St
     let bins = 40usize;
     let w = (hi - lo) / bins as f64;
     let mut counts = vec![0u32; bins];
-    for v in vals.iter().filter(|v| v.is_finite()) {
+    for v in vals.iter().filter(|v| drawable(**v)) {
         counts[(((v - lo) / w) as usize).min(bins - 1)] += 1;
     }
     let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.1 + 1.0;
@@ -67,7 +59,7 @@ pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> Result<St
             let x0 = lo + i as f64 * w;
             Rectangle::new([(x0, 0.0), (x0 + w, n as f64)], Palette::BLUE.mix(0.7).filled())
         }))?
-        .label(format!("{} samples", vals.iter().filter(|v| v.is_finite()).count()))
+        .label(format!("{} samples", vals.iter().filter(|v| drawable(**v)).count()))
         .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], Palette::BLUE.filled()));
         for (v, label) in gates {
             c.draw_series(LineSeries::new(vec![(*v, 0.0), (*v, top)], Palette::RED.stroke_width(2)))?
@@ -81,7 +73,7 @@ pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> Result<St
 
 /// Empirical CDF with p05/p50/p95 markers and the 95 % DKW band.
 pub fn ecdf(name: &str, vals: &[f64]) -> Result<String> {
-    let mut sorted: Vec<f64> = vals.iter().copied().filter(|v| v.is_finite()).collect();
+    let mut sorted: Vec<f64> = vals.iter().copied().filter(|v| drawable(*v)).collect();
     sorted.sort_by(f64::total_cmp);
     let n = sorted.len().max(1) as f64;
     let eps = ((2.0f64 / 0.05).ln() / (2.0 * n)).sqrt();
@@ -133,7 +125,7 @@ pub const MAX_POINTS: usize = 4000;
 /// first [`MAX_POINTS`] samples by index (a design's leading points cover the ranges evenly).
 pub fn scatter(metric: &str, param: &str, xs: &[f64], ys: &[f64]) -> Result<String> {
     let all: Vec<(f64, f64)> =
-        xs.iter().zip(ys).filter(|(x, y)| x.is_finite() && y.is_finite()).map(|(x, y)| (*x, *y)).collect();
+        xs.iter().zip(ys).filter(|(x, y)| drawable(**x) && drawable(**y)).map(|(x, y)| (*x, *y)).collect();
     let (ax, ay): (Vec<f64>, Vec<f64>) = all.iter().copied().unzip();
     let rho = crate::analysis::stats::spearman(&ax, &ay);
     let pts: Vec<(f64, f64)> = all.into_iter().take(MAX_POINTS).collect();
