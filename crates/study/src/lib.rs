@@ -2,7 +2,7 @@
 //!
 //! Reads a study file, runs the model over it and writes charts, CSV, JSON, JUnit and an HTML
 //! report. The physics lives in the `clutch` crate; this crate is a one-way pipeline whose stages
-//! each use only the earlier ones (`tests/module_graph.rs` fails the build otherwise):
+//! each use only the earlier ones (the test `tests/module_graph.rs` fails otherwise):
 //!
 //! 1. [`spec`] — read and check study files: the text and located errors, the model sections and
 //!    parameter paths, every kind's settings, the uncertain parameters, the design and the gates.
@@ -74,7 +74,7 @@ pub enum Error {
     #[error(transparent)]
     Json(#[from] serde_json::Error),
     /// Drawing a chart failed.
-    #[error("chart: {0}")]
+    #[error("{0}")]
     Chart(String),
     /// A run, resume, merge or command was refused; the reason says what to do.
     #[error("{0}")]

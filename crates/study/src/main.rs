@@ -9,8 +9,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 
-use study::exec::{OutDir, RunOptions};
-use study::kinds::{characteristic, launch, robustness};
+use study::exec::RunOptions;
+use study::kinds::robustness;
 use study::spec::{Kind, Study};
 
 /// Robustness studies of dry-clutch engagement controllers.
@@ -96,7 +96,12 @@ enum Command {
 
 fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
     let (k, n) = s.split_once('/').with_context(|| format!("--shard {s}: expected K/N, e.g. 0/4"))?;
-    let (k, n): (u64, u64) = (k.trim().parse()?, n.trim().parse()?);
+    let whole = |v: &str| {
+        v.trim()
+            .parse::<u64>()
+            .with_context(|| format!("--shard {s}: K and N must be whole numbers, e.g. 0/4"))
+    };
+    let (k, n) = (whole(k)?, whole(n)?);
     if n == 0 || k >= n {
         anyhow::bail!("--shard {s}: need 0 <= K < N");
     }
@@ -141,35 +146,18 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
             // The run's values, for every output that names them.
             s.robust.samples = samples.unwrap_or(s.robust.samples);
             s.robust.seed = seed.unwrap_or(s.robust.seed);
-            if s.kind == Kind::Robustness {
-                robustness::check_samples(s.robust.samples)?;
-            }
-            let out = OutDir::create(&out.unwrap_or_else(|| PathBuf::from("reports").join(&s.name)))?;
-            let _lock = out.lock()?;
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
-            let passed = pool.install(|| -> study::Result<bool> {
-                match s.kind {
-                    Kind::Characteristic => characteristic::run(&s, &out)?,
-                    Kind::Launch => launch::run(&s, &out)?,
-                    Kind::Robustness => {
-                        let (samples, seed) = (s.robust.samples, s.robust.seed);
-                        let opts = RunOptions { samples, seed, shard, resume, quiet };
-                        return robustness::run(&s, &file, &out, &opts);
-                    }
-                }
-                Ok(true)
-            })?;
-            if !passed {
-                eprintln!("{}: a gate failed; wrote {}", file.display(), out.path().display());
+            let out = out.unwrap_or_else(|| PathBuf::from("reports").join(&s.name));
+            let opts = RunOptions { samples: s.robust.samples, seed: s.robust.seed, shard, resume, quiet };
+            if !study::kinds::run(&s, &file, &out, threads, &opts)? {
+                eprintln!("{}: a gate failed; wrote {}", file.display(), out.display());
                 return Ok(Exit::GateFailed);
             }
-            eprintln!("{}: wrote {}", file.display(), out.path().display());
+            eprintln!("{}: wrote {}", file.display(), out.display());
         }
         Command::Bench { file, samples, threads } => {
             let mut s = robustness_study(&file, "bench")?;
             s.robust.samples = samples.unwrap_or(s.robust.samples);
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
-            pool.install(|| robustness::bench(&s, &file, s.robust.samples))?;
+            study::kinds::pool(threads)?.install(|| robustness::bench(&s, &file, s.robust.samples))?;
         }
         Command::Merge { dirs, out } => {
             if !robustness::merge(&dirs, &out)? {

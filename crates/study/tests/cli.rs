@@ -1042,7 +1042,7 @@ fn paper_static_writes_characteristic_and_figs_5_to_10() {
     // No stray temporary files from the atomic writes.
     for e in fs::read_dir(&out).unwrap() {
         let name = e.unwrap().file_name().to_string_lossy().into_owned();
-        assert!(!name.starts_with('.'), "leftover temporary file {name}");
+        assert!(!name.starts_with('.') || name == ".study.files", "leftover temporary file {name}");
     }
 }
 

@@ -100,12 +100,16 @@ fn paths_at(s: &str) -> Vec<Vec<String>> {
             match c {
                 '{' => depth += 1,
                 '}' if depth == 0 => {
-                    out.extend(paths_at(&rest[start..i]));
+                    if !rest[start..i].trim().is_empty() {
+                        out.extend(paths_at(&rest[start..i]));
+                    }
                     return out;
                 }
                 '}' => depth -= 1,
                 ',' if depth == 0 => {
-                    out.extend(paths_at(&rest[start..i]));
+                    if !rest[start..i].trim().is_empty() {
+                        out.extend(paths_at(&rest[start..i]));
+                    }
                     start = i + 1;
                 }
                 _ => {}
@@ -159,29 +163,69 @@ fn modules(src: &Path) -> BTreeMap<Module, PathBuf> {
     out
 }
 
-/// The modules each module uses (module-level edges, self-edges dropped).
-fn edges(src: &Path) -> BTreeMap<Module, BTreeSet<Module>> {
+/// The file's code as logical lines: each `use` statement joined onto one line (rustfmt splits a
+/// long grouped import over several), every other line as it is.
+fn statements(code: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut pending: Option<String> = None;
+    for line in code.lines() {
+        if let Some(p) = pending.as_mut() {
+            p.push(' ');
+            p.push_str(line.trim());
+            if line.contains(';') {
+                out.push(pending.take().unwrap());
+            }
+            continue;
+        }
+        let t = line.trim_start();
+        let is_use = t.starts_with("use ") || (t.starts_with("pub") && t.contains(" use "));
+        if is_use && !line.contains(';') {
+            pending = Some(t.to_string());
+        } else {
+            out.push(line.to_string());
+        }
+    }
+    out.extend(pending);
+    out
+}
+
+/// Whether a logical line is a re-export (`pub use`, `pub(crate) use`, ...).
+fn is_reexport(line: &str) -> bool {
+    let t = line.trim_start();
+    t.starts_with("pub") && t.split_whitespace().nth(1) == Some("use")
+}
+
+/// The modules each module uses, module-level edges, self-edges dropped: (uses, re-exports).
+/// A re-export is a dependency for the stage order but, being a module's interface, not a use
+/// that can close a circle (a parent re-exports its children, which use each other's items).
+type Edges = BTreeMap<Module, (BTreeSet<Module>, BTreeSet<Module>)>;
+
+fn edges(src: &Path) -> Edges {
     let mods = modules(src);
     let mut out = BTreeMap::new();
     for (m, file) in &mods {
-        let text = code_only(&std::fs::read_to_string(file).unwrap());
+        let code = code_only(&std::fs::read_to_string(file).unwrap());
+        assert!(
+            !code.contains("crate as ") && !code.contains("self as "),
+            "{}: an alias of the crate hides its paths from this scan",
+            file.display()
+        );
         // A file's `super` is its parent module, except for mod.rs/lib.rs, whose `super` is one more up.
         let is_dir_mod = file.file_name().is_some_and(|f| f == "mod.rs" || f == "lib.rs");
         let parent: Module =
             if is_dir_mod { m[..m.len().saturating_sub(1)].to_vec() } else { m[..m.len() - 1].to_vec() };
         let own: Module = m.clone();
-        let mut targets = BTreeSet::new();
-        for line in text.lines() {
+        let (mut uses, mut reexports) = (BTreeSet::new(), BTreeSet::new());
+        let children: Vec<&Module> =
+            mods.keys().filter(|k| is_dir_mod && k.len() == own.len() + 1 && k.starts_with(&own)).collect();
+        for line in statements(&code) {
             let t = line.trim_start();
-            // `use super::*;` is an inline test module's import of its file's module.
-            if t.starts_with("pub use")
-                || t.starts_with("pub(crate) use")
-                || t.starts_with("mod ")
-                || t.starts_with("pub mod ")
-                || t == "use super::*;"
-            {
+            // `mod` lines declare; `use super::*;` is an inline test module's import of its file's module.
+            if t.starts_with("mod ") || t.starts_with("pub mod ") || t == "use super::*;" {
                 continue;
             }
+            let set = if is_reexport(&line) { &mut reexports } else { &mut uses };
+            let mut found = Vec::new();
             for (prefix, base) in
                 [("crate::", Vec::new()), ("super::", parent.clone()), ("self::", own.clone())]
             {
@@ -194,46 +238,43 @@ fn edges(src: &Path) -> BTreeMap<Module, BTreeSet<Module>> {
                     for p in paths_at(&line[at + prefix.len()..]) {
                         let mut full = base.clone();
                         full.extend(p);
-                        // The longest module that prefixes the path.
-                        let target =
-                            (0..=full.len()).rev().map(|k| full[..k].to_vec()).find(|k| mods.contains_key(k));
-                        if let Some(target) = target
-                            && target != *m
-                        {
-                            if std::env::var("GRAPH_DEBUG").is_ok() {
-                                eprintln!("{} -> {}: {line}", show(m), show(&target));
-                            }
-                            targets.insert(target);
-                        }
+                        found.push(full);
                     }
                 }
             }
-        }
-        // A module file may name its own children by a bare path (`results::header`, `spec::X` in
-        // lib.rs): those are edges too.
-        if is_dir_mod {
-            for child in mods.keys().filter(|k| k.len() == own.len() + 1 && k.starts_with(&own)) {
+            // A module file may name its own children by a bare path (`results::header`, `spec::X`
+            // in lib.rs, `pub use fan::Fan`).
+            for child in &children {
                 let name = format!("{}::", child[own.len()]);
-                for line in text.lines() {
-                    let t = line.trim_start();
-                    if t.starts_with("pub use") || t.starts_with("pub(crate) use") {
-                        continue;
+                let named = line.match_indices(&name).any(|(at, _)| {
+                    !line[..at].chars().last().is_some_and(|c| c.is_alphanumeric() || c == '_' || c == ':')
+                });
+                if named {
+                    found.push((*child).clone());
+                }
+            }
+            for full in found {
+                // The longest module that prefixes the path.
+                let target =
+                    (0..=full.len()).rev().map(|k| full[..k].to_vec()).find(|k| mods.contains_key(k));
+                if let Some(target) = target
+                    && target != *m
+                {
+                    if std::env::var("GRAPH_DEBUG").is_ok() {
+                        eprintln!("{} -> {}: {line}", show(m), show(&target));
                     }
-                    let named = line.match_indices(&name).any(|(at, _)| {
-                        !line[..at]
-                            .chars()
-                            .last()
-                            .is_some_and(|c| c.is_alphanumeric() || c == '_' || c == ':')
-                    });
-                    if named {
-                        targets.insert(child.clone());
-                    }
+                    set.insert(target);
                 }
             }
         }
-        out.insert(m.clone(), targets);
+        out.insert(m.clone(), (uses, reexports));
     }
     out
+}
+
+/// The graph of the uses alone.
+fn uses(e: &Edges) -> BTreeMap<Module, BTreeSet<Module>> {
+    e.iter().map(|(m, (u, _))| (m.clone(), u.clone())).collect()
 }
 
 /// A cycle of the graph, if it has one.
@@ -284,17 +325,18 @@ fn src(krate: &str) -> PathBuf {
 
 #[test]
 fn study_stages_run_one_way() {
-    let g = edges(&src("study"));
-    assert!(g.len() > 15, "the scan found the modules: {:?}", g.keys().map(show).collect::<Vec<_>>());
+    let e = edges(&src("study"));
+    assert!(e.len() > 15, "the scan found the modules: {:?}", e.keys().map(show).collect::<Vec<_>>());
     let mut backwards = Vec::new();
-    for (m, uses) in &g {
-        for t in uses {
+    for (m, (u, r)) in &e {
+        for t in u.iter().chain(r) {
             if stage(t) > stage(m) {
                 backwards.push(format!("{} uses {}", show(m), show(t)));
             }
         }
     }
     assert!(backwards.is_empty(), "a stage uses a later one: {backwards:#?}");
+    let g = uses(&e);
     assert_eq!(cycle(&g), None, "the study modules have a cycle");
     // The scan sees edges at all (a scan that finds nothing would pass the checks above).
     assert!(g[&vec!["kinds".to_string(), "robustness".to_string()]].contains(&vec!["exec".to_string()]));
@@ -303,13 +345,20 @@ fn study_stages_run_one_way() {
 
 #[test]
 fn clutch_modules_have_no_cycle() {
-    let g = edges(&src("clutch"));
+    let g = uses(&edges(&src("clutch")));
     assert!(g.len() > 5);
     assert_eq!(cycle(&g), None, "the clutch modules have a cycle");
 }
 
 #[test]
 fn the_scanner_reads_grouped_imports_and_ignores_comments_and_strings() {
+    // A grouped import split over lines is one statement, and re-exports are told apart.
+    let st = statements(
+        "use crate::{\n    kinds::robustness,\n    exec,\n};\npub use crate::write::x;\nlet a = 1;",
+    );
+    assert_eq!(st[0], "use crate::{ kinds::robustness, exec, };");
+    assert!(is_reexport(&st[1]) && !is_reexport(&st[0]) && st.len() == 3);
+    assert_eq!(paths_at("{ kinds::robustness, exec, }"), vec![vec!["kinds", "robustness"], vec!["exec"]]);
     let code = code_only(
         "use crate::{a::b, c::{d, e}}; // crate::x\nlet s = \"crate::y\"; /* crate::z */ crate::f::g();",
     );

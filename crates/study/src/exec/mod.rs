@@ -29,10 +29,13 @@ pub use out::OutDir;
 pub use results::SampleResult;
 pub use shard::RunMeta;
 
+use sha2::{Digest, Sha256};
+
 use crate::plan::Plan;
 use crate::{Error, Result, refuse};
 use fan::Signals;
 use results::{header, parse_rows, record, to_csv, write_csv};
+use shard::hex;
 
 /// Time spent per phase \[ns\] and right-hand-side evaluations, summed over a process (for
 /// `study bench`; they never enter a result).
@@ -67,6 +70,8 @@ pub const JOURNAL: &str = "samples.journal.csv";
 const JOURNAL_META: &str = "samples.journal.json";
 /// The fan-chart counts of the journal's rows.
 const JOURNAL_FAN: &str = "samples.journal.fan";
+/// The SHA-256 of the journal's rows after each block.
+const JOURNAL_SHA: &str = "samples.journal.sha256";
 
 /// Command-line choices of a run.
 #[derive(Clone, Debug)]
@@ -181,22 +186,19 @@ pub fn run_sample(plan: &Plan, i: u64, points: usize) -> (SampleResult, Vec<Sign
 }
 
 /// The journal of a run in its output folder: rows (`samples.journal.csv`), the run's meta data
-/// and the fan counts of the first rows.
-struct Journal {
+/// (`samples.journal.json`), the fan counts of the first rows (`samples.journal.fan`, with a
+/// SHA-256 trailer) and the SHA-256 of the rows file after every appended block
+/// (`samples.journal.sha256`: lines `length hex`). A resume trusts the rows up to the last
+/// length whose hash matches and refuses a journal whose recorded hash does not match (a row
+/// edited since it was written); rows after the last recorded hash are recomputed.
+struct Journal<'a> {
+    out: &'a OutDir,
     rows: std::path::PathBuf,
-    meta: std::path::PathBuf,
-    fan: std::path::PathBuf,
-    fan_tmp: std::path::PathBuf,
 }
 
-impl Journal {
-    fn of(out: &OutDir) -> Journal {
-        Journal {
-            rows: out.file(JOURNAL),
-            meta: out.file(JOURNAL_META),
-            fan: out.file(JOURNAL_FAN),
-            fan_tmp: out.file(".samples.journal.fan.tmp"),
-        }
+impl<'a> Journal<'a> {
+    fn of(out: &'a OutDir) -> Journal<'a> {
+        Journal { out, rows: out.file(JOURNAL) }
     }
 
     /// The complete rows of an interrupted run of the same study, samples, seed and shard, with
@@ -210,7 +212,7 @@ impl Journal {
         (lo, hi): (u64, u64),
         fan: &mut Fan,
     ) -> Result<Vec<SampleResult>> {
-        let text = std::fs::read_to_string(&self.meta).unwrap_or_default();
+        let text = std::fs::read_to_string(self.out.file(JOURNAL_META)).unwrap_or_default();
         let m: RunMeta = serde_json::from_str(&text).map_err(|e| Error::Context {
             what: "the journal's samples.journal.json is missing or unreadable: run without --resume".into(),
             source: Box::new(e),
@@ -221,16 +223,19 @@ impl Journal {
                 self.rows.display()
             );
         }
-        let mut text = std::fs::read_to_string(&self.rows).map_err(Error::io(&self.rows, "cannot read"))?;
-        // Rows are appended whole: anything after the last newline is a row torn by the kill.
-        text.truncate(text.rfind('\n').map_or(0, |i| i + 1));
+        let bytes = std::fs::read(&self.rows).map_err(Error::io(&self.rows, "cannot read"))?;
+        let trusted = self.verified_length(&bytes)?;
+        let text = String::from_utf8_lossy(&bytes[..trusted]);
         let (h, rows) = parse_rows(&text, plan.study.robust.uncertain.len());
         if h != header {
             refuse!("{}: unexpected header: run without --resume", self.rows.display());
         }
-        // Every journal row is kept. The fan counts were saved with the first n rows (every
+        // Every verified row is kept. The fan counts were saved with the first n rows (every
         // FAN_SAVE); the rows after those are re-simulated for the fan.
-        let saved = std::fs::read(&self.fan).ok().and_then(|b| Fan::from_bytes(&b, fan.points));
+        let saved = std::fs::read(self.out.file(JOURNAL_FAN)).ok().and_then(|b| {
+            let (body, sum) = b.split_at(b.len().checked_sub(32)?);
+            (Sha256::digest(body).as_slice() == sum).then(|| Fan::from_bytes(body, fan.points)).flatten()
+        });
         let counted = match saved {
             Some((n_rows, f)) if n_rows as usize <= rows.len() => {
                 *fan = f;
@@ -250,22 +255,108 @@ impl Journal {
         Ok(done)
     }
 
-    /// Saves the fan counts of the first `rows` rows atomically (temporary file, then rename).
-    fn save_fan(&self, fan: &Fan, rows: usize) -> Result<()> {
-        if let Err(e) = std::fs::write(&self.fan_tmp, fan.to_bytes(rows as u64)) {
-            std::fs::remove_file(&self.fan_tmp).ok();
-            return Err(Error::io(&self.fan, "cannot write")(e));
+    /// The length of the rows file up to which its recorded hashes match; refuses a mismatch.
+    fn verified_length(&self, bytes: &[u8]) -> Result<usize> {
+        let sums = self.out.file(JOURNAL_SHA);
+        let text = std::fs::read_to_string(&sums).unwrap_or_default();
+        let (mut hasher, mut at, mut trusted) = (Sha256::new(), 0usize, None);
+        for line in text.lines() {
+            // A line torn by the kill does not parse and ends the list.
+            let Some((len, sum)) = line.split_once(' ') else { break };
+            let (Ok(len), true) = (len.parse::<usize>(), sum.len() == 64) else { break };
+            if len > bytes.len() || len < at {
+                break;
+            }
+            hasher.update(&bytes[at..len]);
+            at = len;
+            if hex(&hasher.clone().finalize()) != sum {
+                refuse!(
+                    "{}: its rows do not match the SHA-256 recorded in {} (edited since they were written): run without --resume",
+                    self.rows.display(),
+                    sums.display()
+                );
+            }
+            trusted = Some(len);
         }
-        std::fs::rename(&self.fan_tmp, &self.fan).map_err(Error::io(&self.fan, "cannot rename into place"))
+        match trusted {
+            Some(n) => Ok(n),
+            None => refuse!(
+                "{}: no recorded SHA-256 to check the journal against: run without --resume",
+                sums.display()
+            ),
+        }
+    }
+
+    /// Saves the fan counts of the first `rows` rows atomically, with their SHA-256.
+    fn save_fan(&self, fan: &Fan, rows: usize) -> Result<()> {
+        let mut bytes = fan.to_bytes(rows as u64);
+        let sum = Sha256::digest(&bytes);
+        bytes.extend_from_slice(&sum);
+        self.out.write(JOURNAL_FAN, bytes)
     }
 }
 
 /// Removes a finished run's journal from its output folder (once every output is written, so a
 /// run that fails while writing its report can still be resumed).
 pub fn remove_journal(out: &OutDir) {
-    let j = Journal::of(out);
-    for f in [&j.rows, &j.meta, &j.fan] {
-        std::fs::remove_file(f).ok();
+    for f in [JOURNAL, JOURNAL_META, JOURNAL_FAN, JOURNAL_SHA] {
+        out.remove(f);
+    }
+}
+
+/// A writer that hashes what passes through it.
+pub struct Hashing<'h, W> {
+    /// Where the bytes go.
+    pub inner: W,
+    /// What sees them.
+    pub hasher: &'h mut Sha256,
+}
+
+impl<W: Write> Write for Hashing<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+/// The appending side of the journal: rows and their running SHA-256.
+struct Appender {
+    rows: std::fs::File,
+    sums: std::fs::File,
+    hasher: Sha256,
+    len: usize,
+    path: std::path::PathBuf,
+}
+
+impl Appender {
+    /// Starts the journal files with `bytes` (the header and the rows kept).
+    fn start(out: &OutDir, meta: &RunMeta, bytes: &[u8]) -> Result<Appender> {
+        out.write(JOURNAL_META, meta.to_json()?)?;
+        out.write(JOURNAL, bytes)?;
+        let hasher = Sha256::new_with_prefix(bytes);
+        out.write(JOURNAL_SHA, format!("{} {}\n", bytes.len(), hex(&hasher.clone().finalize())))?;
+        Ok(Appender {
+            rows: out.append(JOURNAL)?,
+            sums: out.append(JOURNAL_SHA)?,
+            hasher,
+            len: bytes.len(),
+            path: out.file(JOURNAL),
+        })
+    }
+
+    /// Appends a block of rows, then its hash line.
+    fn append(&mut self, bytes: &[u8]) -> Result<()> {
+        let io = |e| Error::io(&self.path, "cannot append")(e);
+        self.rows.write_all(bytes).and_then(|()| self.rows.flush()).map_err(io)?;
+        self.hasher.update(bytes);
+        self.len += bytes.len();
+        let line = format!("{} {}\n", self.len, hex(&self.hasher.clone().finalize()));
+        self.sums.write_all(line.as_bytes()).and_then(|()| self.sums.flush()).map_err(io)
     }
 }
 
@@ -297,18 +388,10 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     let mut done = if opts.resume && journal.rows.exists() {
         journal.resume(plan, &meta, &header, (lo, hi), &mut fan)?
     } else {
-        // A fresh run replaces an earlier, unfinished one.
-        std::fs::remove_file(&journal.rows).ok();
         Vec::new()
     };
     // Rewrite the journal with exactly the complete rows, then append.
-    std::fs::write(&journal.meta, meta.to_json()?).map_err(Error::io(&journal.meta, "cannot write"))?;
-    std::fs::write(&journal.rows, to_csv(&header, &done)?)
-        .map_err(Error::io(&journal.rows, "cannot write"))?;
-    let mut jf = std::fs::OpenOptions::new()
-        .append(true)
-        .open(&journal.rows)
-        .map_err(Error::io(&journal.rows, "cannot open"))?;
+    let mut appender = Appender::start(out, &meta, &to_csv(&header, &done)?)?;
 
     let have: std::collections::HashSet<u64> = done.iter().map(|r| r.index).collect();
     let todo: Vec<u64> = (lo..hi).filter(|i| !have.contains(i)).collect();
@@ -339,8 +422,7 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
                     fan.add_values(grid);
                 }
                 let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
-                jf.write_all(&bytes).map_err(Error::io(&journal.rows, "cannot append"))?;
-                jf.flush().map_err(Error::io(&journal.rows, "cannot append"))?;
+                appender.append(&bytes)?;
                 bar.inc(rows.len() as u64);
                 done.extend(rows.into_iter().map(|(r, _)| r));
                 phase::add(&phase::JOURNAL, t0);
@@ -367,10 +449,16 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     bar.finish_and_clear();
     done.sort_by_key(|r| r.index);
 
-    out.write_with("samples.csv", |w| write_csv(w, &header, &done))?;
+    let mut csv_sum = Sha256::new();
+    out.write_with("samples.csv", |w| write_csv(Hashing { inner: w, hasher: &mut csv_sum }, &header, &done))?;
     if opts.shard.is_some() {
-        out.write("fan.bin", fan.to_bytes(done.len() as u64))?;
-        out.write("shard.json", meta.to_json()? + "\n")?;
+        // The shard's data files with their SHA-256, which a merge checks.
+        let fan_bytes = fan.to_bytes(done.len() as u64);
+        let mut shard_meta = meta.clone();
+        shard_meta.sha256.insert("samples.csv".into(), hex(&csv_sum.finalize()));
+        shard_meta.sha256.insert("fan.bin".into(), hex(&Sha256::digest(&fan_bytes)));
+        out.write("fan.bin", fan_bytes)?;
+        out.write("shard.json", shard_meta.to_json()? + "\n")?;
     }
     Ok(Run { results: done, fan, meta })
 }

@@ -4,7 +4,10 @@
 
 use std::path::{Path, PathBuf};
 
+use std::collections::BTreeMap;
+
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 
 use super::fan::Fan;
 use super::results::{SampleResult, header, parse_rows};
@@ -27,6 +30,9 @@ pub struct RunMeta {
     pub seed: u64,
     /// Shard (k, n) of a sharded run, written `[k, n]`.
     pub shard: Option<(u64, u64)>,
+    /// A shard's data files and their SHA-256 (lower-case hex), which a merge checks.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub sha256: BTreeMap<String, String>,
 }
 
 impl RunMeta {
@@ -39,6 +45,7 @@ impl RunMeta {
             samples,
             seed,
             shard,
+            sha256: BTreeMap::new(),
         }
     }
 
@@ -57,6 +64,11 @@ impl RunMeta {
             Error::Context { what: format!("{}: {what}", path.display()), source: Box::new(e) }
         })
     }
+}
+
+/// Lower-case hex of a SHA-256 digest.
+pub fn hex(digest: &[u8]) -> String {
+    digest.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// FNV-1a 64 of the study text: identifies a study file in journals and shards.
@@ -117,6 +129,19 @@ pub fn check_metas(dirs: &[PathBuf], metas: &[RunMeta]) -> Result<RunMeta> {
     Ok(first.clone())
 }
 
+/// Checks a shard's data file against the SHA-256 its shard.json records.
+fn check_sum(dir: &Path, meta: &RunMeta, name: &str, bytes: &[u8]) -> Result<()> {
+    let path = dir.join(name);
+    match meta.sha256.get(name) {
+        None => refuse!("{}: shard.json records no SHA-256 of {name}: rerun the shard", dir.display()),
+        Some(sum) if *sum != hex(&Sha256::digest(bytes)) => refuse!(
+            "{}: its SHA-256 differs from the one shard.json records: the file was changed after the shard ran",
+            path.display()
+        ),
+        Some(_) => Ok(()),
+    }
+}
+
 /// Reads the shard folders of one run: their meta data, the study file they name (unchanged
 /// since), their rows and fan counts. Nothing is written.
 pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
@@ -137,15 +162,18 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
     let header = header(&params);
     let mut results = Vec::new();
     let mut fan = Fan::of(&study);
-    for d in dirs {
+    for (d, m) in dirs.iter().zip(&metas) {
         let fp = d.join("fan.bin");
         let bytes = std::fs::read(&fp).map_err(Error::io(&fp, "cannot read"))?;
+        check_sum(d, m, "fan.bin", &bytes)?;
         let Some((_, f)) = Fan::from_bytes(&bytes, fan.points) else {
             refuse!("{}: not a fan file of this study", fp.display());
         };
         fan.merge(&f);
         let p = d.join("samples.csv");
-        let text = std::fs::read_to_string(&p).map_err(Error::io(&p, "cannot read"))?;
+        let raw = std::fs::read(&p).map_err(Error::io(&p, "cannot read"))?;
+        check_sum(d, m, "samples.csv", &raw)?;
+        let text = String::from_utf8_lossy(&raw);
         let (h, rows) = parse_rows(&text, params.len());
         if h != header {
             refuse!("{}: unexpected header", p.display());
@@ -175,6 +203,7 @@ mod tests {
             samples: 10,
             seed: 1,
             shard: Some((k, n)),
+            sha256: BTreeMap::new(),
         }
     }
 

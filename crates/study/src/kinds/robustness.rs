@@ -13,8 +13,7 @@ use crate::spec::Study;
 use crate::write::{junit_xml, report};
 use crate::{Result, refuse};
 
-/// Largest sample count accepted.
-pub const MAX_SAMPLES: u64 = 100_000_000;
+use crate::spec::robust::MAX_SAMPLES;
 
 /// Checks a sample count given on the command line.
 pub fn check_samples(samples: u64) -> Result<()> {
@@ -22,6 +21,14 @@ pub fn check_samples(samples: u64) -> Result<()> {
         refuse!("--samples {samples}: must lie in [1, {MAX_SAMPLES}]");
     }
     Ok(())
+}
+
+/// Checks a run's sample count (the file's or the command line's) and that the design supports
+/// it, before anything is written.
+pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
+    check_samples(opts.samples)?;
+    let r = &study.robust;
+    r.design.check(r.dims(), opts.samples).map_err(|e| crate::Error::Refused(e.to_string()))
 }
 
 /// Runs a robustness study (or one shard of it) into `out`. Returns whether every gate passed
@@ -74,25 +81,44 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
     let s = shard::read(dirs)?;
     // The output folder is made only once the shards are known to be complete and consistent.
     let out = OutDir::create(out)?;
-    let _lock = out.lock()?;
-    let header = exec::results::header(&s.study.robust.parameter_names());
-    out.write_with("samples.csv", |w| exec::results::write_csv(w, &header, &s.results))?;
-    finish(&s.study, &s.meta.file, &s.results, &s.fan, &out)
+    let merged = out.lock().and_then(|_lock| {
+        let header = exec::results::header(&s.study.robust.parameter_names());
+        out.write_with("samples.csv", |w| exec::results::write_csv(w, &header, &s.results))?;
+        let passed = finish(&s.study, &s.meta.file, &s.results, &s.fan, &out)?;
+        out.finish()?;
+        Ok(passed)
+    });
+    if merged.is_err() {
+        out.discard();
+    }
+    merged
 }
 
 /// Re-runs sample `sample` of a run with `samples` samples and `seed` alone, with its
 /// trajectory and charts beside the nominal launch.
 pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -> Result<()> {
+    check_samples(samples)?;
     if sample >= samples {
         refuse!("--sample {sample}: the study has {samples} samples (0..{})", samples - 1);
     }
+    crate::kinds::check_out(study, out)?;
     let plan = Plan::new(study, samples, seed)?;
     let values = plan.values(sample);
     let l = plan.launch(&values).map_err(|e| crate::Error::Refused(format!("sample {sample}: {e}")))?;
     let out = OutDir::create(out)?;
     let set: Vec<(String, f64)> = study.robust.parameter_names().into_iter().zip(values).collect();
-    let o = crate::kinds::launch::replay(study, &l, &format!("sample {sample}"), set, &out)?;
-    eprintln!("sample {sample}: {} {}; wrote {}", o.status.name(), o.reason, out.path().display());
+    let replayed = out.lock().and_then(|_lock| {
+        let o = crate::kinds::launch::replay(study, &l, &format!("sample {sample}"), set, &out)?;
+        out.finish()?;
+        Ok(o)
+    });
+    let o = replayed.inspect_err(|_| out.discard())?;
+    eprintln!(
+        "sample {sample}: {} {}; wrote {}",
+        o.status.name(),
+        crate::write::visible(&o.reason, &[]),
+        out.path().display()
+    );
     Ok(())
 }
 
@@ -100,11 +126,12 @@ pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -
 /// temporary folder that is removed afterwards; prints launches per second, evaluations per
 /// launch, peak memory and the phases.
 pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
-    let dir = std::env::temp_dir().join(format!("study-bench-{}", std::process::id()));
-    let out = OutDir::create(&dir)?;
+    check_samples(samples)?;
     let threads = rayon::current_num_threads();
     let t0 = std::time::Instant::now();
     let plan = Plan::new(study, samples, study.robust.seed)?;
+    let dir = std::env::temp_dir().join(format!("study-bench-{}", std::process::id()));
+    let out = OutDir::create(&dir)?;
     for i in 0..samples {
         std::hint::black_box(plan.values(i));
     }

@@ -143,6 +143,8 @@ pub struct Study {
     pub launch: LaunchSettings,
     /// The model: the nominal launch and parameter overrides by path.
     pub model: Model,
+    /// The files the study reads: the study file and its Belleville CSV, if any.
+    pub inputs: Vec<std::path::PathBuf>,
     /// Settings of a robustness study (defaults for the other kinds).
     pub robust: Robust,
 }
@@ -247,7 +249,10 @@ impl Study {
             gate: file.gate,
         }
         .check(&source, &model, file.kind == Kind::Robustness)?;
+        let mut inputs = vec![source.path.clone()];
+        inputs.extend(csv_table.map(|rel| source.dir().join(rel)));
         Ok(Study {
+            inputs,
             name: file.name,
             description: file.description,
             kind: file.kind,

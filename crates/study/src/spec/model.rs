@@ -5,8 +5,7 @@
 use clutch::{Clutch, ClutchParams, Decoupling, Driveline, Launch, Manoeuvre, ParamError, Solver};
 use serde::Deserialize;
 
-/// The top-level sections that hold model parameters: the roots of parameter paths.
-pub const MODEL_SECTIONS: [&str; 5] = ["clutch", "driveline", "controller", "manoeuvre", "solver"];
+pub use super::source::MODEL_SECTIONS;
 
 /// The sections that define a launch, as they deserialize from a (possibly overridden) table.
 #[derive(Deserialize)]

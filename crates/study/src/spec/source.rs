@@ -14,6 +14,9 @@ use std::path::{Path, PathBuf};
 use serde::de::DeserializeOwned;
 use toml::de::{DeTable, DeValue};
 
+/// The top-level sections that hold model parameters: the roots of parameter paths.
+pub const MODEL_SECTIONS: [&str; 5] = ["clutch", "driveline", "controller", "manoeuvre", "solver"];
+
 /// An error in a study file: where, which key, which rule.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FileError {
@@ -102,7 +105,7 @@ impl Source {
     pub fn error(&self, key: &str, rule: impl Into<String>) -> FileError {
         let mut rule = rule.into();
         let (offset, found) = self.locate(key);
-        let model_key = super::model::MODEL_SECTIONS.iter().any(|m| key.split('.').next() == Some(m));
+        let model_key = MODEL_SECTIONS.iter().any(|m| key.split('.').next() == Some(m));
         if !found && model_key && !rule.starts_with("this key is required") {
             rule.push_str(" (the key is not in the file: this is its default or preset value)");
         }
