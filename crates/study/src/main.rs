@@ -157,7 +157,7 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
         Command::Bench { file, samples, threads } => {
             let mut s = robustness_study(&file, "bench")?;
             s.robust.samples = samples.unwrap_or(s.robust.samples);
-            study::kinds::pool(threads)?.install(|| robustness::bench(&s, &file, s.robust.samples))?;
+            study::exec::pool(threads)?.install(|| robustness::bench(&s, &file, s.robust.samples))?;
         }
         Command::Merge { dirs, out } => {
             if !robustness::merge(&dirs, &out)? {

@@ -1186,3 +1186,148 @@ fn a_vanished_output_folder_gives_a_clear_error() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains(out.to_str().unwrap()) && err.contains("No such file or directory"), "{err}");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Attacks (issue "hard to break II"): tampered shards and journals, planted links, locks, what a
+// failed run leaves
+// ---------------------------------------------------------------------------------------------
+
+#[test]
+fn a_shard_edited_after_it_ran_is_refused_by_name() {
+    let t = TempDir::new("tampered_shard");
+    let f = t.write("tiny.toml", &tiny_study("tiny", "sobol", 16, 9, 100.0));
+    let (a, b) = (t.join("a"), t.join("b"));
+    for (k, d) in [("0/2", &a), ("1/2", &b)] {
+        let o = study(
+            t.path(),
+            [OsStr::new("run"), p(&f), OsStr::new("--shard"), OsStr::new(k), OsStr::new("--out"), p(d)],
+        );
+        expect_code(&o, 0);
+    }
+    // One digit of one metric changed: a plausible number, still valid CSV.
+    let csv = b.join("samples.csv");
+    let text = read(&csv);
+    let row = text.lines().nth(2).unwrap().to_string();
+    let cells: Vec<&str> = row.split(',').collect();
+    let slip = cells[4];
+    let edited_cell = if slip.starts_with('1') { slip.replacen('1', "2", 1) } else { format!("1{slip}") };
+    let edited = row.replacen(slip, &edited_cell, 1);
+    fs::write(&csv, text.replacen(&row, &edited, 1)).unwrap();
+    let out = t.join("merged");
+    let o = study(t.path(), [OsStr::new("merge"), p(&a), p(&b), OsStr::new("--out"), p(&out)]);
+    expect_code(&o, 2);
+    assert_eq!(
+        first_line(&stderr(&o)),
+        format!(
+            "error: {}: its SHA-256 differs from the one shard.json records: the file was changed after the shard ran",
+            csv.display()
+        )
+    );
+    assert!(!out.exists(), "a refused merge made its output folder");
+}
+
+#[test]
+fn a_journal_row_edited_after_the_kill_is_refused_on_resume() {
+    let t = TempDir::new("tampered_journal");
+    let f = t.write("tiny.toml", &slow(tiny_study("tiny", "sobol", 600, 21, 100.0)));
+    let out = t.join("out");
+    let rows = run_and_kill(t.path(), &f, &out, &[]);
+    assert!(rows > 0);
+    let journal = out.join("samples.journal.csv");
+    let text = read(&journal);
+    let row = text.lines().nth(1).unwrap().to_string();
+    // The row's index stays; its first parameter value changes by one digit.
+    let cells: Vec<&str> = row.split(',').collect();
+    let v = cells[1];
+    let edited_v = match v.strip_suffix('1') {
+        Some(head) => format!("{head}2"),
+        None => format!("{}1", &v[..v.len() - 1]),
+    };
+    fs::write(&journal, text.replacen(&row, &row.replacen(v, &edited_v, 1), 1)).unwrap();
+    let o = study(
+        t.path(),
+        [
+            OsStr::new("run"),
+            p(&f),
+            OsStr::new("--out"),
+            p(&out),
+            OsStr::new("--resume"),
+            OsStr::new("--quiet"),
+        ],
+    );
+    expect_code(&o, 2);
+    let err = first_line(&stderr(&o)).to_string();
+    assert!(err.contains("samples.journal.csv: its rows do not match the SHA-256 recorded in"), "{err}");
+    assert!(!out.join("summary.json").exists());
+}
+
+#[cfg(unix)]
+#[test]
+fn links_planted_in_the_output_folder_are_never_followed() {
+    let t = TempDir::new("planted_links");
+    let f = t.write("tiny.toml", &tiny_study("tiny", "sobol", 8, 1, 100.0));
+    let out = t.join("out");
+    fs::create_dir_all(&out).unwrap();
+    let victim = t.write("victim.txt", "precious");
+    for name in ["summary.json", "samples.journal.csv", ".study.lock"] {
+        let link = out.join(name);
+        std::os::unix::fs::symlink(&victim, &link).unwrap();
+        let o =
+            study(t.path(), [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&out), OsStr::new("--quiet")]);
+        expect_code(&o, 2);
+        assert!(
+            first_line(&stderr(&o)).contains("a symbolic link where the runner writes its files"),
+            "{}",
+            stderr(&o)
+        );
+        assert_eq!(read(&victim), "precious", "{name}: the link's target was written");
+        fs::remove_file(&link).unwrap();
+    }
+    // A dangling link: no file is created at its target either.
+    let nowhere = t.join("nowhere.txt");
+    std::os::unix::fs::symlink(&nowhere, out.join("junit.xml")).unwrap();
+    expect_code(
+        &study(t.path(), [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&out), OsStr::new("--quiet")]),
+        2,
+    );
+    assert!(!nowhere.exists());
+}
+
+#[test]
+fn a_lock_file_without_a_live_lock_is_taken_over_whatever_pid_it_names() {
+    let t = TempDir::new("stale_lock");
+    let f = t.write("tiny.toml", &tiny_study("tiny", "sobol", 8, 1, 100.0));
+    let out = t.join("out");
+    fs::create_dir_all(&out).unwrap();
+    // pid 1 is alive (and would be our own in a restarted container): the file alone is no lock.
+    fs::write(out.join(".study.lock"), "1").unwrap();
+    expect_code(
+        &study(t.path(), [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&out), OsStr::new("--quiet")]),
+        0,
+    );
+    assert!(!out.join(".study.lock").exists(), "the lock is released");
+}
+
+#[test]
+fn a_run_refused_by_its_command_line_leaves_no_folder() {
+    let t = TempDir::new("refused_cli");
+    let f = t.write("tiny.toml", &tiny_study("tiny", "latin-hypercube", 8, 1, 100.0));
+    for (args, says) in [
+        (vec!["--threads", "100000"], "--threads 100000: must lie in [0, 256]"),
+        (vec!["--samples", "300000000"], "--samples 300000000: must lie in [1, 100000000]"),
+        (vec!["--samples", "99999999"], "design supports at most"),
+        (vec!["--shard", "a/2"], "--shard a/2: K and N must be whole numbers"),
+    ] {
+        let out = t.join("out");
+        let mut a: Vec<&OsStr> = vec![OsStr::new("run"), p(&f), OsStr::new("--out"), p(&out)];
+        a.extend(args.iter().map(OsStr::new));
+        let o = study(t.path(), a);
+        expect_code(&o, 2);
+        assert!(first_line(&stderr(&o)).contains(says), "{args:?}: {}", stderr(&o));
+        assert!(!out.exists(), "{args:?}: the refused run made its output folder");
+    }
+    // --out where the study file lives: refused, the inputs untouched.
+    let o = study(t.path(), [OsStr::new("run"), p(&f), OsStr::new("--out"), p(t.path())]);
+    expect_code(&o, 2);
+    assert!(first_line(&stderr(&o)).contains("the output folder holds the study's input"), "{}", stderr(&o));
+}

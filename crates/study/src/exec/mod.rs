@@ -58,6 +58,40 @@ pub mod phase {
     }
 }
 
+/// Most worker threads a run takes (`--threads`): far more than any machine this runs on has
+/// cores, few enough that creating them is instant.
+pub const MAX_THREADS: usize = 256;
+
+/// The worker pool of `threads` threads (None or 0: one per core).
+pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
+    let n = threads.unwrap_or(0);
+    if n > MAX_THREADS {
+        refuse!("--threads {n}: must lie in [0, {MAX_THREADS}] (0: one per core)");
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map_err(|e| Error::Refused(format!("--threads {n}: {e}")))
+}
+
+/// Refuses an output folder that holds one of the study's input files (the study file, its
+/// Belleville CSV): the outputs could overwrite them.
+pub fn check_out(study: &crate::spec::Study, out: &Path) -> Result<()> {
+    let Ok(out) = std::fs::canonicalize(out) else { return Ok(()) };
+    for input in &study.inputs {
+        if let Ok(p) = std::fs::canonicalize(input)
+            && p.parent() == Some(out.as_path())
+        {
+            refuse!(
+                "--out {}: the output folder holds the study's input {}; choose another folder",
+                out.display(),
+                input.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Wall time between saves of the journal's fan counts.
 const FAN_SAVE: std::time::Duration = std::time::Duration::from_secs(2);
 

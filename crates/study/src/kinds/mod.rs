@@ -9,43 +9,9 @@ pub mod robustness;
 
 use std::path::Path;
 
-use crate::exec::{OutDir, RunOptions};
+use crate::Result;
+use crate::exec::{OutDir, RunOptions, check_out, pool};
 use crate::spec::{Kind, Study};
-use crate::{Error, Result, refuse};
-
-/// Most worker threads a run takes (`--threads`): far more than any machine this runs on has
-/// cores, few enough that creating them is instant.
-pub const MAX_THREADS: usize = 256;
-
-/// The worker pool of `threads` threads (None or 0: one per core).
-pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    let n = threads.unwrap_or(0);
-    if n > MAX_THREADS {
-        refuse!("--threads {n}: must lie in [0, {MAX_THREADS}] (0: one per core)");
-    }
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(n)
-        .build()
-        .map_err(|e| Error::Refused(format!("--threads {n}: {e}")))
-}
-
-/// Refuses an output folder that holds one of the study's input files (the study file, its
-/// Belleville CSV): the outputs could overwrite them.
-pub fn check_out(study: &Study, out: &Path) -> Result<()> {
-    let Ok(out) = std::fs::canonicalize(out) else { return Ok(()) };
-    for input in &study.inputs {
-        if let Ok(p) = std::fs::canonicalize(input)
-            && p.parent() == Some(out.as_path())
-        {
-            refuse!(
-                "--out {}: the output folder holds the study's input {}; choose another folder",
-                out.display(),
-                input.display()
-            );
-        }
-    }
-    Ok(())
-}
 
 /// `study run`: checks everything the run needs, then creates and locks the output folder and
 /// runs the study's kind into it (robustness: with these options; `opts.samples` and

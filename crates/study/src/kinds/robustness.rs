@@ -101,7 +101,7 @@ pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -
     if sample >= samples {
         refuse!("--sample {sample}: the study has {samples} samples (0..{})", samples - 1);
     }
-    crate::kinds::check_out(study, out)?;
+    exec::check_out(study, out)?;
     let plan = Plan::new(study, samples, seed)?;
     let values = plan.values(sample);
     let l = plan.launch(&values).map_err(|e| crate::Error::Refused(format!("sample {sample}: {e}")))?;

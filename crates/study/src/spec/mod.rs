@@ -211,6 +211,23 @@ impl Study {
         if !(l.output_dt > 0.0 && l.output_dt.is_finite()) {
             return Err(source.error("launch.output_dt", "must be finite and > 0 (seconds)"));
         }
+        if file.kind == Kind::Robustness {
+            let m = &model.nominal.manoeuvre;
+            let points = (m.horizon + m.settle) / FAN_DT;
+            if points > MAX_FAN_POINTS as f64 {
+                return Err(source.error(
+                    first_present(&source, &["manoeuvre.horizon", "manoeuvre.settle"]),
+                    format!(
+                        "the fan charts' grid of (horizon + settle) / {} s would have {} points, more than {MAX_FAN_POINTS} (horizon + settle at most {} s; here {} + {} s)",
+                        FAN_DT,
+                        source::number(points.floor()),
+                        MAX_FAN_POINTS as f64 * FAN_DT,
+                        source::number(m.horizon),
+                        source::number(m.settle)
+                    ),
+                ));
+            }
+        }
         check_trajectory(&source, "", &model.nominal.manoeuvre, l.output_dt)?;
         for (i, p) in l.perturbation.iter().enumerate() {
             let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
@@ -222,23 +239,6 @@ impl Study {
                 &launch.manoeuvre,
                 l.output_dt,
             )?;
-        }
-        if file.kind == Kind::Robustness {
-            let m = &model.nominal.manoeuvre;
-            let points = (m.horizon + m.settle) / FAN_DT;
-            if points > MAX_FAN_POINTS as f64 {
-                return Err(source.error(
-                    "manoeuvre.horizon",
-                    format!(
-                        "the fan charts' grid of (horizon + settle) / {} s would have {} points, more than {MAX_FAN_POINTS} (horizon + settle at most {} s; here {} + {} s)",
-                        FAN_DT,
-                        source::number(points.floor()),
-                        MAX_FAN_POINTS as f64 * FAN_DT,
-                        source::number(m.horizon),
-                        source::number(m.settle)
-                    ),
-                ));
-            }
         }
         let robust = robust::RobustFile {
             samples: file.samples,
@@ -276,15 +276,21 @@ pub const FAN_DT: f64 = 0.01;
 /// Most grid points of a robustness study's fan charts: 20 000 (200 s at 10 ms), 128 MB of counts.
 pub const MAX_FAN_POINTS: usize = 20_000;
 
+/// The first of `keys` the file has (a rule over several keys is reported where the reader can
+/// change it), else the first.
+fn first_present<'k>(source: &Source, keys: &[&'k str]) -> &'k str {
+    keys.iter().find(|k| source.has(k)).unwrap_or(&keys[0])
+}
+
 /// A launch recorded every `dt` over its horizon and settling window stays within
 /// [`MAX_TRAJECTORY_ROWS`].
 fn check_trajectory(source: &Source, case: &str, m: &Manoeuvre, dt: f64) -> Result<(), FileError> {
     let rows = (m.horizon + m.settle) / dt;
     if rows > MAX_TRAJECTORY_ROWS {
         return Err(source.error(
-            "launch.output_dt",
+            first_present(source, &["launch.output_dt", "manoeuvre.settle", "manoeuvre.horizon"]),
             format!(
-                "the trajectory{case} would have {} rows of (horizon + settle) / output_dt = ({} + {}) s / {} s, more than {MAX_TRAJECTORY_ROWS}: make output_dt at least {} s",
+                "the trajectory{case} would have {} rows of (horizon + settle) / output_dt = ({} + {}) s / {} s, more than {MAX_TRAJECTORY_ROWS}: make output_dt at least {} s, or the horizon and settling window shorter",
                 source::number(rows.floor()),
                 source::number(m.horizon),
                 source::number(m.settle),

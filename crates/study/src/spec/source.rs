@@ -71,8 +71,24 @@ pub struct Source {
 impl Source {
     /// Reads a file.
     pub fn read(path: &Path) -> Result<Source, SpecError> {
-        let text =
-            std::fs::read_to_string(path).map_err(|err| SpecError::Read { path: path.to_path_buf(), err })?;
+        let bytes = std::fs::read(path).map_err(|err| SpecError::Read { path: path.to_path_buf(), err })?;
+        let text = match String::from_utf8(bytes) {
+            Ok(t) => t,
+            Err(e) => {
+                // Located at the first byte that is not UTF-8.
+                let at = e.utf8_error().valid_up_to();
+                let bad = e.as_bytes()[at];
+                let before = String::from_utf8_lossy(&e.as_bytes()[..at]).into_owned();
+                let src = Source { path: path.to_path_buf(), text: before };
+                return Err(src
+                    .error_at(
+                        at,
+                        "",
+                        format!("not UTF-8 text: byte 0x{bad:02x} (a study file is UTF-8 TOML)"),
+                    )
+                    .into());
+            }
+        };
         Ok(Source { path: path.to_path_buf(), text })
     }
 
@@ -110,6 +126,11 @@ impl Source {
             rule.push_str(" (the key is not in the file: this is its default or preset value)");
         }
         self.error_at(offset, key, rule)
+    }
+
+    /// Whether the file has this key path.
+    pub fn has(&self, key: &str) -> bool {
+        self.locate(key).1
     }
 
     /// Byte offset of a key path, and whether the whole path was found.
@@ -226,7 +247,14 @@ pub fn inline_csv_table(src: &Source, key: &str, table: &mut toml::Table) -> Res
     let Some((_, header)) = lines.next() else {
         return Err(src.error(&csv_key, format!("{} is empty", path.display())));
     };
+    // A byte-order mark (spreadsheets write one) is not part of the first column's name.
+    let header = header.trim_start_matches('\u{feff}');
     let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    if let Some(dup) = names.iter().enumerate().find_map(|(i, n)| names[..i].contains(n).then_some(*n)) {
+        return Err(
+            src.error(&csv_key, format!("{}: the header names the column `{dup}` twice", path.display()))
+        );
+    }
     let col = |n: &str| names.iter().position(|h| *h == n);
     let (xi, scale) = match (col("x_mm"), col("x_m")) {
         (Some(i), None) => (i, 1e-3),
