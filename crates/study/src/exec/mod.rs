@@ -26,7 +26,7 @@ pub mod shard;
 
 pub use fan::Fan;
 pub use out::OutDir;
-pub use results::SampleResult;
+pub use results::{MAX_IN_MEMORY, SampleResult};
 pub use shard::RunMeta;
 
 use sha2::{Digest, Sha256};
@@ -432,7 +432,13 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     // Room for every result at once: growing by doubling would hold two copies at the end.
     done.reserve_exact(todo.len());
     let bar = progress(opts.quiet, hi - lo, done.len() as u64);
-    journal.save_fan(&fan, done.len())?;
+    // The counts of the rows kept (none on a fresh run: then an earlier run's file must go, or
+    // a later resume would read it).
+    if done.is_empty() {
+        out.remove(JOURNAL_FAN);
+    } else {
+        journal.save_fan(&fan, done.len())?;
+    }
     let mut last_fan_save = std::time::Instant::now();
     // The journal work of a chunk (its rows, its fan counts, the append and flush) runs beside
     // the simulation of the next chunk (rayon::join; first, so that one thread appends before it

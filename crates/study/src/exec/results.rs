@@ -4,6 +4,9 @@
 
 use clutch::{Metrics, Status};
 
+/// Most results one process holds (a run's block, a merge's whole run): 10^7, about 2 GB.
+pub const MAX_IN_MEMORY: u64 = 10_000_000;
+
 /// One sample's result.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SampleResult {

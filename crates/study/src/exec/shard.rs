@@ -148,6 +148,13 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
     let metas: Vec<RunMeta> =
         dirs.iter().map(|d| RunMeta::read_shard(&d.join("shard.json"))).collect::<Result<_>>()?;
     let meta = check_metas(dirs, &metas)?;
+    if meta.samples > super::results::MAX_IN_MEMORY {
+        refuse!(
+            "the shards hold {} samples: a merge holds every result in memory, at most {}",
+            meta.samples,
+            super::results::MAX_IN_MEMORY
+        );
+    }
     let file = &meta.file;
     let mut study = Study::load(file).map_err(|e| Error::Context {
         what: format!("{}: the shards' study file", file.display()),

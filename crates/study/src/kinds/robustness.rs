@@ -27,6 +27,15 @@ pub fn check_samples(samples: u64) -> Result<()> {
 /// it, before anything is written.
 pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
     check_samples(opts.samples)?;
+    let (lo, hi) = opts.block();
+    if hi - lo > exec::MAX_IN_MEMORY {
+        refuse!(
+            "--samples {}: a run holds the results of its samples in memory (about 200 bytes each), at most {} of them; split it with --shard K/N (N ≥ {})",
+            opts.samples,
+            exec::MAX_IN_MEMORY,
+            opts.samples.div_ceil(exec::MAX_IN_MEMORY)
+        );
+    }
     let r = &study.robust;
     r.design.check(r.dims(), opts.samples).map_err(|e| crate::Error::Refused(e.to_string()))
 }

@@ -150,7 +150,7 @@ pub struct Study {
 }
 
 /// Maximum rows of a characteristic sweep.
-pub const MAX_POINTS: usize = 1_000_000;
+pub const MAX_POINTS: usize = 100_000;
 
 impl Study {
     /// Reads and checks a study file.
