@@ -316,140 +316,14 @@ impl RobustFile {
             }
         }
         for (i, u) in self.uncertain.iter().enumerate() {
-            let key = format!("uncertain[{i}]");
-            u.dist.validate().map_err(|e| src.error(&format!("{key}.dist.{}", e.key), e.rule))?;
-            for (j, path) in std::iter::once(&u.path).chain(&u.also).enumerate() {
-                let pkey = if j == 0 { format!("{key}.path") } else { format!("{key}.also[{}]", j - 1) };
-                if std::iter::once(&u.path).chain(&u.also).take(j).any(|p| p == path) {
-                    return Err(src.error(&pkey, format!("`{path}` appears twice in this parameter")));
-                }
-                for (k, other) in self.uncertain.iter().enumerate().take(i) {
-                    if other.path == *path || other.also.contains(path) {
-                        return Err(
-                            src.error(&pkey, format!("`{path}` is already sampled by uncertain[{k}]"))
-                        );
-                    }
-                }
-                // The path must name a numeric parameter: setting the nominal value must work.
-                let probe = u.dist.extremes().first().copied().unwrap_or_else(|| u.dist.quantile(0.5));
-                if let Err(e) = model.with_overrides(&[(path.clone(), probe)]) {
-                    return Err(src.error(&pkey, e.to_string()));
-                }
-            }
-            for v in u.dist.extremes() {
-                let set: Vec<(String, f64)> =
-                    std::iter::once(&u.path).chain(&u.also).map(|p| (p.clone(), v)).collect();
-                if let Err(e) = model.with_overrides(&set) {
-                    return Err(src.error(
-                        &format!("{key}.dist"),
-                        format!("the range reaches {v}, which the model rejects: {e}"),
-                    ));
-                }
-            }
+            check_uncertain(src, model, i, u, &self.uncertain[..i])?;
         }
-        let mut gates = Vec::new();
-        for (i, g) in self.gate.iter().enumerate() {
-            let key = format!("gate[{i}]");
-            let metric = match &g.metric {
-                Some(m) => Some(Metrics::index(m).ok_or_else(|| {
-                    src.error(
-                        &format!("{key}.metric"),
-                        format!("unknown metric `{m}`; metrics are {}", Metrics::NAMES.join(", ")),
-                    )
-                })?),
-                None => None,
-            };
-            let confidence = g.confidence.unwrap_or(0.95);
-            if !prob_ok(confidence) {
-                return Err(src.error(&format!("{key}.confidence"), "must lie in (0, 1)"));
-            }
-            let rule = match (metric, &g.statistic, g.exceeds, g.failures) {
-                (Some(m), Some(stat), None, None) => {
-                    let Some(stat) = Statistic::from_name(stat) else {
-                        let names: Vec<&str> = Statistic::ALL.iter().map(|s| s.name()).collect();
-                        return Err(src.error(
-                            &format!("{key}.statistic"),
-                            format!("must be one of {}", names.join(", ")),
-                        ));
-                    };
-                    let (limit, upper) = match (g.at_most, g.at_least) {
-                        (Some(v), None) => (v, true),
-                        (None, Some(v)) => (v, false),
-                        _ => {
-                            return Err(
-                                src.error(&key, "a statistic gate needs exactly one of at_most, at_least")
-                            );
-                        }
-                    };
-                    if !limit.is_finite() {
-                        return Err(src.error(&key, "the limit must be finite"));
-                    }
-                    if g.probability_at_most.is_some() || g.confidence.is_some() {
-                        return Err(src.error(
-                            &key,
-                            "probability_at_most and confidence belong to exceedance and failure gates",
-                        ));
-                    }
-                    Rule::Statistic { metric: m, statistic: stat, limit, upper }
-                }
-                (Some(_), None, Some(_), None) | (None, None, None, Some(true))
-                    if g.at_most.is_some() || g.at_least.is_some() =>
-                {
-                    let which = if g.at_most.is_some() { "at_most" } else { "at_least" };
-                    return Err(src.error(
-                        &format!("{key}.{which}"),
-                        "at_most and at_least belong to statistic gates; exceedance and failure gates take probability_at_most",
-                    ));
-                }
-                (Some(m), None, Some(threshold), None) => {
-                    let limit = g
-                        .probability_at_most
-                        .ok_or_else(|| src.error(&key, "an exceedance gate needs probability_at_most"))?;
-                    if !prob_ok(limit) {
-                        return Err(src.error(&format!("{key}.probability_at_most"), "must lie in (0, 1)"));
-                    }
-                    if !threshold.is_finite() {
-                        return Err(src.error(&format!("{key}.exceeds"), "must be finite"));
-                    }
-                    Rule::Exceedance { metric: m, threshold, limit, confidence }
-                }
-                (None, None, None, Some(true)) => {
-                    let limit = g
-                        .probability_at_most
-                        .ok_or_else(|| src.error(&key, "a failure gate needs probability_at_most"))?;
-                    if !prob_ok(limit) {
-                        return Err(src.error(&format!("{key}.probability_at_most"), "must lie in (0, 1)"));
-                    }
-                    Rule::Failure { limit, confidence }
-                }
-                _ => {
-                    return Err(src.error(
-                        &key,
-                        "a gate is one of: metric + statistic + at_most/at_least; metric + exceeds + probability_at_most; failures = true + probability_at_most",
-                    ));
-                }
-            };
-            let name = g.name.clone().unwrap_or_else(|| match &rule {
-                Rule::Statistic { metric, statistic, limit, upper } => {
-                    format!(
-                        "{} of {} {} {limit}",
-                        statistic.name(),
-                        Metrics::NAMES[*metric],
-                        if *upper { "at most" } else { "at least" }
-                    )
-                }
-                Rule::Exceedance { metric, threshold, limit, confidence } => format!(
-                    "P({} > {threshold}) at most {} % at {} % confidence",
-                    Metrics::NAMES[*metric],
-                    limit * 100.0,
-                    confidence * 100.0
-                ),
-                Rule::Failure { limit, confidence } => {
-                    format!("P(failure) at most {} % at {} % confidence", limit * 100.0, confidence * 100.0)
-                }
-            });
-            gates.push(Gate { name, rule });
-        }
+        let gates = self
+            .gate
+            .iter()
+            .enumerate()
+            .map(|(i, g)| check_gate(src, i, g))
+            .collect::<Result<Vec<_>, _>>()?;
         let seed = self.seed.unwrap_or(0);
         let dims = self.uncertain.len().max(1); // as Robust::dims
         if robustness {
@@ -464,6 +338,149 @@ impl RobustFile {
             gates,
         })
     }
+}
+
+/// Checks uncertain parameter i (the ones before it, `earlier`, already checked): its
+/// distribution, that each path names a numeric model parameter sampled by no other entry, and
+/// that the model accepts the range's ends.
+fn check_uncertain(
+    src: &Source,
+    model: &Model,
+    i: usize,
+    u: &Uncertain,
+    earlier: &[Uncertain],
+) -> Result<(), FileError> {
+    let key = format!("uncertain[{i}]");
+    u.dist.validate().map_err(|e| src.error(&format!("{key}.dist.{}", e.key), e.rule))?;
+    for (j, path) in std::iter::once(&u.path).chain(&u.also).enumerate() {
+        let pkey = if j == 0 { format!("{key}.path") } else { format!("{key}.also[{}]", j - 1) };
+        if std::iter::once(&u.path).chain(&u.also).take(j).any(|p| p == path) {
+            return Err(src.error(&pkey, format!("`{path}` appears twice in this parameter")));
+        }
+        for (k, other) in earlier.iter().enumerate() {
+            if other.path == *path || other.also.contains(path) {
+                return Err(src.error(&pkey, format!("`{path}` is already sampled by uncertain[{k}]")));
+            }
+        }
+        // The path must name a numeric parameter: setting the nominal value must work.
+        let probe = u.dist.extremes().first().copied().unwrap_or_else(|| u.dist.quantile(0.5));
+        if let Err(e) = model.with_overrides(&[(path.clone(), probe)]) {
+            return Err(src.error(&pkey, e.to_string()));
+        }
+    }
+    for v in u.dist.extremes() {
+        let set: Vec<(String, f64)> =
+            std::iter::once(&u.path).chain(&u.also).map(|p| (p.clone(), v)).collect();
+        if let Err(e) = model.with_overrides(&set) {
+            return Err(src.error(
+                &format!("{key}.dist"),
+                format!("the range reaches {v}, which the model rejects: {e}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Checks gate i: exactly one of the three forms, its metric, statistic, limits and confidence;
+/// its name (given, or made from the rule).
+fn check_gate(src: &Source, i: usize, g: &GateFile) -> Result<Gate, FileError> {
+    let key = format!("gate[{i}]");
+    let metric = match &g.metric {
+        Some(m) => Some(Metrics::index(m).ok_or_else(|| {
+            src.error(
+                &format!("{key}.metric"),
+                format!("unknown metric `{m}`; metrics are {}", Metrics::NAMES.join(", ")),
+            )
+        })?),
+        None => None,
+    };
+    let confidence = g.confidence.unwrap_or(0.95);
+    if !prob_ok(confidence) {
+        return Err(src.error(&format!("{key}.confidence"), "must lie in (0, 1)"));
+    }
+    let rule = match (metric, &g.statistic, g.exceeds, g.failures) {
+        (Some(m), Some(stat), None, None) => {
+            let Some(stat) = Statistic::from_name(stat) else {
+                let names: Vec<&str> = Statistic::ALL.iter().map(|s| s.name()).collect();
+                return Err(
+                    src.error(&format!("{key}.statistic"), format!("must be one of {}", names.join(", ")))
+                );
+            };
+            let (limit, upper) = match (g.at_most, g.at_least) {
+                (Some(v), None) => (v, true),
+                (None, Some(v)) => (v, false),
+                _ => {
+                    return Err(src.error(&key, "a statistic gate needs exactly one of at_most, at_least"));
+                }
+            };
+            if !limit.is_finite() {
+                return Err(src.error(&key, "the limit must be finite"));
+            }
+            if g.probability_at_most.is_some() || g.confidence.is_some() {
+                return Err(src.error(
+                    &key,
+                    "probability_at_most and confidence belong to exceedance and failure gates",
+                ));
+            }
+            Rule::Statistic { metric: m, statistic: stat, limit, upper }
+        }
+        (Some(_), None, Some(_), None) | (None, None, None, Some(true))
+            if g.at_most.is_some() || g.at_least.is_some() =>
+        {
+            let which = if g.at_most.is_some() { "at_most" } else { "at_least" };
+            return Err(src.error(
+                &format!("{key}.{which}"),
+                "at_most and at_least belong to statistic gates; exceedance and failure gates take probability_at_most",
+            ));
+        }
+        (Some(m), None, Some(threshold), None) => {
+            let limit = g
+                .probability_at_most
+                .ok_or_else(|| src.error(&key, "an exceedance gate needs probability_at_most"))?;
+            if !prob_ok(limit) {
+                return Err(src.error(&format!("{key}.probability_at_most"), "must lie in (0, 1)"));
+            }
+            if !threshold.is_finite() {
+                return Err(src.error(&format!("{key}.exceeds"), "must be finite"));
+            }
+            Rule::Exceedance { metric: m, threshold, limit, confidence }
+        }
+        (None, None, None, Some(true)) => {
+            let limit = g
+                .probability_at_most
+                .ok_or_else(|| src.error(&key, "a failure gate needs probability_at_most"))?;
+            if !prob_ok(limit) {
+                return Err(src.error(&format!("{key}.probability_at_most"), "must lie in (0, 1)"));
+            }
+            Rule::Failure { limit, confidence }
+        }
+        _ => {
+            return Err(src.error(
+                &key,
+                "a gate is one of: metric + statistic + at_most/at_least; metric + exceeds + probability_at_most; failures = true + probability_at_most",
+            ));
+        }
+    };
+    let name = g.name.clone().unwrap_or_else(|| match &rule {
+        Rule::Statistic { metric, statistic, limit, upper } => {
+            format!(
+                "{} of {} {} {limit}",
+                statistic.name(),
+                Metrics::NAMES[*metric],
+                if *upper { "at most" } else { "at least" }
+            )
+        }
+        Rule::Exceedance { metric, threshold, limit, confidence } => format!(
+            "P({} > {threshold}) at most {} % at {} % confidence",
+            Metrics::NAMES[*metric],
+            limit * 100.0,
+            confidence * 100.0
+        ),
+        Rule::Failure { limit, confidence } => {
+            format!("P(failure) at most {} % at {} % confidence", limit * 100.0, confidence * 100.0)
+        }
+    });
+    Ok(Gate { name, rule })
 }
 
 impl Robust {
