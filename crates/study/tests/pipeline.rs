@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use study::exec::{OutDir, RunOptions};
+use study::exec::RunOptions;
 use study::kinds::robustness;
 use study::spec::Study;
 
@@ -59,8 +59,7 @@ fn opts(samples: u64, seed: u64, shard: Option<(u64, u64)>) -> RunOptions {
 
 fn run(file: &Path, out: &Path, shard: Option<(u64, u64)>) -> bool {
     let s = Study::load(file).unwrap();
-    let out = OutDir::create(out).unwrap();
-    robustness::run(&s, file, &out, &opts(s.robust.samples, s.robust.seed, shard)).unwrap()
+    study::kinds::run(&s, file, out, Some(2), &opts(s.robust.samples, s.robust.seed, shard)).unwrap()
 }
 
 #[test]
@@ -102,8 +101,7 @@ fn samples_the_model_rejects_are_counted_failures() {
     assert_ne!(text, STUDY);
     std::fs::write(&file, &text).unwrap();
     let s = Study::load(&file).unwrap();
-    let out = OutDir::create(&t.0.join("out")).unwrap();
-    let passed = robustness::run(&s, &file, &out, &opts(10, 5, None)).unwrap();
+    let passed = study::kinds::run(&s, &file, &t.0.join("out"), Some(1), &opts(10, 5, None)).unwrap();
     let csv = std::fs::read_to_string(t.0.join("out/samples.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().skip(1).collect();
     let rejected = rows

@@ -326,7 +326,7 @@ impl<'a> Journal<'a> {
         let mut bytes = fan.to_bytes(rows as u64);
         let sum = Sha256::digest(&bytes);
         bytes.extend_from_slice(&sum);
-        self.out.write(JOURNAL_FAN, bytes)
+        self.out.write_now(JOURNAL_FAN, bytes)
     }
 }
 
@@ -370,10 +370,10 @@ struct Appender {
 impl Appender {
     /// Starts the journal files with `bytes` (the header and the rows kept).
     fn start(out: &OutDir, meta: &RunMeta, bytes: &[u8]) -> Result<Appender> {
-        out.write(JOURNAL_META, meta.to_json()?)?;
-        out.write(JOURNAL, bytes)?;
+        out.write_now(JOURNAL_META, meta.to_json()?)?;
+        out.write_now(JOURNAL, bytes)?;
         let hasher = Sha256::new_with_prefix(bytes);
-        out.write(JOURNAL_SHA, format!("{} {}\n", bytes.len(), hex(&hasher.clone().finalize())))?;
+        out.write_now(JOURNAL_SHA, format!("{} {}\n", bytes.len(), hex(&hasher.clone().finalize())))?;
         Ok(Appender {
             rows: out.append(JOURNAL)?,
             sums: out.append(JOURNAL_SHA)?,

@@ -1,22 +1,29 @@
 //! The output folder. Rules:
 //!
-//! - **Atomic writes that never follow a link**: each file goes to a temporary name in the same
-//!   folder, created with create-new semantics (`O_CREAT | O_EXCL`: a planted symlink there makes
-//!   the open fail instead of being followed), and is renamed over its name (a rename replaces a
-//!   symlink itself, never its target). A reader never sees half a file; a crash leaves the old one.
-//! - **No planted links**: a folder holding a symlink under a name the runner writes (its outputs,
-//!   journals, lock and temporaries) is refused before anything is written.
+//! - **All or nothing**: a run's outputs are written into a staging folder inside the output
+//!   folder (`.study.staging`) and moved over their names only when the run has finished
+//!   ([`OutDir::finish`]); a run that fails ([`OutDir::discard`]) removes the staging folder, the
+//!   journal files it created and the folders it made (if empty), so the folder holds the earlier
+//!   run's files unmixed. Only the journal (which a resume reads) is written in place.
+//! - **Never through a link**: every file is first written to a temporary created with
+//!   create-new semantics (`O_CREAT | O_EXCL`: an existing name, link or not, makes the open fail,
+//!   so nothing is written through a planted link) and renamed over its name (a rename replaces a
+//!   link, never its target); files opened again (the lock, the journal for appending) are opened
+//!   with `O_NOFOLLOW`. A folder holding a symlink under a name the runner writes is refused before
+//!   anything is written. A link given as `--out` itself, or among its parents, is the user's
+//!   choice and is followed.
 //! - **One writer**: an advisory lock (`flock`, `std::fs::File::try_lock`) on `.study.lock`, held
-//!   for the run's life. The kernel releases it when the process dies, so a killed run's lock is
-//!   free at once, and a live one is never broken (whatever pid the file names, even our own).
-//! - **Nothing left on error**: [`OutDir::discard`] removes every file this run created, and the
-//!   folder (with the parents) if this run created it; files that existed before are left alone.
-//! - **No stale outputs**: a finished run removes the files an earlier run wrote in the folder that
-//!   this one did not (the earlier run's list: `.study.files`).
+//!   for the run's life, on a file checked to be the one at that name once locked. The kernel
+//!   releases it when the process dies, so a killed run's lock is free at once, and a live one is
+//!   never broken (whatever pid the file names, even our own).
+//! - **No stale outputs**: a finished run removes the output files an earlier run listed in
+//!   `.study.files` that this one did not write (old charts of parameters no longer sampled); only
+//!   names of the runner's output kinds are ever removed.
 
 use std::collections::BTreeSet;
 use std::fs::{File, OpenOptions};
 use std::io::Write;
+use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -26,38 +33,72 @@ use crate::{Error, Result, refuse};
 const LOCK: &str = ".study.lock";
 /// The list of the files the last finished run wrote.
 const MANIFEST: &str = ".study.files";
+/// Where a run's outputs wait until it has finished.
+const STAGING: &str = ".study.staging";
 
-/// Whether the runner may write a file of this name (its outputs, journals, lock, temporaries).
+/// Whether the runner may write a file of this name (its outputs, journals, lock, staging,
+/// temporaries): such a name must not be a symlink in an output folder.
 fn runner_owned(name: &str) -> bool {
     name.starts_with('.')
         || name.starts_with("samples.journal")
         || [".svg", ".csv", ".json", ".xml", ".html", ".bin"].iter().any(|e| name.ends_with(e))
 }
 
+/// Whether a name is one of the runner's output files (the only names a stale-file sweep removes).
+fn output_name(name: &str) -> bool {
+    const FIXED: [&str; 10] = [
+        "samples.csv",
+        "summary.json",
+        "junit.xml",
+        "index.html",
+        "metrics.json",
+        "trajectory.csv",
+        "sample_trajectory.csv",
+        "characteristic.csv",
+        "fan.bin",
+        "shard.json",
+    ];
+    const CHARTS: [&str; 10] =
+        ["hist_", "ecdf_", "tornado_", "scatter_", "fan_", "fig", "status", "torques", "position", "jerk"];
+    let plain = !name.contains(['/', '\\']) && !name.starts_with('.');
+    plain && (FIXED.contains(&name) || (name.ends_with(".svg") && CHARTS.iter().any(|c| name.starts_with(c))))
+}
+
 /// An output folder.
 pub struct OutDir {
     dir: PathBuf,
-    /// The top-most folder this run created (the output folder or one of its parents).
-    created_root: Option<PathBuf>,
-    /// Names this run wrote, and whether each is new (did not exist before).
-    written: Mutex<Vec<(String, bool)>>,
+    /// The folders this run created, deepest first.
+    created_dirs: Vec<PathBuf>,
+    /// Output names staged by this run.
+    staged: Mutex<BTreeSet<String>>,
+    /// Journal names this run created in place.
+    in_place: Mutex<BTreeSet<String>>,
+}
+
+fn locked<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 impl OutDir {
     /// Creates the folder (and its parents) if needed; refuses one that holds a symlink under a
-    /// name the runner writes, and removes temporaries that a killed run left.
+    /// name the runner writes.
     pub fn create(dir: &Path) -> Result<OutDir> {
-        let mut created_root = None;
+        let mut created_dirs = Vec::new();
         let mut up = Some(dir);
         while let Some(d) = up {
             if d.as_os_str().is_empty() || d.symlink_metadata().is_ok() {
                 break;
             }
-            created_root = Some(d.to_path_buf());
+            created_dirs.push(d.to_path_buf());
             up = d.parent();
         }
         std::fs::create_dir_all(dir).map_err(Error::io(dir, "cannot create the output folder"))?;
-        let out = OutDir { dir: dir.to_path_buf(), created_root, written: Mutex::new(Vec::new()) };
+        let out = OutDir {
+            dir: dir.to_path_buf(),
+            created_dirs,
+            staged: Mutex::new(BTreeSet::new()),
+            in_place: Mutex::new(BTreeSet::new()),
+        };
         if let Err(e) = out.check_links() {
             out.discard();
             return Err(e);
@@ -83,42 +124,61 @@ impl OutDir {
 
     /// Takes the folder for this process: an exclusive advisory lock on `.study.lock` (which
     /// then holds the writer's pid, for the message a second run gets), held until the guard
-    /// drops. Temporaries of a killed run are removed once the lock is held.
+    /// drops. Once the lock is held, what a killed run left (its staging folder, journal
+    /// temporaries) is removed.
     pub fn lock(&self) -> Result<Lock> {
         let path = self.file(LOCK);
-        let file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(Error::io(&path, "cannot create"))?;
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                let pid = std::fs::read_to_string(&path).unwrap_or_default();
-                refuse!(
-                    "{}: another study run (pid {}) is writing this folder; wait for it or choose another --out",
-                    self.dir.display(),
-                    pid.trim()
-                );
+        for _ in 0..16 {
+            let file = OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .custom_flags(libc::O_NOFOLLOW)
+                .open(&path)
+                .map_err(Error::io(&path, "cannot create"))?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    let pid = std::fs::read_to_string(&path).unwrap_or_default();
+                    let pid = pid.trim();
+                    let who = if pid.is_empty() { String::new() } else { format!(" (pid {pid})") };
+                    refuse!(
+                        "{}: another study run{who} is writing this folder; wait for it or choose another --out",
+                        self.dir.display()
+                    );
+                }
+                Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(&path, "cannot lock")(e)),
             }
-            Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(&path, "cannot lock")(e)),
+            // The file locked must still be the one at the name: a run that finished meanwhile
+            // removed it (then another may have made a new one): try again.
+            let (held, named) = (file.metadata(), path.symlink_metadata());
+            let same = matches!((&held, &named), (Ok(h), Ok(n)) if h.dev() == n.dev() && h.ino() == n.ino());
+            if !same {
+                continue;
+            }
+            let mut f = &file;
+            f.set_len(0)
+                .and_then(|()| write!(f, "{}", std::process::id()))
+                .map_err(Error::io(&path, "cannot write"))?;
+            self.sweep();
+            return Ok(Lock { path, _file: file });
         }
-        let mut f = &file;
-        f.set_len(0)
-            .and_then(|()| write!(f, "{}", std::process::id()))
-            .map_err(Error::io(&path, "cannot write"))?;
-        // Temporaries of a run that was killed (none of a live one: we hold the lock).
+        refuse!("{}: cannot take the output folder's lock", self.dir.display())
+    }
+
+    /// Removes what a killed run left: its staging folder and journal temporaries.
+    fn sweep(&self) {
+        // `remove_dir_all` removes a link itself, never what it points to.
+        std::fs::remove_dir_all(self.file(STAGING)).ok();
         if let Ok(entries) = std::fs::read_dir(&self.dir) {
             for e in entries.flatten() {
                 let name = e.file_name().to_string_lossy().into_owned();
-                if name.starts_with('.') && name.contains(".tmp") {
+                if name.starts_with(".samples.journal") && name.contains(".tmp") {
                     std::fs::remove_file(e.path()).ok();
                 }
             }
         }
-        Ok(Lock { path, _file: file })
     }
 
     /// The folder.
@@ -131,18 +191,24 @@ impl OutDir {
         self.dir.join(name)
     }
 
-    /// Notes that this run writes `name` (call before it exists for the first time).
-    pub fn note(&self, name: &str) {
-        let new = self.file(name).symlink_metadata().is_err();
-        let mut w = self.written.lock().unwrap_or_else(|e| e.into_inner());
-        if !w.iter().any(|(n, _)| n == name) {
-            w.push((name.to_string(), new));
+    /// The staging folder, made on first use.
+    fn staging(&self) -> Result<PathBuf> {
+        let s = self.file(STAGING);
+        match std::fs::create_dir(&s) {
+            Ok(()) => Ok(s),
+            Err(e)
+                if e.kind() == std::io::ErrorKind::AlreadyExists
+                    && s.symlink_metadata().is_ok_and(|m| m.is_dir()) =>
+            {
+                Ok(s)
+            }
+            Err(e) => Err(Error::io(&s, "cannot create")(e)),
         }
     }
 
-    /// A new temporary file for `name`, created exclusively (never through a link).
-    fn temporary(&self, name: &str) -> Result<(PathBuf, File)> {
-        let tmp = self.dir.join(format!(".{name}.tmp{}", std::process::id()));
+    /// A new temporary file in `dir` for `name`, created exclusively (never through a link).
+    fn temporary(&self, dir: &Path, name: &str) -> Result<(PathBuf, File)> {
+        let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
         // A leftover of this pid (a killed run whose pid came back) goes first; removing a link
         // removes the link, not its target.
         std::fs::remove_file(&tmp).ok();
@@ -154,19 +220,18 @@ impl OutDir {
         Ok((tmp, f))
     }
 
-    /// Writes `name` atomically, streaming: `fill` writes into a buffered temporary file that is
-    /// renamed into place once complete (large files are never held in memory).
-    pub fn write_with(
+    /// Writes `name` into `dir` atomically (temporary, then rename), streaming from `fill`.
+    fn put(
         &self,
+        dir: &Path,
         name: &str,
         fill: impl FnOnce(&mut std::io::BufWriter<File>) -> Result<()>,
     ) -> Result<()> {
         let path = self.file(name);
-        self.note(name);
-        let (tmp, f) = self.temporary(name)?;
+        let (tmp, f) = self.temporary(dir, name)?;
         let result = (|| -> Result<()> {
             let mut w = std::io::BufWriter::new(f);
-            fill(&mut w).map_err(|e| Error::Write { path: path.clone(), source: Box::new(e) })?;
+            fill(&mut w)?;
             w.flush().map_err(Error::io(&path, "cannot write"))?;
             Ok(())
         })();
@@ -174,76 +239,111 @@ impl OutDir {
             std::fs::remove_file(&tmp).ok();
             return Err(e);
         }
-        rename(&tmp, &path)
+        std::fs::rename(&tmp, dir.join(name)).map_err(|e| {
+            std::fs::remove_file(&tmp).ok();
+            Error::io(&path, "cannot rename into place")(e)
+        })
     }
 
-    /// Writes `name` atomically.
+    /// Writes the output `name`, streaming: `fill` writes into a buffered temporary file (large
+    /// files are never held in memory). It takes its name when the run finishes.
+    pub fn write_with(
+        &self,
+        name: &str,
+        fill: impl FnOnce(&mut std::io::BufWriter<File>) -> Result<()>,
+    ) -> Result<()> {
+        let path = self.file(name);
+        let staging = self.staging()?;
+        self.put(&staging, name, |w| fill(w).map_err(|e| Error::Write { path, source: Box::new(e) }))?;
+        locked(&self.staged).insert(name.to_string());
+        Ok(())
+    }
+
+    /// Writes the output `name`; it takes its name when the run finishes.
     pub fn write(&self, name: &str, bytes: impl AsRef<[u8]>) -> Result<()> {
         let path = self.file(name);
-        self.note(name);
-        let (tmp, mut f) = self.temporary(name)?;
-        if let Err(e) = f.write_all(bytes.as_ref()) {
-            // A full disk leaves no half-written temporary behind.
-            std::fs::remove_file(&tmp).ok();
-            return Err(Error::io(&path, "cannot write")(e));
-        }
-        drop(f);
-        rename(&tmp, &path)
+        let staging = self.staging()?;
+        self.put(&staging, name, |w| w.write_all(bytes.as_ref()).map_err(Error::io(&path, "cannot write")))?;
+        locked(&self.staged).insert(name.to_string());
+        Ok(())
     }
 
-    /// Opens `name` (a regular file this run wrote) for appending; refuses a symlink.
+    /// Writes the journal file `name` in place, atomically (a resume reads it there).
+    pub fn write_now(&self, name: &str, bytes: impl AsRef<[u8]>) -> Result<()> {
+        let path = self.file(name);
+        let new = path.symlink_metadata().is_err();
+        self.put(&self.dir, name, |w| w.write_all(bytes.as_ref()).map_err(Error::io(&path, "cannot write")))?;
+        if new {
+            locked(&self.in_place).insert(name.to_string());
+        }
+        Ok(())
+    }
+
+    /// Opens the journal file `name` (written with [`OutDir::write_now`]) for appending, never
+    /// through a link.
     pub fn append(&self, name: &str) -> Result<File> {
         let path = self.file(name);
-        if path.symlink_metadata().is_ok_and(|m| !m.file_type().is_file()) {
-            refuse!("{}: not a regular file", path.display());
-        }
-        OpenOptions::new().append(true).open(&path).map_err(Error::io(&path, "cannot open"))
+        OpenOptions::new()
+            .append(true)
+            .custom_flags(libc::O_NOFOLLOW)
+            .open(&path)
+            .map_err(Error::io(&path, "cannot open"))
     }
 
-    /// Removes a file this run wrote (a finished journal).
+    /// Removes a journal file (a finished run's).
     pub fn remove(&self, name: &str) {
         std::fs::remove_file(self.file(name)).ok();
-        self.written.lock().unwrap_or_else(|e| e.into_inner()).retain(|(n, _)| n != name);
+        locked(&self.in_place).remove(name);
     }
 
-    /// After an error: removes every file this run created, and the folder (with the parents
-    /// this run created) if it made it. Files that existed before are left as they are.
+    /// After an error: removes the staged outputs, the journal files this run created and the
+    /// folders it made (those left empty). The files that were there before are as they were.
     pub fn discard(&self) {
-        if let Some(root) = &self.created_root {
-            std::fs::remove_dir_all(root).ok();
-            return;
+        std::fs::remove_dir_all(self.file(STAGING)).ok();
+        for name in locked(&self.in_place).iter() {
+            std::fs::remove_file(self.file(name)).ok();
         }
-        for (name, new) in self.written.lock().unwrap_or_else(|e| e.into_inner()).iter() {
-            if *new {
+        for d in &self.created_dirs {
+            // The lock file is this run's too (released by then, or about to be).
+            std::fs::remove_file(d.join(LOCK)).ok();
+            if std::fs::remove_dir(d).is_err() {
+                break;
+            }
+        }
+    }
+
+    /// After the lock was refused: removes only the folders this call made, if still empty (the
+    /// run holding the lock may be writing into them).
+    pub fn discard_if_new(&self) {
+        for d in &self.created_dirs {
+            if std::fs::remove_dir(d).is_err() {
+                break;
+            }
+        }
+    }
+
+    /// After a finished run: moves the staged outputs over their names, removes the output files
+    /// the previous finished run listed and this one did not write, and lists this run's.
+    pub fn finish(&self) -> Result<()> {
+        let staged = locked(&self.staged).clone();
+        let staging = self.file(STAGING);
+        for name in &staged {
+            let path = self.file(name);
+            std::fs::rename(staging.join(name), &path)
+                .map_err(Error::io(&path, "cannot rename into place"))?;
+        }
+        if let Ok(old) = std::fs::read_to_string(self.file(MANIFEST)) {
+            for name in old.lines().filter(|n| !staged.contains(*n) && output_name(n)) {
                 std::fs::remove_file(self.file(name)).ok();
             }
         }
+        let list: String = staged.iter().map(|n| format!("{n}\n")).collect();
+        self.put(&self.dir, MANIFEST, |w| {
+            w.write_all(list.as_bytes()).map_err(Error::io(self.file(MANIFEST), "cannot write"))
+        })?;
+        std::fs::remove_dir_all(&staging).ok();
+        Ok(())
     }
-
-    /// After a finished run: removes what the previous finished run wrote and this one did not
-    /// (old charts of parameters no longer sampled, ...), then records this run's files.
-    pub fn finish(&self) -> Result<()> {
-        let written: BTreeSet<String> =
-            self.written.lock().unwrap_or_else(|e| e.into_inner()).iter().map(|(n, _)| n.clone()).collect();
-        if let Ok(old) = std::fs::read_to_string(self.file(MANIFEST)) {
-            for name in old.lines().filter(|n| !written.contains(*n)) {
-                // Only plain names the runner writes, in this folder.
-                if runner_owned(name) && !name.contains(['/', '\\']) && name != ".." && name != "." {
-                    std::fs::remove_file(self.file(name)).ok();
-                }
-            }
-        }
-        let list: String = written.iter().map(|n| format!("{n}\n")).collect();
-        self.write(MANIFEST, list)
-    }
-}
-
-/// Renames a finished temporary over its name; a failed rename removes the temporary.
-fn rename(tmp: &Path, path: &Path) -> Result<()> {
-    std::fs::rename(tmp, path).map_err(|e| {
-        std::fs::remove_file(tmp).ok();
-        Error::io(path, "cannot rename into place")(e)
-    })
 }
 
 /// The output folder's lock: released when dropped (and by the kernel if the process dies).
@@ -254,7 +354,8 @@ pub struct Lock {
 
 impl Drop for Lock {
     fn drop(&mut self) {
-        // Removed while still locked: a run that opens it now gets a new file.
+        // Removed while still locked; a run that locked the old file meanwhile sees that it is no
+        // longer the one at the name and tries again (`OutDir::lock`).
         std::fs::remove_file(&self.path).ok();
     }
 }
@@ -284,7 +385,6 @@ mod tests {
         std::fs::remove_dir_all(&d).ok();
     }
 
-    #[cfg(unix)]
     #[test]
     fn writes_never_follow_planted_links() {
         let d = temp("links");
@@ -296,12 +396,18 @@ mod tests {
         let e = OutDir::create(&d).err().expect("refused").to_string();
         assert!(e.contains("symbolic link"), "{e}");
         std::fs::remove_file(d.join("summary.json")).unwrap();
-        // A link planted where the temporary goes: the exclusive create removes the link first,
-        // and the rename replaces no target.
+        // A link planted at the lock's name after the check: the lock is not taken through it.
         let out = OutDir::create(&d).unwrap();
-        let tmp = d.join(format!(".junit.xml.tmp{}", std::process::id()));
+        std::os::unix::fs::symlink(&target, d.join(LOCK)).unwrap();
+        assert!(out.lock().is_err());
+        std::fs::remove_file(d.join(LOCK)).unwrap();
+        // A link planted where a temporary goes: removed first, the target untouched.
+        let _lock = out.lock().unwrap();
+        let tmp = d.join(STAGING).join(format!(".junit.xml.tmp{}", std::process::id()));
+        std::fs::create_dir_all(d.join(STAGING)).unwrap();
         std::os::unix::fs::symlink(&target, &tmp).unwrap();
         out.write("junit.xml", "new").unwrap();
+        out.finish().unwrap();
         assert_eq!(std::fs::read_to_string(&target).unwrap(), "keep");
         assert_eq!(std::fs::read_to_string(d.join("junit.xml")).unwrap(), "new");
         std::fs::remove_dir_all(&d).ok();
@@ -309,7 +415,7 @@ mod tests {
     }
 
     #[test]
-    fn discard_removes_what_this_run_created_only() {
+    fn a_failed_run_leaves_the_folder_as_it_was() {
         let d = temp("discard");
         std::fs::create_dir_all(&d).unwrap();
         std::fs::write(d.join("samples.csv"), "old").unwrap();
@@ -317,31 +423,42 @@ mod tests {
         let out = OutDir::create(&d).unwrap();
         out.write("samples.csv", "new").unwrap();
         out.write("summary.json", "{}").unwrap();
+        out.write_now("samples.journal.csv", "rows").unwrap();
         out.discard();
-        assert!(!d.join("summary.json").exists());
-        assert!(d.join("samples.csv").exists() && d.join("mine.txt").exists());
-        // A folder this run created goes whole, with the parents it created.
-        let deep = d.join("a/b/c");
-        let out = OutDir::create(&deep).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(d.join("samples.csv")).unwrap(),
+            "old",
+            "not mixed with the failed run"
+        );
+        assert!(!d.join("summary.json").exists() && !d.join("samples.journal.csv").exists());
+        assert!(d.join("mine.txt").exists() && !d.join(STAGING).exists());
+        // Folders this run made go if empty; a file someone else put there keeps them.
+        let out = OutDir::create(&d.join("a/b/c")).unwrap();
         out.write("x.svg", "x").unwrap();
+        std::fs::write(d.join("a/notes.txt"), "someone's").unwrap();
         out.discard();
-        assert!(!d.join("a").exists() && d.exists());
+        assert!(!d.join("a/b").exists() && d.join("a/notes.txt").exists());
         std::fs::remove_dir_all(&d).ok();
     }
 
     #[test]
-    fn a_finished_run_removes_the_previous_runs_stale_files() {
+    fn a_finished_run_removes_the_previous_runs_stale_outputs_only() {
         let d = temp("stale");
         let out = OutDir::create(&d).unwrap();
         out.write("scatter_a.svg", "a").unwrap();
         out.write("summary.json", "1").unwrap();
         out.finish().unwrap();
-        std::fs::write(d.join("notes.txt"), "user's").unwrap();
+        std::fs::write(d.join("notes.csv"), "user's").unwrap();
+        std::fs::write(d.join(".env"), "user's").unwrap();
+        // A manifest that lists files the runner never writes: they stay.
+        let mut list = std::fs::read_to_string(d.join(MANIFEST)).unwrap();
+        list.push_str("notes.csv\n.env\n../x.svg\n");
+        std::fs::write(d.join(MANIFEST), list).unwrap();
         let out = OutDir::create(&d).unwrap();
         out.write("summary.json", "2").unwrap();
         out.finish().unwrap();
         assert!(!d.join("scatter_a.svg").exists(), "the old chart is gone");
-        assert!(d.join("summary.json").exists() && d.join("notes.txt").exists());
+        assert!(d.join("summary.json").exists() && d.join("notes.csv").exists() && d.join(".env").exists());
         std::fs::remove_dir_all(&d).ok();
     }
 }

@@ -30,17 +30,17 @@ pub fn run(
         robustness::check_run(study, opts)?;
     }
     let out = OutDir::create(out)?;
-    let ran = out.lock().and_then(|_lock| {
-        let passed = pool.install(|| match study.kind {
+    let lock = out.lock().inspect_err(|_| out.discard_if_new())?;
+    let ran = pool
+        .install(|| match study.kind {
             Kind::Characteristic => characteristic::run(study, &out).map(|()| true),
             Kind::Launch => launch::run(study, &out).map(|()| true),
             Kind::Robustness => robustness::run(study, file, &out, opts),
-        })?;
-        out.finish()?;
-        Ok(passed)
-    });
+        })
+        .and_then(|passed| out.finish().map(|()| passed));
     if ran.is_err() {
         out.discard();
     }
+    drop(lock);
     ran
 }

@@ -87,19 +87,26 @@ pub fn finish(
 
 /// Merges shard folders into `out`: the unsharded outputs. Returns whether all gates passed.
 pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
+    if let Ok(o) = std::fs::canonicalize(out)
+        && let Some(d) = dirs.iter().find(|d| std::fs::canonicalize(d).is_ok_and(|c| c == o))
+    {
+        refuse!("--out {}: the output folder is the shard folder {}; choose another", out.display(), d.display());
+    }
     let s = shard::read(dirs)?;
     // The output folder is made only once the shards are known to be complete and consistent.
     let out = OutDir::create(out)?;
-    let merged = out.lock().and_then(|_lock| {
+    let lock = out.lock().inspect_err(|_| out.discard_if_new())?;
+    let merged = (|| {
         let header = exec::results::header(&s.study.robust.parameter_names());
         out.write_with("samples.csv", |w| exec::results::write_csv(w, &header, &s.results))?;
         let passed = finish(&s.study, &s.meta.file, &s.results, &s.fan, &out)?;
         out.finish()?;
         Ok(passed)
-    });
+    })();
     if merged.is_err() {
         out.discard();
     }
+    drop(lock);
     merged
 }
 
@@ -116,12 +123,14 @@ pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -
     let l = plan.launch(&values).map_err(|e| crate::Error::Refused(format!("sample {sample}: {e}")))?;
     let out = OutDir::create(out)?;
     let set: Vec<(String, f64)> = study.robust.parameter_names().into_iter().zip(values).collect();
-    let replayed = out.lock().and_then(|_lock| {
-        let o = crate::kinds::launch::replay(study, &l, &format!("sample {sample}"), set, &out)?;
-        out.finish()?;
-        Ok(o)
-    });
-    let o = replayed.inspect_err(|_| out.discard())?;
+    let lock = out.lock().inspect_err(|_| out.discard_if_new())?;
+    let replayed = crate::kinds::launch::replay(study, &l, &format!("sample {sample}"), set, &out)
+        .and_then(|o| out.finish().map(|()| o));
+    if replayed.is_err() {
+        out.discard();
+    }
+    drop(lock);
+    let o = replayed?;
     eprintln!(
         "sample {sample}: {} {}; wrote {}",
         o.status.name(),
@@ -139,7 +148,10 @@ pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
     let threads = rayon::current_num_threads();
     let t0 = std::time::Instant::now();
     let plan = Plan::new(study, samples, study.robust.seed)?;
-    let dir = std::env::temp_dir().join(format!("study-bench-{}", std::process::id()));
+    // A folder of its own, made new (never an existing one, nor through a link), removed after.
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let dir = std::env::temp_dir().join(format!("study-bench-{}-{nanos}", std::process::id()));
+    std::fs::create_dir(&dir).map_err(crate::Error::io(&dir, "cannot create the output folder"))?;
     let out = OutDir::create(&dir)?;
     for i in 0..samples {
         std::hint::black_box(plan.values(i));
