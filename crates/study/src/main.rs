@@ -108,6 +108,11 @@ fn parse_shard(s: &str) -> anyhow::Result<(u64, u64)> {
     Ok((k, n))
 }
 
+/// A path as the terminal shows it (control characters as `\u{..}`).
+fn shown(p: &std::path::Path) -> String {
+    study::write::visible(&p.display().to_string(), &[])
+}
+
 /// The study of a file, refused unless it is a robustness study (for `bench` and `replay`).
 fn robustness_study(file: &std::path::Path, command: &str) -> anyhow::Result<Study> {
     let s = Study::load(file)?;
@@ -138,7 +143,7 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
     match cli.command {
         Command::Check { file } => {
             let s = Study::load(&file)?;
-            println!("{}: ok ({:?} study `{}`)", file.display(), s.kind, s.name);
+            println!("{}: ok ({:?} study `{}`)", shown(&file), s.kind, s.name);
         }
         Command::Run { file, out, samples, seed, threads, shard, resume, quiet } => {
             let mut s = Study::load(&file)?;
@@ -149,10 +154,10 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
             let out = out.unwrap_or_else(|| PathBuf::from("reports").join(&s.name));
             let opts = RunOptions { samples: s.robust.samples, seed: s.robust.seed, shard, resume, quiet };
             if !study::kinds::run(&s, &file, &out, threads, &opts)? {
-                eprintln!("{}: a gate failed; wrote {}", file.display(), out.display());
+                eprintln!("{}: a gate failed; wrote {}", shown(&file), shown(&out));
                 return Ok(Exit::GateFailed);
             }
-            eprintln!("{}: wrote {}", file.display(), out.display());
+            eprintln!("{}: wrote {}", shown(&file), shown(&out));
         }
         Command::Bench { file, samples, threads } => {
             let mut s = robustness_study(&file, "bench")?;

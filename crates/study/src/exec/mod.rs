@@ -126,9 +126,11 @@ impl RunOptions {
     /// The block of sample indices this run computes: all, or shard k's `[k·n/m, (k+1)·n/m)`.
     pub fn block(&self) -> (u64, u64) {
         let n = self.samples;
+        // In u128: k · n overflows u64 for a shard count near 2^64.
+        let at = |k: u64, m: u64| (k as u128 * n as u128 / m as u128) as u64;
         match self.shard {
             None => (0, n),
-            Some((k, m)) => (k * n / m, (k + 1) * n / m),
+            Some((k, m)) => (at(k, m), at(k + 1, m)),
         }
     }
 }

@@ -50,8 +50,16 @@ pub fn header(params: &[String]) -> Vec<String> {
     h
 }
 
+/// A number as every CSV writes it: Rust's shortest round-trip form, positional unless that
+/// would be longer than 32 characters (1e-300 has 302 of them), then in exponent form (at most
+/// 24): every cell is bounded and reads back to the same f64.
+pub fn cell(v: f64) -> String {
+    let s = format!("{v}");
+    if s.len() > 32 { format!("{v:e}") } else { s }
+}
+
 fn fmt(v: f64) -> String {
-    if v.is_nan() { String::new() } else { format!("{v}") }
+    if v.is_nan() { String::new() } else { cell(v) }
 }
 
 /// One CSV record of a result.
@@ -117,6 +125,17 @@ pub fn parse_rows(text: &str, params: usize) -> (Vec<String>, Vec<SampleResult>)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cells_are_short_and_exact() {
+        for v in [1e-300, -5e-324, 1e308, 0.00000044341935400010045, 1.0 / 3.0, -0.0, 123456.789] {
+            let c = cell(v);
+            assert!(c.len() <= 32, "{c}");
+            assert_eq!(c.parse::<f64>().unwrap().to_bits(), v.to_bits(), "{c}");
+        }
+        assert_eq!(cell(0.25), "0.25");
+        assert_eq!(cell(1e-300), "1e-300");
+    }
 
     #[test]
     fn rows_round_trip_and_torn_rows_are_dropped() {

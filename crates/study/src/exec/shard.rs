@@ -22,7 +22,7 @@ pub struct RunMeta {
     pub study: String,
     /// The study file, canonical path.
     pub file: PathBuf,
-    /// [`fingerprint`] of the study file's text.
+    /// The study's fingerprint ([`Study::fingerprint`]: SHA-256 of its file and input tables).
     pub fingerprint: String,
     /// Sample count of the whole run.
     pub samples: u64,
@@ -41,7 +41,7 @@ impl RunMeta {
         RunMeta {
             study: study.name.clone(),
             file: std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf()),
-            fingerprint: fingerprint(&study.source.text),
+            fingerprint: study.fingerprint.clone(),
             samples,
             seed,
             shard,
@@ -66,20 +66,7 @@ impl RunMeta {
     }
 }
 
-/// Lower-case hex of a SHA-256 digest.
-pub fn hex(digest: &[u8]) -> String {
-    digest.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// FNV-1a 64 of the study text: identifies a study file in journals and shards.
-pub fn fingerprint(text: &str) -> String {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for b in text.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    format!("{h:016x}")
-}
+pub use crate::spec::hex;
 
 /// The shards of one run, read back and checked.
 pub struct Shards {
@@ -162,8 +149,8 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
     })?;
     study.robust.samples = meta.samples;
     study.robust.seed = meta.seed;
-    if fingerprint(&study.source.text) != meta.fingerprint {
-        refuse!("{}: the study file changed since the shards ran", file.display());
+    if study.fingerprint != meta.fingerprint {
+        refuse!("{}: the study file or its input table changed since the shards ran", file.display());
     }
     let params = study.robust.parameter_names();
     let header = header(&params);
@@ -206,7 +193,7 @@ mod tests {
         RunMeta {
             study: "s".into(),
             file: "/s.toml".into(),
-            fingerprint: fingerprint("text"),
+            fingerprint: "f".into(),
             samples: 10,
             seed: 1,
             shard: Some((k, n)),

@@ -65,7 +65,7 @@ pub fn run(study: &Study, out: &OutDir) -> Result<()> {
     let mut csv = header().join(",");
     csv.push('\n');
     for r in &f.rows {
-        let cells: Vec<String> = r.iter().map(|v| format!("{v}")).collect();
+        let cells: Vec<String> = r.iter().map(|v| crate::exec::results::cell(*v)).collect();
         csv.push_str(&cells.join(","));
         csv.push('\n');
     }

@@ -6,7 +6,7 @@ use clutch::{Launch, Outcome, Sample};
 
 use crate::exec::OutDir;
 use crate::spec::Study;
-use crate::write::launch::{Case, trajectory_csv, write};
+use crate::write::launch::{Case, trajectory_file, write};
 use crate::{Error, Result};
 
 /// Runs a launch and records its trajectory (a panic in the model is a `failed` outcome with the
@@ -43,7 +43,7 @@ pub fn run(study: &Study, out: &OutDir) -> Result<()> {
             m.lock_time_s,
             m.jerk_peak_m_s3,
             m.engine_dip_rpm,
-            c.outcome.reason
+            crate::write::visible(&c.outcome.reason, &[])
         );
     }
     Ok(())
@@ -71,6 +71,6 @@ pub fn replay(
         Case { name: name.into(), set, outcome: o2, trajectory: t2 },
     ];
     write_cases(study, &cases, out)?;
-    out.write("sample_trajectory.csv", trajectory_csv(&cases[1].trajectory))?;
+    trajectory_file(out, "sample_trajectory.csv", &cases[1].trajectory)?;
     Ok(cases.pop().expect("two cases").outcome)
 }

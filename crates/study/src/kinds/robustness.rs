@@ -27,6 +27,11 @@ pub fn check_samples(samples: u64) -> Result<()> {
 /// it, before anything is written.
 pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
     check_samples(opts.samples)?;
+    if let Some((k, n)) = opts.shard
+        && n > opts.samples
+    {
+        refuse!("--shard {k}/{n}: N must be at most the sample count, {}", opts.samples);
+    }
     let (lo, hi) = opts.block();
     if hi - lo > exec::MAX_IN_MEMORY {
         refuse!(
@@ -72,7 +77,10 @@ pub fn finish(
     // Recorded as the samples are, so the nominal line and the bands read the same jerk.
     let o = exec::caught(|| study.model.nominal.simulate_signals(exec::fan::FAN_DT, |s| nominal.push(*s)));
     if o.status == clutch::Status::Failed {
-        eprintln!("warning: the nominal launch failed ({}); the fan charts show it up to there", o.reason);
+        eprintln!(
+            "warning: the nominal launch failed ({}); the fan charts show it up to there",
+            crate::write::visible(&o.reason, &[])
+        );
     }
     let path = study_path.display().to_string();
     report::write(study, &path, results, &summary, Some((fan, &nominal)), out)?;
@@ -90,7 +98,11 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
     if let Ok(o) = std::fs::canonicalize(out)
         && let Some(d) = dirs.iter().find(|d| std::fs::canonicalize(d).is_ok_and(|c| c == o))
     {
-        refuse!("--out {}: the output folder is the shard folder {}; choose another", out.display(), d.display());
+        refuse!(
+            "--out {}: the output folder is the shard folder {}; choose another",
+            out.display(),
+            d.display()
+        );
     }
     let s = shard::read(dirs)?;
     // The output folder is made only once the shards are known to be complete and consistent.
@@ -121,6 +133,17 @@ pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -
     let plan = Plan::new(study, samples, seed)?;
     let values = plan.values(sample);
     let l = plan.launch(&values).map_err(|e| crate::Error::Refused(format!("sample {sample}: {e}")))?;
+    let dt = study.launch.output_dt;
+    let rows = crate::spec::trajectory_rows(&study.model.nominal.manoeuvre, dt)
+        + crate::spec::trajectory_rows(&l.manoeuvre, dt);
+    if rows > crate::spec::MAX_TRAJECTORY_ROWS {
+        refuse!(
+            "sample {sample}: its trajectory and the nominal one would have {rows:.0} rows of launch.output_dt = {dt} s (its horizon {} s, settle {} s), more than {}",
+            l.manoeuvre.horizon,
+            l.manoeuvre.settle,
+            crate::spec::MAX_TRAJECTORY_ROWS
+        );
+    }
     let out = OutDir::create(out)?;
     let set: Vec<(String, f64)> = study.robust.parameter_names().into_iter().zip(values).collect();
     let lock = out.lock().inspect_err(|_| out.discard_if_new())?;
@@ -135,7 +158,7 @@ pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -
         "sample {sample}: {} {}; wrote {}",
         o.status.name(),
         crate::write::visible(&o.reason, &[]),
-        out.path().display()
+        crate::write::visible(&out.path().display().to_string(), &[])
     );
     Ok(())
 }
@@ -149,7 +172,8 @@ pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
     let t0 = std::time::Instant::now();
     let plan = Plan::new(study, samples, study.robust.seed)?;
     // A folder of its own, made new (never an existing one, nor through a link), removed after.
-    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let nanos =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
     let dir = std::env::temp_dir().join(format!("study-bench-{}-{nanos}", std::process::id()));
     std::fs::create_dir(&dir).map_err(crate::Error::io(&dir, "cannot create the output folder"))?;
     let out = OutDir::create(&dir)?;

@@ -19,6 +19,12 @@ pub use robust::{Design, DesignError, Gate, Robust, Rule, Statistic, Uncertain};
 pub use source::{FileError, Source, SpecError};
 
 use model::ModelFile;
+use sha2::{Digest, Sha256};
+
+/// Lower-case hex of a digest.
+pub fn hex(digest: &[u8]) -> String {
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
 
 use source::inline_csv_table;
 
@@ -145,6 +151,9 @@ pub struct Study {
     pub model: Model,
     /// The files the study reads: the study file and its Belleville CSV, if any.
     pub inputs: Vec<std::path::PathBuf>,
+    /// SHA-256 (hex) of the study file's text and of its input table's bytes: identifies what
+    /// a journal or a shard was computed from.
+    pub fingerprint: String,
     /// Settings of a robustness study (defaults for the other kinds).
     pub robust: Robust,
 }
@@ -195,6 +204,15 @@ impl Study {
             }
         })?;
         check_characteristic(&source, &file.characteristic)?;
+        plain_text(&source, "description", &file.description, true)?;
+        for (i, p) in file.launch.perturbation.iter().enumerate() {
+            plain_text(&source, &format!("launch.perturbation[{i}].name"), &p.name, false)?;
+        }
+        for (i, g) in file.gate.iter().enumerate() {
+            if let Some(name) = &g.name {
+                plain_text(&source, &format!("gate[{i}].name"), name, false)?;
+            }
+        }
         let model = Model::new(
             model_table,
             clutch.clone(),
@@ -228,7 +246,14 @@ impl Study {
                 ));
             }
         }
+        if l.perturbation.len() > MAX_PERTURBATIONS {
+            return Err(source.error(
+                "launch.perturbation",
+                format!("at most {MAX_PERTURBATIONS} perturbations (each is a line on every chart)"),
+            ));
+        }
         check_trajectory(&source, "", &model.nominal.manoeuvre, l.output_dt)?;
+        let mut rows = trajectory_rows(&model.nominal.manoeuvre, l.output_dt);
         for (i, p) in l.perturbation.iter().enumerate() {
             let set: Vec<(String, f64)> = p.set.iter().map(|(k, v)| (k.clone(), *v)).collect();
             let key = format!("launch.perturbation[{i}].set");
@@ -239,6 +264,17 @@ impl Study {
                 &launch.manoeuvre,
                 l.output_dt,
             )?;
+            rows += trajectory_rows(&launch.manoeuvre, l.output_dt);
+            if rows > MAX_TRAJECTORY_ROWS {
+                return Err(source.error(
+                    &key,
+                    format!(
+                        "the nominal and the first {} perturbations' trajectories would have {} rows in all, more than {MAX_TRAJECTORY_ROWS} (every case is kept and drawn): make launch.output_dt larger or the cases fewer",
+                        i + 1,
+                        source::number(rows.floor())
+                    ),
+                ));
+            }
         }
         let robust = robust::RobustFile {
             samples: file.samples,
@@ -251,8 +287,14 @@ impl Study {
         .check(&source, &model, file.kind == Kind::Robustness)?;
         let mut inputs = vec![source.path.clone()];
         inputs.extend(csv_table.map(|rel| source.dir().join(rel)));
+        let mut digest = Sha256::new_with_prefix(source.text.as_bytes());
+        for table in &inputs[1..] {
+            digest.update(b"\0");
+            digest.update(std::fs::read(table).unwrap_or_default());
+        }
         Ok(Study {
             inputs,
+            fingerprint: hex(&digest.finalize()),
             name: file.name,
             description: file.description,
             kind: file.kind,
@@ -266,7 +308,8 @@ impl Study {
     }
 }
 
-/// Most rows of a trajectory (`trajectory.csv`, the launch charts): 200 000, about 80 MB of CSV.
+/// Most rows of the trajectories a launch study (or a replay) keeps and draws, all cases together:
+/// 200 000, about 80 MB of CSV.
 pub const MAX_TRAJECTORY_ROWS: f64 = 200_000.0;
 
 /// Grid spacing of the signals a robustness study records from every launch for its fan charts
@@ -282,10 +325,21 @@ fn first_present<'k>(source: &Source, keys: &[&'k str]) -> &'k str {
     keys.iter().find(|k| source.has(k)).unwrap_or(&keys[0])
 }
 
+/// Most perturbations of a launch study.
+pub const MAX_PERTURBATIONS: usize = 16;
+
+/// Most first-contact radii of Fig. 10 (`characteristic.r0_fractions`).
+pub const MAX_R0_FRACTIONS: usize = 16;
+
+/// The rows of a launch recorded every `dt` \[s\] over its horizon and settling window.
+pub fn trajectory_rows(m: &Manoeuvre, dt: f64) -> f64 {
+    (m.horizon + m.settle) / dt
+}
+
 /// A launch recorded every `dt` over its horizon and settling window stays within
 /// [`MAX_TRAJECTORY_ROWS`].
 fn check_trajectory(source: &Source, case: &str, m: &Manoeuvre, dt: f64) -> Result<(), FileError> {
-    let rows = (m.horizon + m.settle) / dt;
+    let rows = trajectory_rows(m, dt);
     if rows > MAX_TRAJECTORY_ROWS {
         return Err(source.error(
             first_present(source, &["launch.output_dt", "manoeuvre.settle", "manoeuvre.horizon"]),
@@ -302,6 +356,35 @@ fn check_trajectory(source: &Source, case: &str, m: &Manoeuvre, dt: f64) -> Resu
     Ok(())
 }
 
+/// Whether a character would act on a terminal or a document instead of being shown: a control
+/// character (C0, DEL, C1) or a Unicode format character that reorders or hides text (the
+/// bidirectional embeddings, overrides and isolates, zero-width characters, the line and
+/// paragraph separators, the byte-order mark).
+pub fn unsafe_char(c: char) -> bool {
+    c.is_control()
+        || matches!(c, '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2060}'..='\u{2069}' | '\u{feff}')
+}
+
+/// Free text from the file (names, descriptions), shown in reports, JUnit and the terminal, must
+/// hold no [`unsafe_char`] (a description may hold tabs and line breaks).
+fn plain_text(source: &Source, key: &str, text: &str, lines: bool) -> Result<(), FileError> {
+    let allowed = |c: char| lines && matches!(c, '\n' | '\t' | '\r');
+    match text.chars().position(|c| unsafe_char(c) && !allowed(c)) {
+        None => Ok(()),
+        Some(at) => {
+            let c = text.chars().nth(at).unwrap_or_default();
+            Err(source.error(
+                key,
+                format!(
+                    "must not contain control or text-direction characters (found U+{:04X} at character {})",
+                    c as u32,
+                    at + 1
+                ),
+            ))
+        }
+    }
+}
+
 /// The `[characteristic]` settings' rules.
 fn check_characteristic(source: &Source, c: &CharacteristicSettings) -> Result<(), FileError> {
     if !(2..=MAX_POINTS).contains(&c.points) {
@@ -311,6 +394,12 @@ fn check_characteristic(source: &Source, c: &CharacteristicSettings) -> Result<(
         && !(x > 0.0 && x.is_finite())
     {
         return Err(source.error("characteristic.x_max", "must be finite and > 0 (metres)"));
+    }
+    if c.r0_fractions.len() > MAX_R0_FRACTIONS {
+        return Err(source.error(
+            "characteristic.r0_fractions",
+            format!("at most {MAX_R0_FRACTIONS} radii (each is a line of Fig. 10)"),
+        ));
     }
     for (i, f) in c.r0_fractions.iter().enumerate() {
         if !(*f > 0.0 && *f < 1.0) {

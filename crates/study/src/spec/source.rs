@@ -71,7 +71,7 @@ pub struct Source {
 impl Source {
     /// Reads a file.
     pub fn read(path: &Path) -> Result<Source, SpecError> {
-        let bytes = std::fs::read(path).map_err(|err| SpecError::Read { path: path.to_path_buf(), err })?;
+        let bytes = read_limited(path).map_err(|err| SpecError::Read { path: path.to_path_buf(), err })?;
         let text = match String::from_utf8(bytes) {
             Ok(t) => t,
             Err(e) => {
@@ -211,6 +211,21 @@ pub fn number(v: f64) -> String {
     if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) { format!("{v}") } else { format!("{v:e}") }
 }
 
+/// Largest study file or input table read \[bytes\]: 16 MiB (a study file is a few kB, a
+/// Belleville table of a million rows about 30 MB would not be drawn anyway).
+pub const MAX_INPUT_BYTES: u64 = 16 << 20;
+
+/// Reads a file of at most [`MAX_INPUT_BYTES`] (`/dev/zero` or a huge file is refused, not read).
+pub fn read_limited(path: &Path) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?.take(MAX_INPUT_BYTES + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(std::io::Error::other(format!("larger than {MAX_INPUT_BYTES} bytes")));
+    }
+    Ok(bytes)
+}
+
 /// `a.b` from `a` and `b`, dropping serde_path_to_error's `.` for the root.
 pub fn join(prefix: &str, rest: &str) -> String {
     let rest = if rest == "." { "" } else { rest };
@@ -240,7 +255,8 @@ pub fn inline_csv_table(src: &Source, key: &str, table: &mut toml::Table) -> Res
         }
     }
     let path = src.dir().join(rel);
-    let text = std::fs::read_to_string(&path)
+    let text = read_limited(&path)
+        .and_then(|b| String::from_utf8(b).map_err(|e| std::io::Error::other(format!("not UTF-8 text: {e}"))))
         .map_err(|e| src.error(&csv_key, format!("cannot read {}: {e}", path.display())))?;
     let mut lines =
         text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));

@@ -79,26 +79,31 @@ driveshaft_twist_rad,wheel_speed_rad_s,x_mm,hysteresis_z,te_nm,clutch_integrator
 friction_energy_j,engine_work_j,engine_friction_j,driveshaft_damping_j,road_load_work_j,hysteresis_z_hat,\
 tf_nm,te_ref_nm,x_ref_mm,engine_speed_ref_rad_s,clutch_speed_ref_rad_s,mode,accel_m_s2,jerk_m_s3";
 
-/// The trajectory as CSV.
-pub fn trajectory_csv(traj: &[Sample]) -> String {
-    let mut out = String::with_capacity(traj.len() * 400);
-    out.push_str(TRAJECTORY_HEADER);
-    out.push('\n');
+/// Writes the trajectory as CSV into `w`, a row at a time (NaN as `NaN`; numbers as
+/// `exec::results::cell` writes them).
+pub fn write_trajectory(w: &mut impl std::io::Write, traj: &[Sample]) -> std::io::Result<()> {
+    use crate::exec::results::cell;
+    writeln!(w, "{TRAJECTORY_HEADER}")?;
     for s in traj {
-        let mut cells: Vec<String> = vec![format!("{}", s.t)];
+        let mut cells: Vec<String> = vec![cell(s.t)];
         for (i, v) in s.y.iter().enumerate() {
-            cells.push(format!("{}", if i == S::X { v * 1e3 } else { *v }));
+            cells.push(cell(if i == S::X { v * 1e3 } else { *v }));
         }
         for v in [s.tf, s.te_ref, s.x_ref * 1e3, s.we_ref, s.wc_ref] {
-            cells.push(format!("{v}"));
+            cells.push(cell(v));
         }
         cells.push(s.mode.code().to_string());
-        cells.push(format!("{}", s.accel));
-        cells.push(format!("{}", s.jerk));
-        out.push_str(&cells.join(","));
-        out.push('\n');
+        cells.push(cell(s.accel));
+        cells.push(cell(s.jerk));
+        writeln!(w, "{}", cells.join(","))?;
     }
-    out
+    Ok(())
+}
+
+/// Writes a trajectory file `name` of the output folder, streaming.
+pub fn trajectory_file(out: &OutDir, name: &str, traj: &[Sample]) -> Result<()> {
+    let path = out.file(name);
+    out.write_with(name, |w| write_trajectory(w, traj).map_err(crate::Error::io(path, "cannot write")))
 }
 
 /// Writes `metrics.json`, the nominal `trajectory.csv` and the charts of the cases (the first is
@@ -111,7 +116,7 @@ pub fn write(study: &str, description: &str, kiss: f64, cases: &[Case], out: &Ou
         perturbations: cases[1..].iter().map(CaseJson::of).collect(),
     };
     out.write("metrics.json", serde_json::to_string_pretty(&serde_json::to_value(&json)?)? + "\n")?;
-    out.write("trajectory.csv", trajectory_csv(&cases[0].trajectory))?;
+    trajectory_file(out, "trajectory.csv", &cases[0].trajectory)?;
     charts(kiss, cases, out)
 }
 

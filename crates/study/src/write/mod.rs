@@ -9,13 +9,14 @@ pub mod launch;
 pub mod plot;
 pub mod report;
 
-/// `s` with every control character but those in `keep`, and the non-characters U+FFFE and
-/// U+FFFF, written as `\u{..}`: text from a study file (gate names, descriptions, keys) that may
-/// hold TOML escapes such as `\u0007` or `\u001b`, made safe for a terminal, XML and HTML.
+/// `s` with every control or text-direction character ([`crate::spec::unsafe_char`]) but those
+/// in `keep`, and the non-characters U+FFFE and U+FFFF, written as `\u{..}`: text that may hold
+/// TOML escapes such as `\u0007` or `\u001b` (keys, file names, reasons), made safe for a
+/// terminal, XML and HTML.
 pub fn visible(s: &str, keep: &[char]) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
-        if (c.is_control() && !keep.contains(&c)) || c == '\u{fffe}' || c == '\u{ffff}' {
+        if (crate::spec::unsafe_char(c) && !keep.contains(&c)) || c == '\u{fffe}' || c == '\u{ffff}' {
             out.push_str(&format!("\\u{{{:x}}}", c as u32));
         } else {
             out.push(c);
