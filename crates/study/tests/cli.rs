@@ -1332,3 +1332,54 @@ fn a_run_refused_by_its_command_line_leaves_no_folder() {
     expect_code(&o, 2);
     assert!(first_line(&stderr(&o)).contains("the output folder holds the study's input"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_run_that_fails_late_leaves_the_earlier_outputs_unmixed() {
+    let t = TempDir::new("unmixed");
+    let f = t.write("tiny.toml", &tiny_study("tiny", "sobol", 8, 1, 100.0));
+    let out = t.join("out");
+    expect_code(
+        &study(t.path(), [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&out), OsStr::new("--quiet")]),
+        0,
+    );
+    let before = read(&out.join("summary.json"));
+    // index.html becomes a folder: the second run (another seed) fails when it moves its outputs.
+    fs::remove_file(out.join("index.html")).unwrap();
+    fs::create_dir(out.join("index.html")).unwrap();
+    fs::write(out.join("index.html").join("keep"), "x").unwrap();
+    let o = study(
+        t.path(),
+        [
+            OsStr::new("run"),
+            p(&f),
+            OsStr::new("--out"),
+            p(&out),
+            OsStr::new("--seed"),
+            OsStr::new("99"),
+            OsStr::new("--quiet"),
+        ],
+    );
+    expect_code(&o, 2);
+    assert_eq!(read(&out.join("summary.json")), before, "the failed run's summary replaced the earlier one");
+    assert!(!out.join(".study.staging").exists() && !out.join(".study.lock").exists());
+}
+
+#[test]
+fn merge_refuses_one_of_its_shards_as_output() {
+    let t = TempDir::new("merge_into_shard");
+    let f = t.write("tiny.toml", &tiny_study("tiny", "sobol", 8, 1, 100.0));
+    let (a, b) = (t.join("a"), t.join("b"));
+    for (k, d) in [("0/2", &a), ("1/2", &b)] {
+        expect_code(
+            &study(
+                t.path(),
+                [OsStr::new("run"), p(&f), OsStr::new("--shard"), OsStr::new(k), OsStr::new("--out"), p(d)],
+            ),
+            0,
+        );
+    }
+    let o = study(t.path(), [OsStr::new("merge"), p(&a), p(&b), OsStr::new("--out"), p(&a)]);
+    expect_code(&o, 2);
+    assert!(first_line(&stderr(&o)).contains("the output folder is the shard folder"), "{}", stderr(&o));
+    assert!(a.join("shard.json").is_file() && a.join("fan.bin").is_file(), "the shard was damaged");
+}

@@ -327,6 +327,14 @@ impl OutDir {
     pub fn finish(&self) -> Result<()> {
         let staged = locked(&self.staged).clone();
         let staging = self.file(STAGING);
+        // Every name must take its file before any does: a folder (or a link, planted since the
+        // check) in the way fails the run with the earlier files all in place.
+        for name in &staged {
+            let path = self.file(name);
+            if path.symlink_metadata().is_ok_and(|m| !m.is_file()) {
+                refuse!("{}: not a regular file where the run writes its output; remove it", path.display());
+            }
+        }
         for name in &staged {
             let path = self.file(name);
             std::fs::rename(staging.join(name), &path)
