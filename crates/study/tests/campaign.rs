@@ -68,11 +68,19 @@ struct Outcome {
     code: Option<i32>,
     stderr: String,
     elapsed: Duration,
+    /// Peak resident memory \[KiB\] (GNU time's %M), where /usr/bin/time exists.
+    peak_kib: u64,
 }
 
-/// Runs the binary in `cwd` under the memory limit; kills it at the time limit.
-fn run(cwd: &Path, args: &[&str]) -> Outcome {
-    let script = format!("ulimit -v {MEMORY_KIB}; exec \"$0\" \"$@\"");
+/// Runs the binary in `cwd` under the memory limit; kills it at the time limit. `report` is a
+/// file outside `cwd` for the peak memory.
+fn run(cwd: &Path, args: &[&str], report: &Path) -> Outcome {
+    let time = Path::new("/usr/bin/time").exists();
+    let script = if time {
+        format!("ulimit -v {MEMORY_KIB}; exec /usr/bin/time -q -f %M -o '{}' \"$0\" \"$@\"", report.display())
+    } else {
+        format!("ulimit -v {MEMORY_KIB}; exec \"$0\" \"$@\"")
+    };
     let t0 = Instant::now();
     let mut child = Command::new("sh")
         .arg("-c")
@@ -93,12 +101,20 @@ fn run(cwd: &Path, args: &[&str]) -> Outcome {
     });
     loop {
         if let Some(status) = child.try_wait().unwrap() {
-            return Outcome { code: status.code(), stderr: reader.join().unwrap(), elapsed: t0.elapsed() };
+            let peak_kib =
+                std::fs::read_to_string(report).ok().and_then(|t| t.trim().parse().ok()).unwrap_or(0);
+            std::fs::remove_file(report).ok();
+            return Outcome {
+                code: status.code(),
+                stderr: reader.join().unwrap(),
+                elapsed: t0.elapsed(),
+                peak_kib,
+            };
         }
         if t0.elapsed() > TIME_LIMIT {
             child.kill().ok();
             child.wait().ok();
-            return Outcome { code: None, stderr: "timed out".into(), elapsed: t0.elapsed() };
+            return Outcome { code: None, stderr: "timed out".into(), elapsed: t0.elapsed(), peak_kib: 0 };
         }
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -120,17 +136,19 @@ fn case(
     kind: &str,
     path: &str,
     value: &str,
-    worst: &mut Duration,
+    worst: &mut (Duration, u64),
 ) -> (Option<i32>, Vec<String>) {
     let dir: PathBuf = root.join(format!("c{n}"));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("study.toml"), study(kind, path, value)).unwrap();
     let what = format!("{kind} {path} = {value}");
     let mut bad = Vec::new();
-    let check = run(&dir, &["check", "study.toml"]);
-    let ran = run(&dir, &["run", "study.toml", "--out", "out", "--quiet"]);
+    let report = root.join(format!("c{n}.peak"));
+    let check = run(&dir, &["check", "study.toml"], &report);
+    let ran = run(&dir, &["run", "study.toml", "--out", "out", "--quiet"], &report);
     for (name, o) in [("check", &check), ("run", &ran)] {
-        *worst = (*worst).max(o.elapsed);
+        worst.0 = worst.0.max(o.elapsed);
+        worst.1 = worst.1.max(o.peak_kib);
         if !matches!(o.code, Some(0..=2)) {
             bad.push(format!(
                 "{what}: {name} exited {:?}: {}",
@@ -194,8 +212,11 @@ fn every_numeric_parameter_at_every_extreme_runs_to_a_verdict() {
     }
     // Two workers: the cases are independent.
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let results =
-        std::sync::Mutex::new((BTreeMap::<String, usize>::new(), Vec::<String>::new(), Duration::ZERO));
+    let results = std::sync::Mutex::new((
+        BTreeMap::<String, usize>::new(),
+        Vec::<String>::new(),
+        (Duration::ZERO, 0u64),
+    ));
     let t0 = Instant::now();
     std::thread::scope(|s| {
         for _ in 0..2 {
@@ -203,23 +224,24 @@ fn every_numeric_parameter_at_every_extreme_runs_to_a_verdict() {
                 loop {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     let Some((kind, path, value)) = cases.get(i) else { break };
-                    let mut worst = Duration::ZERO;
+                    let mut worst = (Duration::ZERO, 0);
                     let (code, bad) = case(&root, i, kind, path, value, &mut worst);
                     let mut r = results.lock().unwrap();
                     *r.0.entry(format!("exit {code:?}")).or_default() += 1;
                     r.1.extend(bad);
-                    r.2 = r.2.max(worst);
+                    r.2 = (r.2.0.max(worst.0), r.2.1.max(worst.1));
                 }
             });
         }
     });
     let (exits, bad, worst) = results.into_inner().unwrap();
     println!(
-        "campaign: {} cases ({} paths × {} values, launch and robustness), exits {exits:?}, worst command {:.2} s, all in {:.1} s",
+        "campaign: {} cases ({} paths × {} values, launch and robustness), exits {exits:?}, worst command {:.2} s, largest peak memory {:.0} MiB, all in {:.1} s",
         cases.len(),
         paths.len() + 1,
         VALUES.len(),
-        worst.as_secs_f64(),
+        worst.0.as_secs_f64(),
+        worst.1 as f64 / 1024.0,
         t0.elapsed().as_secs_f64()
     );
     std::fs::remove_dir_all(&root).ok();

@@ -1343,6 +1343,7 @@ fn a_run_that_fails_late_leaves_the_earlier_outputs_unmixed() {
         0,
     );
     let before = read(&out.join("summary.json"));
+    let chart = read(&out.join("ecdf_slip_time_s.svg"));
     // index.html becomes a folder: the second run (another seed) fails when it moves its outputs.
     fs::remove_file(out.join("index.html")).unwrap();
     fs::create_dir(out.join("index.html")).unwrap();
@@ -1361,6 +1362,11 @@ fn a_run_that_fails_late_leaves_the_earlier_outputs_unmixed() {
     );
     expect_code(&o, 2);
     assert_eq!(read(&out.join("summary.json")), before, "the failed run's summary replaced the earlier one");
+    assert_eq!(
+        read(&out.join("ecdf_slip_time_s.svg")),
+        chart,
+        "a chart of the failed run replaced the earlier one"
+    );
     assert!(!out.join(".study.staging").exists() && !out.join(".study.lock").exists());
 }
 
