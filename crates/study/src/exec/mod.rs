@@ -5,13 +5,15 @@
 //! samples run in parallel on rayon and are appended, in index order, to the journal
 //! `samples.journal.csv` in the output folder, flushed after every chunk (a chunk's rows are
 //! written while the next chunk simulates, so at most two chunks are in flight). A killed run leaves the
-//! journal; `--resume` reads the complete rows back (a torn last row is dropped and recomputed)
-//! and computes only what is missing. At the end `samples.csv`, `summary.json` and `junit.xml` are
-//! written atomically and the journal is removed.
+//! journal; `--resume` reads back the rows whose SHA-256 the journal recorded (a torn or
+//! unrecorded last row is dropped and recomputed; an edited one refuses the resume) and computes
+//! only what is missing. At the end `samples.csv`, `summary.json` and `junit.xml` are staged and
+//! moved into place ([`OutDir`]) and the journal is removed.
 //!
-//! A shard K/N runs the contiguous index block [K·n/N, (K+1)·n/N) and writes its `samples.csv` and
-//! `shard.json`; `study merge` checks that the shards come from the same study file, seed and
-//! sample count and cover every index once, and writes exactly the unsharded outputs.
+//! A shard K/N runs the contiguous index block [K·n/N, (K+1)·n/N) and writes its `samples.csv`,
+//! `fan.bin` and `shard.json` (with their SHA-256); `study merge` checks that the shards come
+//! from the same study file (and input table), seed and sample count, are unchanged since, and
+//! cover every index once, and writes exactly the unsharded outputs.
 
 use std::io::Write;
 use std::path::Path;
