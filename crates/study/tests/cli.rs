@@ -1389,3 +1389,76 @@ fn merge_refuses_one_of_its_shards_as_output() {
     assert!(first_line(&stderr(&o)).contains("the output folder is the shard folder"), "{}", stderr(&o));
     assert!(a.join("shard.json").is_file() && a.join("fan.bin").is_file(), "the shard was damaged");
 }
+
+#[test]
+fn shards_whose_meta_data_was_edited_are_refused_by_recomputation() {
+    let t = TempDir::new("meta_edited");
+    let f = t.write("tiny.toml", &tiny_study("tiny", "sobol", 16, 1, 100.0));
+    let (a, b) = (t.join("a"), t.join("b"));
+    let run = |k: &str, seed: &str, d: &Path| {
+        let args = [
+            "run",
+            f.to_str().unwrap(),
+            "--shard",
+            k,
+            "--seed",
+            seed,
+            "--out",
+            d.to_str().unwrap(),
+            "--quiet",
+        ];
+        expect_code(&study(t.path(), args), 0);
+    };
+    run("0/2", "1", &a);
+    run("1/2", "2", &b);
+    // Shard 1 ran with seed 2; its shard.json now claims seed 1 (its data files' hashes hold).
+    let meta = read(&b.join("shard.json")).replace("\"seed\": 2", "\"seed\": 1");
+    fs::write(b.join("shard.json"), meta).unwrap();
+    let out = t.join("m");
+    let o = study(t.path(), [OsStr::new("merge"), p(&a), p(&b), OsStr::new("--out"), p(&out)]);
+    expect_code(&o, 2);
+    assert!(first_line(&stderr(&o)).contains("does not match its recomputation"), "{}", stderr(&o));
+    assert!(!out.exists());
+    // A shard count edited to near 2^64: refused, no allocation.
+    let meta = read(&a.join("shard.json"))
+        .replace("\"shard\": [\n    0,\n    2\n  ]", "\"shard\": [\n    0,\n    18446744073709551615\n  ]");
+    fs::write(a.join("shard.json"), meta).unwrap();
+    let o = study(t.path(), [OsStr::new("merge"), p(&a), OsStr::new("--out"), p(&out)]);
+    expect_code(&o, 2);
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+}
+
+#[test]
+fn bench_refuses_what_run_refuses_and_text_direction_marks_are_refused() {
+    let t = TempDir::new("bench_limits");
+    let f = t.write("big.toml", &tiny_study("big", "monte-carlo", 100_000_000, 1, 100.0));
+    let o = study(t.path(), [OsStr::new("bench"), p(&f)]);
+    expect_code(&o, 2);
+    assert!(first_line(&stderr(&o)).contains("at most 10000000 of them"), "{}", stderr(&o));
+    // U+061C ARABIC LETTER MARK (a bidi control) in a gate name.
+    let g = t.write(
+        "mark.toml",
+        &tiny_study("mark", "sobol", 8, 1, 100.0)
+            .replace("[[gate]]\nfailures", "[[gate]]\nname = \"evil\\u061C gate\"\nfailures"),
+    );
+    let o = study(t.path(), [OsStr::new("check"), p(&g)]);
+    expect_code(&o, 2);
+    assert!(first_line(&stderr(&o)).contains("found U+061C"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_journal_whose_meta_data_was_edited_does_not_resume() {
+    let t = TempDir::new("journal_meta_edited");
+    let f = t.write("tiny.toml", &slow(tiny_study("tiny", "sobol", 600, 21, 100.0)));
+    let out = t.join("out");
+    assert!(run_and_kill(t.path(), &f, &out, &[]) > 0);
+    // The journal was written with seed 21; its meta data now claims 22, as the resume asks.
+    let meta = out.join("samples.journal.json");
+    fs::write(&meta, read(&meta).replace("\"seed\": 21", "\"seed\": 22")).unwrap();
+    let args =
+        ["run", f.to_str().unwrap(), "--out", out.to_str().unwrap(), "--resume", "--seed", "22", "--quiet"];
+    let o = study(t.path(), args);
+    expect_code(&o, 2);
+    assert!(first_line(&stderr(&o)).contains("does not match its recomputation"), "{}", stderr(&o));
+    assert!(out.join("samples.journal.csv").is_file(), "the refused resume kept the journal");
+}

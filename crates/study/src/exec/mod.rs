@@ -223,6 +223,22 @@ pub fn run_sample(plan: &Plan, i: u64, points: usize) -> (SampleResult, Vec<Sign
     (res, grid)
 }
 
+/// Recomputes the samples `indices` of `results` (in index order, one per index) and refuses
+/// unless each row is the stored one exactly: rows from another study, seed or sample count, or
+/// edited, are caught whatever the hashes say. `what` names the rows' source in the message.
+pub fn verify_rows(plan: &Plan, results: &[SampleResult], indices: &[u64], what: &str) -> Result<()> {
+    for &i in indices {
+        let Some(stored) = results.iter().find(|r| r.index == i) else { continue };
+        let (fresh, _) = run_sample(plan, i, 0);
+        if record(&fresh) != record(stored) {
+            refuse!(
+                "{what}: sample {i} does not match its recomputation: the rows are not of this study, seed and sample count (or were edited)"
+            );
+        }
+    }
+    Ok(())
+}
+
 /// The journal of a run in its output folder: rows (`samples.journal.csv`), the run's meta data
 /// (`samples.journal.json`), the fan counts of the first rows (`samples.journal.fan`, with a
 /// SHA-256 trailer) and the SHA-256 of the rows file after every appended block
@@ -290,6 +306,10 @@ impl<'a> Journal<'a> {
             rows.into_iter().filter(|r| r.index >= lo && r.index < hi).collect();
         done.sort_by_key(|r| r.index);
         done.dedup_by_key(|r| r.index);
+        // The first and last rows kept are recomputed: a journal of another run (its meta data
+        // edited) or edited rows with recomputed hashes do not resume.
+        let ends: Vec<u64> = done.first().into_iter().chain(done.last()).map(|r| r.index).collect();
+        verify_rows(plan, &done, &ends, &self.rows.display().to_string())?;
         Ok(done)
     }
 

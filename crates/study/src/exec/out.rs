@@ -83,16 +83,23 @@ impl OutDir {
     /// Creates the folder (and its parents) if needed; refuses one that holds a symlink under a
     /// name the runner writes.
     pub fn create(dir: &Path) -> Result<OutDir> {
-        let mut created_dirs = Vec::new();
-        let mut up = Some(dir);
-        while let Some(d) = up {
-            if d.as_os_str().is_empty() || d.symlink_metadata().is_ok() {
-                break;
+        // One folder at a time along the path as given (`..` included), each recorded, so that
+        // a failure part of the way removes exactly those made.
+        let mut created_dirs: Vec<PathBuf> = Vec::new();
+        let mut at = PathBuf::new();
+        for part in dir.components() {
+            at.push(part);
+            if at.symlink_metadata().is_ok() {
+                continue;
             }
-            created_dirs.push(d.to_path_buf());
-            up = d.parent();
+            if let Err(e) = std::fs::create_dir(&at) {
+                for d in &created_dirs {
+                    std::fs::remove_dir(d).ok();
+                }
+                return Err(Error::io(dir, "cannot create the output folder")(e));
+            }
+            created_dirs.insert(0, at.clone());
         }
-        std::fs::create_dir_all(dir).map_err(Error::io(dir, "cannot create the output folder"))?;
         let out = OutDir {
             dir: dir.to_path_buf(),
             created_dirs,
@@ -303,9 +310,8 @@ impl OutDir {
         for name in locked(&self.in_place).iter() {
             std::fs::remove_file(self.file(name)).ok();
         }
+        // Called after the lock is released (its file removed): only empty folders go.
         for d in &self.created_dirs {
-            // The lock file is this run's too (released by then, or about to be).
-            std::fs::remove_file(d.join(LOCK)).ok();
             if std::fs::remove_dir(d).is_err() {
                 break;
             }
@@ -327,6 +333,9 @@ impl OutDir {
     pub fn finish(&self) -> Result<()> {
         let staged = locked(&self.staged).clone();
         let staging = self.file(STAGING);
+        if !staging.symlink_metadata().is_ok_and(|m| m.is_dir()) && !staged.is_empty() {
+            refuse!("{}: the staging folder was replaced while the run worked", staging.display());
+        }
         // Every name must take its file before any does: a folder (or a link, planted since the
         // check) in the way fails the run with the earlier files all in place.
         for name in &staged {

@@ -110,7 +110,8 @@ pub fn check_metas(dirs: &[PathBuf], metas: &[RunMeta]) -> Result<RunMeta> {
     }
     let mut ks: Vec<u64> = metas.iter().filter_map(|m| m.shard.map(|s| s.0)).collect();
     ks.sort();
-    if ks != (0..shards).collect::<Vec<_>>() {
+    // Compared without building 0..shards: N comes from a file and may be anything.
+    if ks.len() as u64 != shards || ks.iter().enumerate().any(|(i, k)| *k != i as u64) {
         refuse!("the shards given are {ks:?}; a merge needs every shard 0..{shards} exactly once");
     }
     Ok(first.clone())
@@ -135,6 +136,13 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
     let metas: Vec<RunMeta> =
         dirs.iter().map(|d| RunMeta::read_shard(&d.join("shard.json"))).collect::<Result<_>>()?;
     let meta = check_metas(dirs, &metas)?;
+    if meta.shard.is_some_and(|(_, n)| n > meta.samples.max(1)) {
+        refuse!(
+            "the shards say {} shards of {} samples: more shards than samples",
+            metas.len(),
+            meta.samples
+        );
+    }
     if meta.samples > super::results::MAX_IN_MEMORY {
         refuse!(
             "the shards hold {} samples: a merge holds every result in memory, at most {}",

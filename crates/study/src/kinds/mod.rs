@@ -38,9 +38,14 @@ pub fn run(
             Kind::Robustness => robustness::run(study, file, &out, opts),
         })
         .and_then(|passed| out.finish().map(|()| passed));
+    // The journal goes once every output is in place (a run that fails keeps a journal it did
+    // not create, for --resume).
+    if ran.is_ok() {
+        crate::exec::remove_journal(&out);
+    }
+    drop(lock);
     if ran.is_err() {
         out.discard();
     }
-    drop(lock);
     ran
 }

@@ -54,7 +54,6 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
         Some(_) => true,
         None => finish(study, study_path, &run.results, &run.fan, out)?,
     };
-    exec::remove_journal(out);
     Ok(passed)
 }
 
@@ -105,6 +104,14 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
         );
     }
     let s = shard::read(dirs)?;
+    exec::check_out(&s.study, out)?;
+    // The rows must be the study's: the first sample of every shard is recomputed and compared
+    // (edited meta data, or shards of another seed or sample count, fail here).
+    let n = s.meta.samples;
+    let shards = s.meta.shard.map_or(1, |(_, m)| m);
+    let plan = Plan::new(&s.study, n, s.meta.seed)?;
+    let firsts: Vec<u64> = (0..shards).map(|k| (k as u128 * n as u128 / shards as u128) as u64).collect();
+    exec::verify_rows(&plan, &s.results, &firsts, &dirs[0].display().to_string())?;
     // The output folder is made only once the shards are known to be complete and consistent.
     let out = OutDir::create(out)?;
     let lock = out.lock().inspect_err(|_| out.discard_if_new())?;
@@ -115,10 +122,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
         out.finish()?;
         Ok(passed)
     })();
+    drop(lock);
     if merged.is_err() {
         out.discard();
     }
-    drop(lock);
     merged
 }
 
@@ -149,10 +156,10 @@ pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -
     let lock = out.lock().inspect_err(|_| out.discard_if_new())?;
     let replayed = crate::kinds::launch::replay(study, &l, &format!("sample {sample}"), set, &out)
         .and_then(|o| out.finish().map(|()| o));
+    drop(lock);
     if replayed.is_err() {
         out.discard();
     }
-    drop(lock);
     let o = replayed?;
     eprintln!(
         "sample {sample}: {} {}; wrote {}",
@@ -167,7 +174,8 @@ pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -
 /// temporary folder that is removed afterwards; prints launches per second, evaluations per
 /// launch, peak memory and the phases.
 pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
-    check_samples(samples)?;
+    let opts = RunOptions { samples, seed: study.robust.seed, shard: None, resume: false, quiet: true };
+    check_run(study, &opts)?;
     let threads = rayon::current_num_threads();
     let t0 = std::time::Instant::now();
     let plan = Plan::new(study, samples, study.robust.seed)?;
@@ -181,7 +189,6 @@ pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
         std::hint::black_box(plan.values(i));
     }
     let sampling = t0.elapsed().as_secs_f64();
-    let opts = RunOptions { samples, seed: study.robust.seed, shard: None, resume: false, quiet: true };
     let t1 = std::time::Instant::now();
     let ran = run(study, study_path, &out, &opts);
     let wall = t1.elapsed().as_secs_f64();

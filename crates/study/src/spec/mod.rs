@@ -358,11 +358,24 @@ fn check_trajectory(source: &Source, case: &str, m: &Manoeuvre, dt: f64) -> Resu
 
 /// Whether a character would act on a terminal or a document instead of being shown: a control
 /// character (C0, DEL, C1) or a Unicode format character that reorders or hides text (the
-/// bidirectional embeddings, overrides and isolates, zero-width characters, the line and
-/// paragraph separators, the byte-order mark).
+/// bidirectional marks, embeddings, overrides and isolates including U+061C, the soft hyphen,
+/// zero-width and invisible characters, the line and paragraph separators, the byte-order mark,
+/// interlinear annotation, musical formatting and tag characters).
 pub fn unsafe_char(c: char) -> bool {
     c.is_control()
-        || matches!(c, '\u{200b}'..='\u{200f}' | '\u{2028}'..='\u{202e}' | '\u{2060}'..='\u{2069}' | '\u{feff}')
+        || matches!(
+            c,
+            '\u{ad}'
+                | '\u{61c}'
+                | '\u{180e}'
+                | '\u{200b}'..='\u{200f}'
+                | '\u{2028}'..='\u{202e}'
+                | '\u{2060}'..='\u{206f}'
+                | '\u{feff}'
+                | '\u{fff9}'..='\u{fffb}'
+                | '\u{1d173}'..='\u{1d17a}'
+                | '\u{e0000}'..='\u{e007f}'
+        )
 }
 
 /// Free text from the file (names, descriptions), shown in reports, JUnit and the terminal, must
