@@ -324,19 +324,18 @@ impl RobustFile {
             .enumerate()
             .map(|(i, g)| check_gate(src, i, g))
             .collect::<Result<Vec<_>, _>>()?;
-        let seed = self.seed.unwrap_or(0);
-        let dims = self.uncertain.len().max(1); // as Robust::dims
-        if robustness {
-            self.design.check(dims, samples).map_err(|e| src.error("design", e.to_string()))?;
-        }
-        Ok(Robust {
+        let robust = Robust {
             samples,
-            seed,
+            seed: self.seed.unwrap_or(0),
             design: self.design,
             nominal_follows_plant: self.nominal_follows_plant,
             uncertain: self.uncertain,
             gates,
-        })
+        };
+        if robustness {
+            robust.design.check(robust.dims(), samples).map_err(|e| src.error("design", e.to_string()))?;
+        }
+        Ok(robust)
     }
 }
 
