@@ -489,6 +489,18 @@ mod tests {
     }
 
     #[test]
+    fn a_top_level_key_after_a_table_gets_a_hint() {
+        // Every key the hint names is a top-level key of the file format.
+        let all = "name = \"s\"\ndescription = \"d\"\nkind = \"robustness\"\npreset = \"paper\"\nsamples = 8\nseed = 1\ndesign = \"sobol\"\nnominal_follows_plant = false\n";
+        let tail = &GOOD[GOOD.find("\n[clutch]").unwrap()..];
+        assert!(Study::check(Source { path: "s.toml".into(), text: format!("{all}{tail}") }).is_ok());
+        assert_eq!(source::TOP_LEVEL_KEYS.len(), all.lines().count());
+        let e = first_error(&format!("{GOOD}seed = 4\n"));
+        assert_eq!(e.key, "gate[0].seed");
+        assert!(e.rule.contains("`seed` is a top-level key"), "{e}");
+    }
+
+    #[test]
     fn a_rule_broken_by_a_default_says_so() {
         // r1 moved past the default r0: the rule is r0's, located at its table, and says that r0
         // is not in the file.

@@ -17,6 +17,11 @@ use toml::de::{DeTable, DeValue};
 /// The top-level sections that hold model parameters: the roots of parameter paths.
 pub const MODEL_SECTIONS: [&str; 5] = ["clutch", "driveline", "controller", "manoeuvre", "solver"];
 
+/// The keys of a study file's top level (not tables): a key written after a table header
+/// belongs to that table, and the error then says so.
+pub const TOP_LEVEL_KEYS: [&str; 8] =
+    ["name", "description", "kind", "preset", "samples", "seed", "design", "nominal_follows_plant"];
+
 /// An error in a study file: where, which key, which rule.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FileError {
@@ -184,6 +189,15 @@ impl Source {
                 {
                     path = join(&path, field);
                 }
+            }
+            // A top-level key written after a table header belongs to that table in TOML.
+            if let Some(field) = msg.strip_prefix("unknown field `").and_then(|r| r.split('`').next())
+                && TOP_LEVEL_KEYS.contains(&field)
+                && path.contains('.')
+            {
+                msg.push_str(&format!(
+                    " (`{field}` is a top-level key: in TOML every key after a [table] header belongs to that table, so write the top-level keys before the first table)"
+                ));
             }
             if msg.starts_with("missing field") {
                 msg = "this key is required".into();
