@@ -424,8 +424,14 @@ fn progress(quiet: bool, len: u64, at: u64) -> ProgressBar {
     } else {
         ProgressBar::new(len)
     };
+    // One line of at most about 75 columns at 10^8 samples: elapsed, bar, count, a whole-number
+    // rate, remaining time.
+    let rate = |st: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+        let _ = write!(w, "{:.0}/s", st.per_sec());
+    };
     bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} launches  {per_sec}  eta {eta}")
+        ProgressStyle::with_template("{elapsed_precise} {bar:20} {pos}/{len} launches {rate} eta {eta}")
+            .map(|s| s.with_key("rate", rate))
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     bar.set_position(at);
