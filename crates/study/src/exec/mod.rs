@@ -127,14 +127,17 @@ pub struct RunOptions {
 impl RunOptions {
     /// The block of sample indices this run computes: all, or shard k's `[k·n/m, (k+1)·n/m)`.
     pub fn block(&self) -> (u64, u64) {
-        let n = self.samples;
-        // In u128: k · n overflows u64 for a shard count near 2^64.
-        let at = |k: u64, m: u64| (k as u128 * n as u128 / m as u128) as u64;
         match self.shard {
-            None => (0, n),
-            Some((k, m)) => (at(k, m), at(k + 1, m)),
+            None => (0, self.samples),
+            Some((k, m)) => (block_start(self.samples, k, m), block_start(self.samples, k + 1, m)),
         }
     }
+}
+
+/// The first index of shard k of m over n samples, ⌊k·n/m⌋ (in u128: k · n overflows u64 for a
+/// shard count near 2^64).
+pub fn block_start(n: u64, k: u64, m: u64) -> u64 {
+    (k as u128 * n as u128 / m as u128) as u64
 }
 
 /// What a run computed: every sample of its block in index order, and their fan counts.
@@ -354,14 +357,6 @@ impl<'a> Journal<'a> {
     }
 }
 
-/// Removes a finished run's journal from its output folder (once every output is written, so a
-/// run that fails while writing its report can still be resumed).
-pub fn remove_journal(out: &OutDir) {
-    for f in [JOURNAL, JOURNAL_META, JOURNAL_FAN, JOURNAL_SHA] {
-        out.remove(f);
-    }
-}
-
 /// A writer that hashes what passes through it.
 pub struct Hashing<'h, W> {
     /// Where the bytes go.
@@ -440,7 +435,7 @@ fn progress(quiet: bool, len: u64, at: u64) -> ProgressBar {
 
 /// Runs the samples of a plan's block, journalled in `out`, and writes `samples.csv` (and, for a
 /// shard, `fan.bin` and `shard.json`). `study_path` is the study file as given. The journal stays
-/// until the caller has written the rest ([`remove_journal`]).
+/// until the outputs are in place ([`OutDir::finish`] removes it).
 pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> Result<Run> {
     let study = plan.study;
     let (lo, hi) = opts.block();

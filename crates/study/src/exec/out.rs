@@ -20,7 +20,7 @@
 //!   `.study.files` that this one did not write (old charts of parameters no longer sampled); only
 //!   names of the runner's output kinds are ever removed.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
@@ -71,8 +71,8 @@ pub struct OutDir {
     created_dirs: Vec<PathBuf>,
     /// Output names staged by this run.
     staged: Mutex<BTreeSet<String>>,
-    /// Journal names this run created in place.
-    in_place: Mutex<BTreeSet<String>>,
+    /// Journal names this run wrote in place, and whether each is new (did not exist before).
+    in_place: Mutex<BTreeMap<String, bool>>,
 }
 
 fn locked<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
@@ -93,9 +93,7 @@ impl OutDir {
                 continue;
             }
             if let Err(e) = std::fs::create_dir(&at) {
-                for d in &created_dirs {
-                    std::fs::remove_dir(d).ok();
-                }
+                remove_empty(&created_dirs);
                 return Err(Error::io(dir, "cannot create the output folder")(e));
             }
             created_dirs.insert(0, at.clone());
@@ -104,7 +102,7 @@ impl OutDir {
             dir: dir.to_path_buf(),
             created_dirs,
             staged: Mutex::new(BTreeSet::new()),
-            in_place: Mutex::new(BTreeSet::new()),
+            in_place: Mutex::new(BTreeMap::new()),
         };
         if let Err(e) = out.check_links() {
             out.discard();
@@ -280,9 +278,7 @@ impl OutDir {
         let path = self.file(name);
         let new = path.symlink_metadata().is_err();
         self.put(&self.dir, name, |w| w.write_all(bytes.as_ref()).map_err(Error::io(&path, "cannot write")))?;
-        if new {
-            locked(&self.in_place).insert(name.to_string());
-        }
+        locked(&self.in_place).entry(name.to_string()).or_insert(new);
         Ok(())
     }
 
@@ -297,7 +293,7 @@ impl OutDir {
             .map_err(Error::io(&path, "cannot open"))
     }
 
-    /// Removes a journal file (a finished run's).
+    /// Removes a journal file (an earlier run's, that this run replaces).
     pub fn remove(&self, name: &str) {
         std::fs::remove_file(self.file(name)).ok();
         locked(&self.in_place).remove(name);
@@ -307,29 +303,33 @@ impl OutDir {
     /// folders it made (those left empty). The files that were there before are as they were.
     pub fn discard(&self) {
         std::fs::remove_dir_all(self.file(STAGING)).ok();
-        for name in locked(&self.in_place).iter() {
-            std::fs::remove_file(self.file(name)).ok();
+        for (name, new) in locked(&self.in_place).iter() {
+            if *new {
+                std::fs::remove_file(self.file(name)).ok();
+            }
         }
         // Called after the lock is released (its file removed): only empty folders go.
-        for d in &self.created_dirs {
-            if std::fs::remove_dir(d).is_err() {
-                break;
-            }
-        }
+        remove_empty(&self.created_dirs);
     }
 
-    /// After the lock was refused: removes only the folders this call made, if still empty (the
-    /// run holding the lock may be writing into them).
-    pub fn discard_if_new(&self) {
-        for d in &self.created_dirs {
-            if std::fs::remove_dir(d).is_err() {
-                break;
-            }
+    /// Runs `f` holding the folder's lock and then moves its outputs into place
+    /// ([`OutDir::finish`]); on an error removes what this run created ([`OutDir::discard`])
+    /// once the lock is released. A refused lock removes only the folders this call made, if
+    /// still empty (the run holding the lock may be writing into them).
+    pub fn transaction<T>(&self, f: impl FnOnce() -> Result<T>) -> Result<T> {
+        let lock = self.lock().inspect_err(|_| remove_empty(&self.created_dirs))?;
+        let done = f().and_then(|v| self.finish().map(|()| v));
+        drop(lock);
+        if done.is_err() {
+            self.discard();
         }
+        done
     }
 
-    /// After a finished run: moves the staged outputs over their names, removes the output files
-    /// the previous finished run listed and this one did not write, and lists this run's.
+    /// After a finished run: moves the staged outputs over their names, removes the journal
+    /// (only once every output is in place: a run that fails keeps it for `--resume`), removes
+    /// the output files the previous finished run listed and this one did not write, and lists
+    /// this run's.
     pub fn finish(&self) -> Result<()> {
         let staged = locked(&self.staged).clone();
         let staging = self.file(STAGING);
@@ -359,7 +359,20 @@ impl OutDir {
             w.write_all(list.as_bytes()).map_err(Error::io(self.file(MANIFEST), "cannot write"))
         })?;
         std::fs::remove_dir_all(&staging).ok();
+        let journal = std::mem::take(&mut *locked(&self.in_place));
+        for name in journal.keys() {
+            std::fs::remove_file(self.file(name)).ok();
+        }
         Ok(())
+    }
+}
+
+/// Removes folders (deepest first) while they are empty.
+fn remove_empty(dirs: &[PathBuf]) {
+    for d in dirs {
+        if std::fs::remove_dir(d).is_err() {
+            break;
+        }
     }
 }
 

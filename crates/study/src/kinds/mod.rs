@@ -30,22 +30,11 @@ pub fn run(
         robustness::check_run(study, opts)?;
     }
     let out = OutDir::create(out)?;
-    let lock = out.lock().inspect_err(|_| out.discard_if_new())?;
-    let ran = pool
-        .install(|| match study.kind {
+    out.transaction(|| {
+        pool.install(|| match study.kind {
             Kind::Characteristic => characteristic::run(study, &out).map(|()| true),
             Kind::Launch => launch::run(study, &out).map(|()| true),
             Kind::Robustness => robustness::run(study, file, &out, opts),
         })
-        .and_then(|passed| out.finish().map(|()| passed));
-    // The journal goes once every output is in place (a run that fails keeps a journal it did
-    // not create, for --resume).
-    if ran.is_ok() {
-        crate::exec::remove_journal(&out);
-    }
-    drop(lock);
-    if ran.is_err() {
-        out.discard();
-    }
-    ran
+    })
 }

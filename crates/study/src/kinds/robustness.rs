@@ -110,23 +110,15 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
     let n = s.meta.samples;
     let shards = s.meta.shard.map_or(1, |(_, m)| m);
     let plan = Plan::new(&s.study, n, s.meta.seed)?;
-    let firsts: Vec<u64> = (0..shards).map(|k| (k as u128 * n as u128 / shards as u128) as u64).collect();
+    let firsts: Vec<u64> = (0..shards).map(|k| exec::block_start(n, k, shards)).collect();
     exec::verify_rows(&plan, &s.results, &firsts, &dirs[0].display().to_string())?;
     // The output folder is made only once the shards are known to be complete and consistent.
     let out = OutDir::create(out)?;
-    let lock = out.lock().inspect_err(|_| out.discard_if_new())?;
-    let merged = (|| {
+    out.transaction(|| {
         let header = exec::results::header(&s.study.robust.parameter_names());
         out.write_with("samples.csv", |w| exec::results::write_csv(w, &header, &s.results))?;
-        let passed = finish(&s.study, &s.meta.file, &s.results, &s.fan, &out)?;
-        out.finish()?;
-        Ok(passed)
-    })();
-    drop(lock);
-    if merged.is_err() {
-        out.discard();
-    }
-    merged
+        finish(&s.study, &s.meta.file, &s.results, &s.fan, &out)
+    })
 }
 
 /// Re-runs sample `sample` of a run with `samples` samples and `seed` alone, with its
@@ -153,14 +145,8 @@ pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -
     }
     let out = OutDir::create(out)?;
     let set: Vec<(String, f64)> = study.robust.parameter_names().into_iter().zip(values).collect();
-    let lock = out.lock().inspect_err(|_| out.discard_if_new())?;
-    let replayed = crate::kinds::launch::replay(study, &l, &format!("sample {sample}"), set, &out)
-        .and_then(|o| out.finish().map(|()| o));
-    drop(lock);
-    if replayed.is_err() {
-        out.discard();
-    }
-    let o = replayed?;
+    let o =
+        out.transaction(|| crate::kinds::launch::replay(study, &l, &format!("sample {sample}"), set, &out))?;
     eprintln!(
         "sample {sample}: {} {}; wrote {}",
         o.status.name(),
