@@ -235,7 +235,11 @@ impl Diaphragm {
         ParamError::positive("cone_height", self.cone_height)?;
         ParamError::positive("inner_diameter", self.inner_diameter)?;
         if !(self.outer_diameter > self.inner_diameter) {
-            return Err(ParamError::new("outer_diameter", self.outer_diameter, "must exceed inner_diameter"));
+            return Err(ParamError::new(
+                "outer_diameter",
+                self.outer_diameter,
+                &format!("must exceed inner_diameter = {} m", self.inner_diameter),
+            ));
         }
         ParamError::positive("finger_ratio", self.finger_ratio)?;
         if !(self.band >= 0.0 && self.band < 1.0) {
@@ -418,7 +422,10 @@ impl SpringModel {
             return Err(ParamError::new(
                 "wear.wear",
                 w.wear,
-                "must be below the installed deflection installed_fraction * cone_height",
+                &format!(
+                    "must be below the installed deflection installed_fraction * cone_height = {} m",
+                    crate::error::sig(s_inst)
+                ),
             ));
         }
         let precharge_ratio = d.spring_load(s_inst - w.wear) / d.spring_load(s_inst);

@@ -29,6 +29,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::ParamError;
 use crate::belleville::{Spring, SpringModel};
+use crate::error::sig;
 use crate::friction::{FrictionModel, Pad};
 use crate::hermite::HermiteTable;
 
@@ -150,11 +151,21 @@ impl Clutch {
 
     fn find_kiss(&self) -> Result<f64, ParamError> {
         let fn_at = |x: f64| self.fn0_w - self.params.rho_b * self.spring.bearing_load(x, -1.0);
+        // The messages give both sides of the rule, and the pre-charge Fn0 that would meet it at
+        // this wear (Fn0(w) = Fn0 × the spring's load ratio at w).
+        let ratio = self.fn0_w / self.params.fn0;
         if fn_at(0.0) <= 0.0 {
+            let load = self.params.rho_b * self.spring.bearing_load(0.0, -1.0);
             return Err(ParamError::new(
                 "fn0",
-                self.fn0_w,
-                "the clutch is open at x = 0: rho_b * bearing load at x = 0 is not below fn0",
+                self.params.fn0,
+                &format!(
+                    "the clutch is open at x = 0: rho_b * bearing load at x = 0 = {} N must be below the worn pre-charge Fn0(w) = {} N (fn0 × {} at this wear): fn0 must exceed {} N here",
+                    sig(load),
+                    sig(self.fn0_w),
+                    sig(ratio),
+                    sig(load / ratio)
+                ),
             ));
         }
         let stroke = self.spring.stroke();
@@ -174,10 +185,19 @@ impl Clutch {
             }
             lo = hi;
         }
+        let peak = (0..=KISS_SCAN)
+            .map(|i| self.params.rho_b * self.spring.bearing_load(stroke * i as f64 / KISS_SCAN as f64, -1.0))
+            .fold(f64::NEG_INFINITY, f64::max);
         Err(ParamError::new(
             "fn0",
-            self.fn0_w,
-            "the spring never opens the clutch: rho_b * peak bearing load (closing branch) stays below fn0 at this wear",
+            self.params.fn0,
+            &format!(
+                "the spring never opens the clutch: rho_b * peak bearing load (closing branch) = {} N must exceed the worn pre-charge Fn0(w) = {} N (fn0 × {} at this wear): fn0 must be below {} N here, or the wear, hysteresis or bearing load changed",
+                sig(peak),
+                sig(self.fn0_w),
+                sig(ratio),
+                sig(peak / ratio)
+            ),
         ))
     }
 

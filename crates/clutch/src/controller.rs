@@ -132,13 +132,21 @@ impl Decoupling {
             return Err(ParamError::new("x_min", self.x_min, "must be finite and >= 0"));
         }
         if !(self.x_max > self.x_min && self.x_max.is_finite()) {
-            return Err(ParamError::new("x_max", self.x_max, "must be finite and > x_min"));
+            return Err(ParamError::new(
+                "x_max",
+                self.x_max,
+                &format!("must be finite and > x_min = {} m", self.x_min),
+            ));
         }
         if !(self.te_min.is_finite() && self.te_min >= 0.0) {
             return Err(ParamError::new("te_min", self.te_min, "must be finite and >= 0"));
         }
         if !(self.te_max > self.te_min && self.te_max.is_finite()) {
-            return Err(ParamError::new("te_max", self.te_max, "must be finite and > te_min"));
+            return Err(ParamError::new(
+                "te_max",
+                self.te_max,
+                &format!("must be finite and > te_min = {} N m", self.te_min),
+            ));
         }
         Ok(())
     }
@@ -361,7 +369,10 @@ impl Manoeuvre {
             return Err(ParamError::new(
                 "clutch_start_rpm",
                 self.clutch_start_rpm,
-                "must lie in [0, engine_start_rpm): a launch starts with the engine faster than the clutch",
+                &format!(
+                    "must lie in [0, engine_start_rpm = {} rpm): a launch starts with the engine faster than the clutch",
+                    self.engine_start_rpm
+                ),
             ));
         }
         ParamError::positive("final_rpm", self.final_rpm)?;
@@ -377,7 +388,10 @@ impl Manoeuvre {
             return Err(ParamError::new(
                 "stall_rpm",
                 self.stall_rpm,
-                "must lie in [0, min(engine_start_rpm, final_rpm))",
+                &format!(
+                    "must lie in [0, min(engine_start_rpm, final_rpm) = {} rpm)",
+                    self.engine_start_rpm.min(self.final_rpm)
+                ),
             ));
         }
         if let Some(x) = self.x_start

@@ -34,3 +34,9 @@ impl ParamError {
         self
     }
 }
+
+/// `v` to 6 significant digits, shortest form (`3963.46`, `0.000571`), for limits in messages.
+pub fn sig(v: f64) -> String {
+    let rounded: f64 = format!("{v:.5e}").parse().unwrap_or(v);
+    format!("{rounded}")
+}

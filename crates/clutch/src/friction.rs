@@ -175,10 +175,14 @@ impl Pad {
             return Err(ParamError::new("r2", self.r2, "must be at most 1 m (radii are in metres)"));
         }
         if !(self.r2 > self.r1) {
-            return Err(ParamError::new("r2", self.r2, "must exceed r1"));
+            return Err(ParamError::new("r2", self.r2, &format!("must exceed r1 = {} m", self.r1)));
         }
         if !(self.r0 > self.r1 && self.r0 < self.r2) {
-            return Err(ParamError::new("r0", self.r0, "must lie strictly between r1 and r2"));
+            return Err(ParamError::new(
+                "r0",
+                self.r0,
+                &format!("must lie strictly between r1 = {} m and r2 = {} m", self.r1, self.r2),
+            ));
         }
         ParamError::positive("f_full", self.f_full)?;
         if !(self.faces >= 1.0) || self.faces.fract() != 0.0 {
@@ -461,7 +465,7 @@ mod tests {
         let bad = Pad { r0: 0.11, ..Pad::default() };
         let e = bad.validate().unwrap_err();
         assert_eq!(e.field, "r0");
-        assert!(e.to_string().contains("strictly between r1 and r2"), "{e}");
+        assert!(e.to_string().contains("strictly between r1 = 0.074 m and r2 = 0.108 m"), "{e}");
         assert!(Pad { r0: 0.108, ..Pad::default() }.validate().is_err());
         assert!(Pad { r0: 0.074, ..Pad::default() }.validate().is_err());
         assert!(Pad { faces: 0.0, ..Pad::default() }.validate().is_err());

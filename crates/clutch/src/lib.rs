@@ -53,6 +53,6 @@ pub use belleville::{Bearing, Diaphragm, Hysteresis, Interp, Spring, SpringModel
 pub use characteristic::{Clutch, ClutchParams};
 pub use controller::{Controller, Decoupling, Manoeuvre};
 pub use driveline::{Driveline, DrivelineModel};
-pub use error::ParamError;
+pub use error::{ParamError, sig};
 pub use friction::{ContactEvolution, FrictionModel, Pad, PressureModel};
 pub use launch::{Launch, MetricInfo, Metrics, Mode, Outcome, Sample, Solver, Status};

@@ -113,9 +113,18 @@ fn shown(p: &std::path::Path) -> String {
     study::write::visible(&p.display().to_string(), &[])
 }
 
+/// A checked study file, its warnings printed.
+fn load(file: &std::path::Path) -> anyhow::Result<Study> {
+    let s = Study::load(file)?;
+    for w in &s.warnings {
+        eprintln!("warning: {}", study::write::visible(&w.to_string(), &[]));
+    }
+    Ok(s)
+}
+
 /// The study of a file, refused unless it is a robustness study (for `bench` and `replay`).
 fn robustness_study(file: &std::path::Path, command: &str) -> anyhow::Result<Study> {
-    let s = Study::load(file)?;
+    let s = load(file)?;
     if s.kind != Kind::Robustness {
         anyhow::bail!("{}: {command} needs a robustness study", file.display());
     }
@@ -142,11 +151,11 @@ impl From<Exit> for ExitCode {
 fn run(cli: Cli) -> anyhow::Result<Exit> {
     match cli.command {
         Command::Check { file } => {
-            let s = Study::load(&file)?;
+            let s = load(&file)?;
             println!("{}: ok ({:?} study `{}`)", shown(&file), s.kind, s.name);
         }
         Command::Run { file, out, samples, seed, threads, shard, resume, quiet } => {
-            let mut s = Study::load(&file)?;
+            let mut s = load(&file)?;
             let shard = shard.as_deref().map(parse_shard).transpose()?;
             // The run's values, for every output that names them.
             s.robust.samples = samples.unwrap_or(s.robust.samples);

@@ -385,7 +385,7 @@ fn error_r0_outside_r1_r2() {
     assert_check_error(
         "err_r0",
         &format!("{HEAD}{ONE_UNCERTAIN}\n[clutch.pad]\nr0 = 0.2\n"),
-        "11:1: `clutch.pad.r0`: must lie strictly between r1 and r2 (got 0.2)",
+        "11:1: `clutch.pad.r0`: must lie strictly between r1 = 0.074 m and r2 = 0.108 m (got 0.2)",
     );
 }
 

@@ -73,6 +73,8 @@ pub struct Metrics {
 pub struct MetricInfo {
     /// Name in CSV headers, JSON keys, gate files and chart file names.
     pub name: &'static str,
+    /// Name shown on charts and tables ("engine dip").
+    pub label: &'static str,
     /// Unit as shown on chart axes.
     pub unit: &'static str,
     /// A short description.
@@ -89,54 +91,63 @@ impl Metrics {
     pub const TABLE: [MetricInfo; Metrics::COUNT] = [
         MetricInfo {
             name: "slip_time_s",
+            label: "slip time",
             unit: "s",
             what: "first torque transmission to lock-up",
             lower_is_better: true,
         },
         MetricInfo {
             name: "lock_time_s",
+            label: "lock-up time",
             unit: "s",
             what: "lock-up time from the manoeuvre start",
             lower_is_better: true,
         },
         MetricInfo {
             name: "jerk_peak_m_s3",
+            label: "peak jerk",
             unit: "m/s³",
             what: "peak |vehicle jerk|",
             lower_is_better: true,
         },
         MetricInfo {
             name: "lurch_m_s2",
+            label: "lock-up lurch",
             unit: "m/s²",
             what: "vehicle acceleration step at lock-up",
             lower_is_better: true,
         },
         MetricInfo {
             name: "engine_overshoot_rpm",
+            label: "engine overshoot",
             unit: "rpm",
             what: "engine speed above its reference during slip",
             lower_is_better: true,
         },
         MetricInfo {
             name: "engine_dip_rpm",
+            label: "engine dip",
             unit: "rpm",
             what: "engine speed below its reference during slip",
             lower_is_better: true,
         },
         MetricInfo {
             name: "min_engine_speed_rpm",
+            label: "minimum engine speed",
             unit: "rpm",
             what: "minimum engine speed",
             lower_is_better: false,
         },
         MetricInfo {
             name: "driveline_overshoot_pct",
+            label: "driveline overshoot",
             unit: "%",
             what: "post-lock driveline speed overshoot",
             lower_is_better: true,
         },
         MetricInfo {
             name: "friction_energy_j",
+            label: "friction energy",
             unit: "J",
             what: "friction energy dissipated",
             lower_is_better: true,

@@ -205,7 +205,10 @@ impl Launch {
             return Err(ParamError::new(
                 "manoeuvre.open_loop.x",
                 ol.x,
-                "must lie within [controller.x_min, controller.x_max]",
+                &format!(
+                    "must lie within [controller.x_min, controller.x_max] = [{}, {}] m",
+                    self.controller.x_min, self.controller.x_max
+                ),
             ));
         }
         if let Some(x) = self.manoeuvre.x_start
@@ -214,7 +217,10 @@ impl Launch {
             return Err(ParamError::new(
                 "manoeuvre.x_start",
                 x,
-                "must lie within [controller.x_min, controller.x_max]",
+                &format!(
+                    "must lie within [controller.x_min, controller.x_max] = [{}, {}] m",
+                    self.controller.x_min, self.controller.x_max
+                ),
             ));
         }
         Ok(())

@@ -3,6 +3,9 @@
 use serde::Deserialize;
 use statrs::distribution::{ContinuousCDF, Normal};
 
+/// Tail probability of the ends of an unbounded distribution in the corner check ([`Dist::ends`]).
+pub const CORNER_TAIL: f64 = 1e-3;
+
 /// A distribution as written in a study file: `{ kind = "uniform", low = 0.25, high = 0.32 }`.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
@@ -207,6 +210,19 @@ impl Dist {
             }
             Dist::Discrete { ref values, .. } => values.clone(),
             Dist::Normal { .. } | Dist::Lognormal { .. } => Vec::new(),
+        }
+    }
+
+    /// The two ends of the range that the corner check of `study check` evaluates: the lowest
+    /// and highest value a bounded distribution (or a list) reaches; for an unbounded one its
+    /// 0.1 % and 99.9 % quantiles ([`CORNER_TAIL`]), since a sample lands beyond them once in
+    /// 500 on average.
+    pub fn ends(&self) -> (f64, f64) {
+        let e = self.extremes();
+        if e.is_empty() {
+            (self.quantile(CORNER_TAIL), self.quantile(1.0 - CORNER_TAIL))
+        } else {
+            e.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)))
         }
     }
 

@@ -10,6 +10,7 @@ use serde::Deserialize;
 
 pub mod dist;
 pub mod model;
+pub mod params;
 pub mod robust;
 pub mod source;
 
@@ -19,6 +20,7 @@ pub use robust::{Design, DesignError, Gate, Robust, Rule, Statistic, Uncertain};
 pub use source::{FileError, Source, SpecError};
 
 use model::ModelFile;
+use params::{Origin, Resolved};
 use sha2::{Digest, Sha256};
 
 /// Lower-case hex of a digest.
@@ -156,6 +158,9 @@ pub struct Study {
     pub fingerprint: String,
     /// Settings of a robustness study (defaults for the other kinds).
     pub robust: Robust,
+    /// What looks like a mistake but breaks no rule (a length in millimetres where the key takes
+    /// metres, a kiss point beyond the actuator's range): `check` and `run` print these.
+    pub warnings: Vec<FileError>,
 }
 
 /// Maximum rows of a characteristic sweep.
@@ -276,7 +281,7 @@ impl Study {
                 ));
             }
         }
-        let robust = robust::RobustFile {
+        let (robust, corner_warnings) = robust::RobustFile {
             samples: file.samples,
             seed: file.seed,
             design: file.design,
@@ -292,7 +297,8 @@ impl Study {
             digest.update(b"\0");
             digest.update(std::fs::read(table).unwrap_or_default());
         }
-        Ok(Study {
+        let mut study = Study {
+            warnings: Vec::new(),
             inputs,
             fingerprint: hex(&digest.finalize()),
             name: file.name,
@@ -304,7 +310,127 @@ impl Study {
             model,
             robust,
             source,
-        })
+        };
+        study.warnings = study.plausibility();
+        study.warnings.extend(corner_warnings);
+        Ok(study)
+    }
+}
+
+impl Study {
+    /// Every parameter of the study's nominal model, in model order, with where its value comes from.
+    pub fn resolved(&self) -> Vec<Resolved> {
+        let study = self;
+        let l = &study.model.nominal;
+        let mut out = Vec::new();
+        let sections = [
+            ("clutch", toml::Value::try_from(l.plant.params())),
+            ("driveline", toml::Value::try_from(l.driveline)),
+            ("controller", toml::Value::try_from(l.controller)),
+            ("manoeuvre", toml::Value::try_from(l.manoeuvre)),
+            ("solver", toml::Value::try_from(l.solver)),
+        ];
+        let csv = study.inputs.get(1).map(|p| p.display().to_string());
+        for (name, value) in sections {
+            // Serialising plain parameter structs cannot fail; an error would show as no rows.
+            if let Ok(v) = value {
+                params::flatten(name, v, &mut out, &|path| {
+                    if path.starts_with("clutch.spring.bearing.")
+                        && let Some(csv) = &csv
+                        && ["x", "closing", "opening"].iter().any(|k| path.ends_with(k))
+                    {
+                        Origin::Csv(csv.clone())
+                    } else if study.source.has(path) {
+                        Origin::File
+                    } else {
+                        Origin::Preset
+                    }
+                });
+            }
+        }
+        // Model order: sections as above, then the order of [`PARAMS`]; names and switches last.
+        let rank = |path: &str| {
+            let section = MODEL_SECTIONS.iter().position(|s| path.split('.').next() == Some(s));
+            (section, params::PARAMS.iter().position(|p| p.path == path).unwrap_or(usize::MAX))
+        };
+        out.sort_by_key(|r| rank(&r.path));
+        out
+    }
+
+    /// The plausibility warnings of a checked study: every value written in the file (or read from
+    /// its CSV table), perturbation and uncertain range end whose magnitude is typical of a unit
+    /// mistake ([`Param::plausible`]), and a nominal kiss point beyond `controller.x_max`.
+    fn plausibility(&self) -> Vec<FileError> {
+        let study = self;
+        let src = &study.source;
+        let mut out = Vec::new();
+        let numbers = |v: &toml::Value| -> Vec<f64> {
+            match v {
+                toml::Value::Float(x) => vec![*x],
+                toml::Value::Integer(i) => vec![*i as f64],
+                toml::Value::Array(a) => {
+                    a.iter().filter_map(|x| x.as_float().or(x.as_integer().map(|i| i as f64))).collect()
+                }
+                _ => Vec::new(),
+            }
+        };
+        // The value of largest magnitude of a key is the one a unit mistake inflates most.
+        let worst = |p: &params::Param, vals: &[f64]| {
+            let mut by_size = vals.to_vec();
+            by_size.sort_by(|a, b| b.abs().total_cmp(&a.abs()));
+            by_size.iter().find_map(|&v| p.implausible(v))
+        };
+        for r in study.resolved() {
+            let Some(p) = params::param(&r.path) else { continue };
+            let vals = numbers(&r.value);
+            let Some(why) = worst(p, &vals) else { continue };
+            match &r.origin {
+                Origin::File => out.push(src.error(&r.path, why)),
+                Origin::Csv(csv) => out.push(src.error(
+                    "clutch.spring.bearing.csv",
+                    format!(
+                        "column `{}` of {csv}: {why}",
+                        r.path.trim_start_matches("clutch.spring.bearing.")
+                    ),
+                )),
+                Origin::Preset => {}
+            }
+        }
+        if let Some(x) = study.characteristic.x_max
+            && let Some(why) = params::sweep_end().implausible(x)
+        {
+            out.push(src.error("characteristic.x_max", why));
+        }
+        for (i, pert) in study.launch.perturbation.iter().enumerate() {
+            for (path, &v) in &pert.set {
+                if let Some(why) = params::param(path).and_then(|p| p.implausible(v)) {
+                    out.push(src.error(&format!("launch.perturbation[{i}].set"), format!("`{path}`: {why}")));
+                }
+            }
+        }
+        for (i, u) in study.robust.uncertain.iter().enumerate() {
+            let (lo, hi) = u.dist.ends();
+            for path in std::iter::once(&u.path).chain(&u.also) {
+                if let Some(why) = params::param(path).and_then(|p| worst(p, &[lo, hi])) {
+                    out.push(src.error(&format!("uncertain[{i}].dist"), format!("`{path}`: {why}")));
+                }
+            }
+        }
+        let l = &study.model.nominal;
+        if study.kind != Kind::Characteristic && l.manoeuvre.open_loop.is_none() {
+            let (kiss, x_max) = (l.nominal.kiss_point(), l.controller.x_max);
+            if kiss >= x_max {
+                out.push(src.error(
+                    "controller.x_max",
+                    format!(
+                        "the kiss point {} mm (where the clutch starts to transmit torque) lies beyond controller.x_max = {} mm: the actuator cannot open the clutch, so the launch transmits torque from the start (x_max takes metres)",
+                        clutch::sig(kiss * 1e3),
+                        clutch::sig(x_max * 1e3)
+                    ),
+                ));
+            }
+        }
+        out
     }
 }
 
@@ -439,6 +565,138 @@ mod tests {
 
     const GOOD: &str = "name = \"s\"\nkind = \"robustness\"\nsamples = 8\n\n[clutch]\nmu = 0.3\n\n[[uncertain]]\npath = \"clutch.mu\"\ndist = { kind = \"uniform\", low = 0.25, high = 0.32 }\n\n[[gate]]\nmetric = \"slip_time_s\"\nstatistic = \"p95\"\nat_most = 2.5\n";
 
+    fn load(text: &str) -> Study {
+        Study::check(Source { path: "s.toml".into(), text: text.into() }).unwrap()
+    }
+
+    /// A file that uses every optional part of the model: a Belleville table, x_start, an
+    /// open-loop manoeuvre.
+    const EVERY_PART: &str = "name = \"s\"\nkind = \"launch\"\n\n[clutch.spring.bearing]\nsource = \"table\"\nx = [0.0, 1.0e-3, 2.0e-3, 3.0e-3]\nclosing = [0.0, 1700.0, 2900.0, 3000.0]\nopening = [150.0, 2000.0, 3200.0, 3300.0]\n\n[manoeuvre]\nx_start = 0.002\n\n[manoeuvre.open_loop]\nte = 20.0\nx = 0.001\n";
+
+    #[test]
+    fn the_parameter_table_has_a_row_for_every_parameter_and_no_other() {
+        let mut numeric = std::collections::BTreeSet::new();
+        for text in [GOOD, EVERY_PART] {
+            for r in load(text).resolved() {
+                if matches!(r.value, toml::Value::Float(_) | toml::Value::Integer(_) | toml::Value::Array(_))
+                {
+                    assert!(params::param(&r.path).is_some(), "no row for {}", r.path);
+                    numeric.insert(r.path);
+                }
+            }
+        }
+        for p in params::PARAMS {
+            assert!(numeric.contains(p.path), "row {} names no parameter", p.path);
+            assert!(!p.name.is_empty() && !p.shown.is_empty() && p.scale > 0.0, "{p:?}");
+        }
+        assert_eq!(numeric.len(), params::PARAMS.len());
+    }
+
+    #[test]
+    fn show_says_where_each_value_comes_from() {
+        let s = load(EVERY_PART);
+        let r = s.resolved();
+        let get = |path: &str| r.iter().find(|r| r.path == path).unwrap_or_else(|| panic!("{path}"));
+        assert_eq!(get("manoeuvre.x_start").origin, Origin::File);
+        assert_eq!(get("clutch.spring.bearing.x").origin, Origin::File);
+        assert_eq!(get("clutch.mu").origin, Origin::Preset);
+        assert_eq!(get("clutch.mu").value, toml::Value::Float(0.28));
+        // Model order: the clutch's friction coefficient first, the solver last.
+        assert_eq!(r[0].path, "clutch.mu");
+        assert!(r.last().unwrap().path.starts_with("solver."));
+    }
+
+    #[test]
+    fn lengths_in_millimetres_warn_with_the_unit_the_key_takes() {
+        // The inline table written in millimetres: a 4 m stroke.
+        let mm = EVERY_PART.replace("x = [0.0, 1.0e-3, 2.0e-3, 3.0e-3]", "x = [0.0, 1.0, 2.0, 3.0]");
+        let mm = mm.replace("x_start = 0.002", "").replace("x = 0.001", "x = 0.0");
+        let w = load(&mm).warnings;
+        let bearing = w.iter().find(|w| w.key == "clutch.spring.bearing.x").expect("bearing warning");
+        assert_eq!(bearing.line, 6, "{bearing}");
+        assert!(bearing.rule.contains("= 3 m") && bearing.rule.contains("takes metres"), "{bearing}");
+        assert!(bearing.rule.contains("x_mm"), "{bearing}");
+        // A radius over 1 m, an x_max in millimetres, an uncertain range in millimetres.
+        let text = GOOD.replace("mu = 0.3", "mu = 0.3\n\n[controller]\nx_max = 3.0").replace(
+            "path = \"clutch.mu\"\ndist = { kind = \"uniform\", low = 0.25, high = 0.32 }",
+            "path = \"manoeuvre.x_start\"\ndist = { kind = \"uniform\", low = 2.0, high = 2.5 }",
+        );
+        let w = load(&text).warnings;
+        let keys: Vec<&str> = w.iter().map(|w| w.key.as_str()).collect();
+        assert!(keys.contains(&"controller.x_max") && keys.contains(&"uncertain[0].dist"), "{keys:?}");
+        // The bundled-style file warns of nothing.
+        assert!(load(GOOD).warnings.is_empty(), "{:?}", load(GOOD).warnings);
+        assert!(load(EVERY_PART).warnings.is_empty(), "{:?}", load(EVERY_PART).warnings);
+    }
+
+    #[test]
+    fn a_kiss_point_beyond_x_max_warns() {
+        // The default kiss point is 1.80 mm.
+        let s = load(&GOOD.replace("mu = 0.3", "mu = 0.3\n\n[controller]\nx_max = 1.5e-3"));
+        let w = s.warnings.iter().find(|w| w.key == "controller.x_max").expect("warning");
+        assert!(w.rule.contains("kiss point 1.8") && w.rule.contains("x_max = 1.5 mm"), "{w}");
+    }
+
+    /// A table clutch whose pre-charge rule breaks at 0.6 mm of wear with hysteresis width 1.9,
+    /// though each alone passes.
+    const CORNER: &str = "name = \"s\"\nkind = \"robustness\"\nsamples = 8\n\n[clutch]\nfn0 = 3200\n\n[clutch.spring.bearing]\nsource = \"table\"\nx = [0.0, 0.5e-3, 1.0e-3, 1.5e-3, 2.0e-3, 2.5e-3, 3.0e-3, 3.5e-3, 4.0e-3]\nclosing = [0.0, 900, 1700, 2400, 2900, 3100, 3000, 2800, 2600]\nopening = [200, 1100, 1950, 2650, 3150, 3350, 3250, 3050, 2850]\n\n[[uncertain]]\npath = \"clutch.mu\"\ndist = { kind = \"uniform\", low = 0.25, high = 0.3 }\n\n[[uncertain]]\npath = \"clutch.spring.wear.wear\"\ndist = { kind = \"uniform\", low = 0.0, high = 0.0006 }\n\n[[uncertain]]\npath = \"clutch.spring.hysteresis.width\"\ndist = { kind = \"uniform\", low = 0.5, high = 1.9 }\n";
+
+    #[test]
+    fn a_corner_of_the_uncertain_box_that_breaks_a_rule_is_an_error_with_the_limit() {
+        let e = first_error(CORNER);
+        assert_eq!(e.key, "uncertain[1].dist", "{e}");
+        for part in [
+            "clutch.spring.wear.wear = 0.0006 m (0.6 mm)",
+            "clutch.spring.hysteresis.width = 1.9",
+            "`clutch.fn0`: the spring never opens the clutch",
+            "must exceed the worn pre-charge",
+            "all 8 corners",
+        ] {
+            assert!(e.rule.contains(part), "{part} missing: {e}");
+        }
+        // The largest wear allowed at width 1.9: the wear where the rule starts to pass.
+        let at_most = e.rule.split("clutch.spring.wear.wear at most ").nth(1).expect("a wear limit");
+        let w: f64 = at_most.split(' ').next().unwrap().parse().unwrap();
+        let probe = |wear: f64| {
+            Study::check(Source {
+                path: "s.toml".into(),
+                text: CORNER
+                    .replace("[clutch]\nfn0 = 3200", &format!("[clutch]\nfn0 = 3200\n\n[clutch.spring.wear]\nwear = {wear}\n\n[clutch.spring.hysteresis]\nwidth = 1.9"))
+                    .split("\n[[uncertain]]\npath = \"clutch.spring.wear.wear\"")
+                    .next()
+                    .unwrap()
+                    .to_string(),
+            })
+            .is_ok()
+        };
+        assert!(probe(w) && !probe(w * 1.001), "wear limit {w} is not the boundary");
+        // Narrowing the wear range to that limit passes.
+        assert!(
+            Study::check(Source {
+                path: "s.toml".into(),
+                text: CORNER.replace("high = 0.0006", &format!("high = {w}"))
+            })
+            .is_ok()
+        );
+    }
+
+    #[test]
+    fn corners_are_all_up_to_twelve_parameters_then_a_fixed_sample() {
+        let c = robust::corners(3);
+        assert_eq!(c.len(), 8);
+        assert_eq!(c.iter().collect::<std::collections::BTreeSet<_>>().len(), 8);
+        assert_eq!(robust::corners(12).len(), 4096);
+        let big = robust::corners(70);
+        assert_eq!(big.len() as u64, robust::SAMPLED_CORNERS);
+        assert_eq!((big[0].iter().any(|&b| b), big[1].iter().all(|&b| b)), (false, true));
+        assert_eq!(big, robust::corners(70), "the sample is fixed");
+        // Both ends of every parameter are visited often.
+        for j in 0..70 {
+            let high = big.iter().filter(|c| c[j]).count();
+            assert!((1800..2300).contains(&high), "dim {j}: {high}");
+        }
+    }
+
     #[test]
     fn a_good_file_loads_and_keeps_its_values() {
         let s = Study::check(Source { path: "s.toml".into(), text: GOOD.into() }).unwrap();
@@ -506,7 +764,7 @@ mod tests {
         // is not in the file.
         let e = first_error(&GOOD.replace("mu = 0.3", "mu = 0.3\n\n[clutch.pad]\nr1 = 0.106"));
         assert_eq!((e.key.as_str(), e.line), ("clutch.pad.r0", 8), "{e}");
-        assert!(e.rule.contains("must lie strictly between r1 and r2"), "{e}");
+        assert!(e.rule.contains("must lie strictly between r1 = 0.106 m and r2 = 0.108 m"), "{e}");
         assert!(e.rule.ends_with("(the key is not in the file: this is its default or preset value)"), "{e}");
         let e = first_error(&GOOD.replace("samples = 8", "samples = 0"));
         assert_eq!((e.key.as_str(), e.line), ("samples", 3), "{e}");

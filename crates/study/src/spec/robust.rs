@@ -300,7 +300,13 @@ fn prob_ok(p: f64) -> bool {
 impl RobustFile {
     /// Checks everything against the study's model: distributions, that each path names a numeric
     /// model parameter, that bounded ranges stay within the model's rules, and the gates.
-    pub fn check(self, src: &Source, model: &Model, robustness: bool) -> Result<Robust, FileError> {
+    /// Returns the checked settings and the warnings of the corner check.
+    pub fn check(
+        self,
+        src: &Source,
+        model: &Model,
+        robustness: bool,
+    ) -> Result<(Robust, Vec<FileError>), FileError> {
         let samples = self.samples.unwrap_or(1000);
         if robustness {
             if samples == 0 {
@@ -318,6 +324,7 @@ impl RobustFile {
         for (i, u) in self.uncertain.iter().enumerate() {
             check_uncertain(src, model, i, u, &self.uncertain[..i])?;
         }
+        let warnings = check_corners(src, model, &self.uncertain)?;
         let gates = self
             .gate
             .iter()
@@ -335,8 +342,164 @@ impl RobustFile {
         if robustness {
             robust.design.check(robust.dims(), samples).map_err(|e| src.error("design", e.to_string()))?;
         }
-        Ok(robust)
+        Ok((robust, warnings))
     }
+}
+
+/// With at most this many uncertain parameters `check` evaluates the model's rules at every
+/// corner of their box (2^12 = 4096 corners).
+pub const ALL_CORNERS_UP_TO: usize = 12;
+
+/// With more uncertain parameters, the corners checked: the all-low and all-high corners, then
+/// corners whose ends are drawn by SplitMix64 from a fixed seed ([`CORNER_SEED`]), 4096 in all.
+pub const SAMPLED_CORNERS: u64 = 4096;
+
+/// Seed of the sampled corners: the same corners for every run of `check`.
+pub const CORNER_SEED: u64 = 0x5eed_c0de_c0a1_e5ce;
+
+/// The corners checked for `n` uncertain parameters: each a list of `n` choices, `true` for the
+/// high end. All 2^n for n ≤ [`ALL_CORNERS_UP_TO`], else [`SAMPLED_CORNERS`] of them.
+pub fn corners(n: usize) -> Vec<Vec<bool>> {
+    if n <= ALL_CORNERS_UP_TO {
+        return (0..1u64 << n).map(|k| (0..n).map(|j| k >> j & 1 == 1).collect()).collect();
+    }
+    let mut state = CORNER_SEED;
+    let mut next = move || {
+        // SplitMix64 (Steele, Lea and Flood 2014).
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let mut out = vec![vec![false; n], vec![true; n]];
+    while (out.len() as u64) < SAMPLED_CORNERS {
+        let mut bits = 0u64;
+        out.push(
+            (0..n)
+                .map(|j| {
+                    if j % 64 == 0 {
+                        bits = next();
+                    }
+                    bits >> (j % 64) & 1 == 1
+                })
+                .collect(),
+        );
+    }
+    out
+}
+
+/// A parameter value in the file's unit, with the shown unit beside it when that differs:
+/// `0.0006 m (0.6 mm)`.
+fn with_unit(path: &str, v: f64) -> String {
+    match super::params::param(path) {
+        Some(p) if p.scale != 1.0 => {
+            format!("{} {} ({} {})", clutch::sig(v), p.unit, clutch::sig(p.show(v)), p.shown)
+        }
+        Some(p) if p.unit != "–" => format!("{} {}", clutch::sig(v), p.unit),
+        _ => clutch::sig(v),
+    }
+}
+
+/// The model's rules at the corners of the uncertain box ([`corners`], ends by [`Dist::ends`]):
+/// each range's ends pass alone (`check_uncertain`), but two ends together can break a rule (wear
+/// and hysteresis width together and the pre-charge rule). The first corner that breaks one is an
+/// error naming every value there, the rule with its limit, and for each parameter the value up
+/// to which moving it alone back into its range would pass. A corner whose plant has its kiss
+/// point beyond `controller.x_max` (the actuator cannot open the clutch) gives a warning.
+fn check_corners(src: &Source, model: &Model, uncertain: &[Uncertain]) -> Result<Vec<FileError>, FileError> {
+    let mut warnings = Vec::new();
+    if uncertain.is_empty() {
+        return Ok(warnings);
+    }
+    let ends: Vec<(f64, f64)> = uncertain.iter().map(|u| u.dist.ends()).collect();
+    let set = |values: &[f64]| -> Vec<(String, f64)> {
+        uncertain
+            .iter()
+            .zip(values)
+            .flat_map(|(u, &v)| std::iter::once(&u.path).chain(&u.also).map(move |p| (p.clone(), v)))
+            .collect()
+    };
+    // A nominal clutch the actuator cannot open is warned about once, by the nominal check.
+    let nominal_opens = model.nominal.nominal.kiss_point() < model.nominal.controller.x_max;
+    let all = corners(uncertain.len());
+    let checked = if uncertain.len() <= ALL_CORNERS_UP_TO {
+        format!("all {} corners of the {} ranges were checked", all.len(), uncertain.len())
+    } else {
+        format!(
+            "{} of the 2^{} corners of the ranges were checked (a fixed sample)",
+            all.len(),
+            uncertain.len()
+        )
+    };
+    for corner in &all {
+        let values: Vec<f64> =
+            corner.iter().zip(&ends).map(|(&high, &(lo, hi))| if high { hi } else { lo }).collect();
+        let e = match model.with_overrides(&set(&values)) {
+            Ok(l) => {
+                let (kiss, x_max) = (l.plant.kiss_point(), l.controller.x_max);
+                if warnings.is_empty() && kiss >= x_max && nominal_opens && l.manoeuvre.open_loop.is_none() {
+                    let at: Vec<String> = uncertain
+                        .iter()
+                        .zip(&values)
+                        .map(|(u, &v)| format!("{} = {}", u.path, with_unit(&u.path, v)))
+                        .collect();
+                    warnings.push(src.error(
+                        "uncertain",
+                        format!(
+                            "at {} the plant's kiss point {} lies beyond controller.x_max = {}: the actuator cannot open that clutch, so its launch transmits torque from the start",
+                            at.join(", "),
+                            with_unit("controller.x_max", kiss),
+                            with_unit("controller.x_max", x_max)
+                        ),
+                    ));
+                }
+                continue;
+            }
+            Err(e) => e,
+        };
+        // Which single parameter, moved back from this corner, makes the rule pass, and where.
+        let mut fixes = Vec::new();
+        let mut key = None;
+        for (j, u) in uncertain.iter().enumerate() {
+            let (bad, good) = if corner[j] { (ends[j].1, ends[j].0) } else { (ends[j].0, ends[j].1) };
+            let mut trial = values.clone();
+            trial[j] = good;
+            if model.with_overrides(&set(&trial)).is_err() {
+                continue;
+            }
+            let (mut ok, mut fail) = (good, bad);
+            for _ in 0..60 {
+                let mid = 0.5 * (ok + fail);
+                if mid == ok || mid == fail {
+                    break;
+                }
+                trial[j] = mid;
+                if model.with_overrides(&set(&trial)).is_ok() { ok = mid } else { fail = mid }
+            }
+            let dir = if bad > good { "at most" } else { "at least" };
+            fixes.push(format!("{} {dir} {}", u.path, with_unit(&u.path, ok)));
+            key.get_or_insert(format!("uncertain[{j}].dist"));
+        }
+        let at: Vec<String> = uncertain
+            .iter()
+            .zip(&values)
+            .map(|(u, &v)| format!("{} = {}", u.path, with_unit(&u.path, v)))
+            .collect();
+        let fix = if fixes.is_empty() {
+            "no single parameter moved back into its range makes it pass".to_string()
+        } else {
+            format!("with the others there, it passes for {}", fixes.join("; or "))
+        };
+        return Err(src.error(
+            key.as_deref().unwrap_or("uncertain"),
+            format!(
+                "the uncertain ranges break a model rule together, although each end passes alone: at {}: {e}; {fix} ({checked})",
+                at.join(", ")
+            ),
+        ));
+    }
+    Ok(warnings)
 }
 
 /// Checks uncertain parameter i (the ones before it, `earlier`, already checked): its
