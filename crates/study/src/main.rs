@@ -66,6 +66,19 @@ enum Command {
         /// The study file (TOML).
         file: PathBuf,
     },
+    /// Write a commented starting study of a kind (characteristic, launch or robustness).
+    Init {
+        /// The kind: characteristic, launch or robustness.
+        kind: String,
+        /// The file to write (never overwritten). Default: my-<kind>.toml.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Print every model parameter of a study file with its value, unit and where it comes from.
+    Show {
+        /// The study file (TOML).
+        file: PathBuf,
+    },
     /// Merge the output folders of the shards of one run into the unsharded outputs.
     Merge {
         /// Shard output folders.
@@ -153,6 +166,30 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
         Command::Check { file } => {
             let s = load(&file)?;
             println!("{}: ok ({:?} study `{}`)", shown(&file), s.kind, s.name);
+        }
+        Command::Init { kind, out } => {
+            let names: Vec<&str> = Kind::ALL.iter().map(|k| k.name()).collect();
+            let k = Kind::from_name(&kind).with_context(|| {
+                format!(
+                    "init: unknown kind `{}`; kinds are {}",
+                    shown(std::path::Path::new(&kind)),
+                    names.join(", ")
+                )
+            })?;
+            let out = out.unwrap_or_else(|| PathBuf::from(format!("my-{}.toml", k.name())));
+            let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            let text = study::spec::template::template(k, &study::spec::template::name_from(&stem));
+            let mut f =
+                std::fs::OpenOptions::new().write(true).create_new(true).open(&out).with_context(|| {
+                    format!("{}: cannot create the study file (init never overwrites a file)", shown(&out))
+                })?;
+            std::io::Write::write_all(&mut f, text.as_bytes())
+                .with_context(|| format!("{}: cannot write", shown(&out)))?;
+            println!("wrote {}; next: study check {0}, study show {0}, study run {0}", shown(&out));
+        }
+        Command::Show { file } => {
+            let s = load(&file)?;
+            print!("{}", study::write::visible(&s.show(), &['\n']));
         }
         Command::Run { file, out, samples, seed, threads, shard, resume, quiet } => {
             let mut s = load(&file)?;

@@ -13,6 +13,7 @@ pub mod model;
 pub mod params;
 pub mod robust;
 pub mod source;
+pub mod template;
 
 pub use dist::Dist;
 pub use model::{MODEL_SECTIONS, Model, OverrideError};
@@ -40,6 +41,25 @@ pub enum Kind {
     Launch,
     /// Thousands of launches over sampled uncertain parameters, statistics and gates.
     Robustness,
+}
+
+impl Kind {
+    /// Every kind, in the order the documentation lists them.
+    pub const ALL: [Kind; 3] = [Kind::Characteristic, Kind::Launch, Kind::Robustness];
+
+    /// Name in the file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Characteristic => "characteristic",
+            Kind::Launch => "launch",
+            Kind::Robustness => "robustness",
+        }
+    }
+
+    /// The kind of a name.
+    pub fn from_name(name: &str) -> Option<Kind> {
+        Kind::ALL.into_iter().find(|k| k.name() == name)
+    }
 }
 
 /// The named base parameter sets. Every parameter can be overridden on top.
@@ -348,6 +368,14 @@ impl Study {
                 });
             }
         }
+        // x_start left out starts the launch at x_max.
+        if l.manoeuvre.x_start.is_none() {
+            out.push(Resolved {
+                path: "manoeuvre.x_start".into(),
+                value: toml::Value::Float(l.controller.x_max),
+                origin: Origin::Preset,
+            });
+        }
         // Model order: sections as above, then the order of [`PARAMS`]; names and switches last.
         let rank = |path: &str| {
             let section = MODEL_SECTIONS.iter().position(|s| path.split('.').next() == Some(s));
@@ -360,6 +388,100 @@ impl Study {
     /// The plausibility warnings of a checked study: every value written in the file (or read from
     /// its CSV table), perturbation and uncertain range end whose magnitude is typical of a unit
     /// mistake ([`Param::plausible`]), and a nominal kiss point beyond `controller.x_max`.
+    /// `study show`: every parameter of the nominal model, one line each: its path, its value in
+    /// the file's unit, the value in the unit charts show it in, and where it comes from (the file,
+    /// its CSV table or the preset), with the `[[uncertain]]` entry that samples it.
+    pub fn show(&self) -> String {
+        let list = |vals: Vec<String>| {
+            let n = vals.len();
+            let mut v: Vec<String> = vals.into_iter().take(6).collect();
+            if n > 6 {
+                v.push(format!("… {n} values"));
+            }
+            format!("[{}]", v.join(", "))
+        };
+        let numbers = |v: &toml::Value| -> Option<Vec<f64>> {
+            match v {
+                toml::Value::Float(x) => Some(vec![*x]),
+                toml::Value::Integer(i) => Some(vec![*i as f64]),
+                toml::Value::Array(a) => {
+                    a.iter().map(|x| x.as_float().or(x.as_integer().map(|i| i as f64))).collect()
+                }
+                _ => None,
+            }
+        };
+        let mut rows =
+            vec![["parameter".to_string(), "value".into(), "shown as".into(), "name".into(), "from".into()]];
+        for r in self.resolved() {
+            let p = params::param(&r.path);
+            let (value, shown, name) = match (numbers(&r.value), p) {
+                (Some(vals), Some(p)) => {
+                    let one = |f: &dyn Fn(f64) -> String| {
+                        if matches!(r.value, toml::Value::Array(_)) {
+                            list(vals.iter().map(|&v| f(v)).collect())
+                        } else {
+                            f(vals[0])
+                        }
+                    };
+                    let unit = |u: &str| if u == "–" { String::new() } else { format!(" {u}") };
+                    let shown = if p.scale == 1.0 {
+                        String::new()
+                    } else {
+                        format!("{}{}", one(&|v| clutch::sig(p.show(v))), unit(p.shown))
+                    };
+                    (format!("{}{}", one(&|v| source::number(v)), unit(p.unit)), shown, p.name)
+                }
+                _ => (r.value.to_string(), String::new(), ""),
+            };
+            let mut from = match &r.origin {
+                Origin::File => "file".to_string(),
+                Origin::Csv(csv) => format!("table {csv}"),
+                Origin::Preset => format!("preset {}", "paper"),
+            };
+            for (i, u) in self.robust.uncertain.iter().enumerate() {
+                if u.path == r.path || u.also.contains(&r.path) {
+                    from.push_str(&format!("; sampled by uncertain[{i}]: {}", u.dist.describe()));
+                }
+            }
+            rows.push([r.path, value, shown, name.to_string(), from]);
+        }
+        let width = |c: usize| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0);
+        let (w0, w1, w2, w3) = (width(0), width(1), width(2), width(3));
+        let mut s = format!(
+            "{}: {} study `{}`, preset paper: every model parameter, its value in the file's unit, the unit charts show it in, and where it comes from\n",
+            self.source.path.display(),
+            self.kind.name(),
+            self.name
+        );
+        for r in &rows {
+            let pad = |x: &str, w: usize| format!("{x}{}", " ".repeat(w - x.chars().count()));
+            let line = format!(
+                "{}  {}  {}  {}  {}",
+                pad(&r[0], w0),
+                pad(&r[1], w1),
+                pad(&r[2], w2),
+                pad(&r[3], w3),
+                r[4]
+            );
+            s.push_str(line.trim_end());
+            s.push('\n');
+        }
+        if self.kind == Kind::Robustness {
+            let r = &self.robust;
+            let from = |k: &str| if self.source.has(k) { "file" } else { "default" };
+            s.push_str(&format!(
+                "samples {} ({}), seed {} ({}), design {} ({})\n",
+                r.samples,
+                from("samples"),
+                r.seed,
+                from("seed"),
+                r.design.name(),
+                from("design")
+            ));
+        }
+        s
+    }
+
     fn plausibility(&self) -> Vec<FileError> {
         let study = self;
         let src = &study.source;
