@@ -92,15 +92,14 @@ fn shards_merge_to_the_unsharded_outputs_in_process() {
 fn samples_the_model_rejects_are_counted_failures() {
     let t = Temp::new("reject");
     let file = t.0.join("pipeline.toml");
-    // An unbounded normal on µ: the loader probes its median only, and samples with µ outside
-    // (0, 1] are rejected by the clutch's rule when they are drawn.
-    let text = STUDY.replace(
-        "also = [\"clutch.mu_s\"]\ndist = { kind = \"uniform\", low = 0.26, high = 0.31 }",
-        "dist = { kind = \"normal\", mean = 0.28, sd = 1.0 }",
-    );
-    assert_ne!(text, STUDY);
-    std::fs::write(&file, &text).unwrap();
-    let s = Study::load(&file).unwrap();
+    // An unbounded normal on µ: samples with µ outside (0, 1] are rejected by the clutch's rule
+    // when they are drawn. `study check` refuses such a file (the 0.1 % and 99.9 % quantiles
+    // break the rule), so the distribution is set after loading: a sample beyond the checked
+    // quantiles, which one in 500 are, meets the same path.
+    std::fs::write(&file, STUDY).unwrap();
+    let mut s = Study::load(&file).unwrap();
+    s.robust.uncertain[0].also.clear();
+    s.robust.uncertain[0].dist = study::spec::Dist::Normal { mean: 0.28, sd: 1.0 };
     let passed = study::kinds::run(&s, &file, &t.0.join("out"), Some(1), &opts(10, 5, None)).unwrap();
     let csv = std::fs::read_to_string(t.0.join("out/samples.csv")).unwrap();
     let rows: Vec<&str> = csv.lines().skip(1).collect();

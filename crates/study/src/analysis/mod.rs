@@ -20,6 +20,7 @@ pub mod stats;
 
 pub use gates::{Verdict, verdicts};
 
+use crate::exec::fan::FAN_DT;
 use crate::exec::{Fan, SampleResult};
 use crate::spec::Robust;
 use crate::spec::robust::QuantileName;
@@ -170,21 +171,84 @@ fn metric_summary(vals: &[f64]) -> MetricSummary {
 pub const FAN_QUANTILES: [f64; 5] = [0.05, 0.25, 0.5, 0.75, 0.95];
 
 /// The fan-chart bands of one signal: at each grid point the [`FAN_QUANTILES`] of the samples'
-/// values (bin centres, exact to within a bin width).
+/// values (exact to within a bin width), and how far each is drawn.
+///
+/// A launch ends at lock-up plus the settling window and holds its last value afterwards, so past
+/// the first launch's end some of the counted values were never simulated there. Quantile q is
+/// drawn while at least max(q, 1 − q) of the N launches are still simulated (`drawn`): then,
+/// whatever the e ended launches would have done, the value of rank qN among all N lies between
+/// the simulated values of ranks qN − e and qN, and both exist. So the 5–95 % band stops when
+/// 5 % of the launches have ended, the 25–75 % band at 25 %, the median at half.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bands {
     /// Signal index in `exec::fan::FAN_SIGNALS`.
     pub signal: usize,
     /// `quantiles[q][p]`: quantile q at grid point p.
     pub quantiles: [Vec<f64>; 5],
+    /// `drawn[q]`: the leading grid points at which quantile q is drawn.
+    pub drawn: [usize; 5],
 }
 
 /// The bands of signal k.
 pub fn bands(fan: &Fan, k: usize) -> Bands {
+    let launches = fan.launches() as f64;
+    let drawn = |q: f64| {
+        fan.simulated.iter().take_while(|&&s| s > 0 && s as f64 >= q.max(1.0 - q) * launches).count()
+    };
     Bands {
         signal: k,
         quantiles: FAN_QUANTILES.map(|q| (0..fan.points).map(|p| fan.quantile(k, p, q)).collect()),
+        drawn: FAN_QUANTILES.map(drawn),
     }
+}
+
+/// Where the nominal launch lies outside a signal's 5–95 % band by more than the bands' accuracy
+/// (a bin width, [`Fan::bin_width`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outside {
+    /// Fraction of the grid points where the band is drawn and the nominal has a value at which
+    /// the nominal lies outside the band.
+    pub fraction: f64,
+    /// The time spans \[s\] (first and last grid point) of each run of such points.
+    pub spans: Vec<(f64, f64)>,
+}
+
+/// Share of the band's grid points outside which the nominal launch is worth a note on the page.
+pub const NOTABLE_OUTSIDE: f64 = 0.1;
+
+/// Where the nominal launch (its recorded samples; those on the fan grid count) lies outside the
+/// 5–95 % band of `b`; None when band and nominal share no grid point.
+pub fn outside(b: &Bands, nominal: &[clutch::Sample]) -> Option<Outside> {
+    let end = b.drawn[0].min(b.drawn[4]);
+    // The nominal's value at each grid point the band is drawn at (the first, if an event fell
+    // on a grid point too).
+    let mut at: Vec<Option<f64>> = vec![None; end];
+    for s in nominal {
+        let p = (s.t / FAN_DT).round() as usize;
+        if let Some(v) = Fan::grid_point(s).map(|v| v[b.signal])
+            && p < end
+            && at[p].is_none()
+            && v.is_finite()
+        {
+            at[p] = Some(v);
+        }
+    }
+    let mut spans: Vec<(f64, f64)> = Vec::new();
+    let (mut compared, mut out) = (0usize, 0usize);
+    let tol = Fan::bin_width(b.signal);
+    for (p, v) in at.iter().enumerate() {
+        let Some(v) = *v else { continue };
+        compared += 1;
+        if v < b.quantiles[0][p] - tol || v > b.quantiles[4][p] + tol {
+            out += 1;
+            let t = p as f64 * FAN_DT;
+            match spans.last_mut() {
+                Some(span) if ((t - span.1) / FAN_DT).round() == 1.0 => span.1 = t,
+                _ => spans.push((t, t)),
+            }
+        }
+    }
+    (compared > 0).then(|| Outside { fraction: out as f64 / compared as f64, spans })
 }
 
 #[cfg(test)]
@@ -235,5 +299,73 @@ mod tests {
         for name in Metrics::NAMES {
             assert!(v["metrics"][name].is_object(), "{name}");
         }
+    }
+
+    /// 100 launches, launch i simulated on the first 5 + i grid points of 200, engine speed
+    /// i rpm throughout.
+    fn staggered() -> Fan {
+        let mut fan = Fan::new(199.0 * FAN_DT);
+        for i in 0..100 {
+            let v: Vec<crate::exec::fan::Signals> = (0..5 + i).map(|_| [i as f64, 0.0, 0.0, 0.0]).collect();
+            fan.add_values(&v);
+        }
+        fan
+    }
+
+    #[test]
+    fn bands_are_drawn_while_enough_launches_are_simulated() {
+        let fan = staggered();
+        assert_eq!(fan.launches(), 100);
+        // Simulated at p: 100 up to p = 4, then 100 − (p − 4).
+        let s = &fan.simulated;
+        assert_eq!((s[4], s[5], s[9], s[103], s[104]), (100, 99, 95, 1, 0));
+        let b = bands(&fan, 0);
+        // 95 % simulated up to p = 9, 75 % up to p = 29, half up to p = 54.
+        assert_eq!(b.drawn, [10, 30, 55, 30, 10]);
+        // Every grid point still has all quantiles (the ended launches hold their value).
+        assert!(b.quantiles.iter().all(|q| q.len() == 200 && q.iter().all(|v| v.is_finite())));
+        // The bytes carry the simulated counts; a merge adds them.
+        let bytes = fan.to_bytes(100);
+        let (rows, back) = Fan::from_bytes(&bytes, 200).unwrap();
+        assert_eq!((rows, &back), (100, &fan));
+        let mut twice = fan.clone();
+        twice.merge(&fan);
+        assert_eq!(twice.simulated[9], 190);
+        assert!(Fan::from_bytes(&bytes[..bytes.len() - 4], 200).is_none());
+    }
+
+    #[test]
+    fn the_nominal_outside_the_band_is_found_with_its_spans() {
+        let fan = staggered();
+        let b = bands(&fan, 0);
+        let sample = |p: usize, rpm: f64| {
+            let mut s = clutch::Sample {
+                t: p as f64 * FAN_DT,
+                y: nalgebra::SVector::zeros(),
+                mode: clutch::Mode::Locked,
+                tf: 0.0,
+                te_ref: 0.0,
+                x_ref: 0.0,
+                we_ref: 0.0,
+                wc_ref: 0.0,
+                accel: 0.0,
+                jerk: 0.0,
+            };
+            s.y[clutch::launch::LaunchState::WE] = rpm * clutch::controller::RPM;
+            s
+        };
+        // Inside (50 rpm) at 0..=5, outside (500 rpm) at 6..=7, inside again at 8, and past the
+        // band's end (p ≥ 10) not counted.
+        let nominal: Vec<clutch::Sample> =
+            [50.0, 50.0, 50.0, 50.0, 50.0, 50.0, 500.0, 500.0, 50.0, 500.0, 500.0, 500.0]
+                .iter()
+                .enumerate()
+                .map(|(p, &v)| sample(p, v))
+                .collect();
+        let o = outside(&b, &nominal).unwrap();
+        assert_eq!(o.fraction, 3.0 / 10.0);
+        assert_eq!(o.spans.len(), 2);
+        assert!((o.spans[0].0 - 6.0 * FAN_DT).abs() < 1e-12 && (o.spans[0].1 - 7.0 * FAN_DT).abs() < 1e-12);
+        assert!(outside(&b, &[]).is_none());
     }
 }

@@ -222,7 +222,6 @@ pub fn run_sample(plan: &Plan, i: u64, points: usize) -> (SampleResult, Vec<Sign
             }
         }
     };
-    Fan::hold(&mut grid, points);
     (res, grid)
 }
 

@@ -1,5 +1,6 @@
 //! The `characteristic` study kind: the static model of paper §III swept over the bearing
-//! position, written as `characteristic.csv` and the paper's Figs. 5–10 as SVG.
+//! position, written as `characteristic.csv`, the paper's Figs. 5–10 as SVG and `index.html`;
+//! its key numbers (kiss point, pre-charge, peak torque) printed at the end.
 //!
 //! Every column is taken on the closing branch of the Belleville hysteresis (z = −1): the branch an
 //! engagement runs on, and the one the paper's static figures show.
@@ -59,7 +60,8 @@ pub fn row(c: &Clutch, x: f64) -> Vec<f64> {
     r
 }
 
-/// Runs the study into `out`: `characteristic.csv` and Figs. 5–10.
+/// Runs the study into `out`: `characteristic.csv`, Figs. 5–10 and `index.html`; prints the key
+/// numbers.
 pub fn run(study: &Study, out: &OutDir) -> Result<()> {
     let f = compute(study);
     let mut csv = header().join(",");
@@ -70,7 +72,11 @@ pub fn run(study: &Study, out: &OutDir) -> Result<()> {
         csv.push('\n');
     }
     out.write("characteristic.csv", csv)?;
-    crate::write::characteristic::write(&f, out)
+    crate::write::characteristic::write(study, &f, out)?;
+    for (what, value) in crate::write::characteristic::key_numbers(&f) {
+        eprintln!("{what:<26} {value}");
+    }
+    Ok(())
 }
 
 /// The sweep and every curve of the figures.
@@ -131,6 +137,11 @@ pub fn compute(study: &Study) -> Figures {
             (format!("(R2 − R0) = {f:.2}·(R2 − R1), R0 = {:.2} mm", p.r0 * 1e3), pts)
         })
         .collect();
+    // The first position of the largest torque.
+    let peak_torque = xs
+        .iter()
+        .map(|&x| (x * 1e3, c.torque(x, CLOSING)))
+        .fold((0.0, f64::NEG_INFINITY), |best, p| if p.1 > best.1 { p } else { best });
     Figures {
         rows,
         kiss_point: c.kiss_point(),
@@ -143,6 +154,9 @@ pub fn compute(study: &Study) -> Figures {
             pressure_name(c.params().model.pressure),
             c.params().model.contact.name()
         ),
+        precharge: c.precharge(),
+        peak_torque,
+        mu: c.params().mu,
     }
 }
 

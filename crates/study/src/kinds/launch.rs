@@ -1,12 +1,13 @@
 //! The `launch` study kind: one closed-loop start-up with the nominal plant and with each listed
-//! perturbation, as the paper's §IV.B and Fig. 11: `metrics.json`, `trajectory.csv` (nominal)
-//! and charts of speeds, torques, bearing position and vehicle jerk against time.
+//! perturbation, as the paper's §IV.B and Fig. 11: `metrics.json`, `trajectory.csv` (nominal),
+//! charts of speeds, torques, bearing position and vehicle jerk against time, and `index.html`;
+//! each case's status and key metrics printed at the end.
 
 use clutch::{Launch, Outcome, Sample};
 
 use crate::exec::OutDir;
 use crate::spec::Study;
-use crate::write::launch::{Case, trajectory_file, write};
+use crate::write::launch::{Case, summary_lines, trajectory_file, write};
 use crate::{Error, Result};
 
 /// Runs a launch and records its trajectory (a panic in the model is a `failed` outcome with the
@@ -32,25 +33,11 @@ pub fn run(study: &Study, out: &OutDir) -> Result<()> {
         let (o, t) = simulate(&l, dt);
         cases.push(Case { name: p.name.clone(), set, outcome: o, trajectory: t });
     }
-    write_cases(study, &cases, out)?;
-    for c in &cases {
-        let m = &c.outcome.metrics;
-        eprintln!(
-            "{:>24}: {:<10} slip {:.3} s, lock {:.3} s, jerk {:.2} m/s³, dip {:.0} rpm {}",
-            crate::write::visible(&c.name, &[]),
-            c.outcome.status.name(),
-            m.slip_time_s,
-            m.lock_time_s,
-            m.jerk_peak_m_s3,
-            m.engine_dip_rpm,
-            crate::write::visible(&c.outcome.reason, &[])
-        );
+    write(study, "Launch study", &cases, out)?;
+    for line in summary_lines(&cases) {
+        eprintln!("{line}");
     }
     Ok(())
-}
-
-fn write_cases(study: &Study, cases: &[Case], out: &OutDir) -> Result<()> {
-    write(&study.name, &study.description, study.model.nominal.nominal.kiss_point(), cases, out)
 }
 
 /// One launch of a robustness study beside the nominal launch (`study replay`): the outputs of a
@@ -70,7 +57,7 @@ pub fn replay(
         Case { name: "nominal".into(), set: Vec::new(), outcome: o, trajectory: t },
         Case { name: name.into(), set, outcome: o2, trajectory: t2 },
     ];
-    write_cases(study, &cases, out)?;
+    write(study, &format!("Replay of {name}"), &cases, out)?;
     trajectory_file(out, "sample_trajectory.csv", &cases[1].trajectory)?;
     Ok(cases.pop().expect("two cases").outcome)
 }

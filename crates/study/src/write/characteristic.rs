@@ -1,11 +1,13 @@
 //! Figs. 5–10 of the paper from the curves of a `characteristic` study
-//! (`kinds::characteristic::compute`).
+//! (`kinds::characteristic::compute`), its key numbers and its `index.html`.
 
 use clutch::ContactEvolution;
 
 use super::plot::{LineChart, Palette, Series};
+use super::{escape, number};
 use crate::Result;
 use crate::exec::OutDir;
+use crate::spec::Study;
 
 /// A polyline (x, y) in the figure's units.
 pub type Curve = Vec<(f64, f64)>;
@@ -26,6 +28,60 @@ pub struct Figures {
     pub first_contact: Vec<(String, Curve)>,
     /// Fig. 10's friction model, as words.
     pub model: String,
+    /// Pre-charge at the wear, Fn0(w) \[N\].
+    pub precharge: f64,
+    /// The largest torque of the clutch's friction model over the sweep (closing branch, µ):
+    /// (x \[mm\], torque \[N m\]).
+    pub peak_torque: (f64, f64),
+    /// Dynamic friction coefficient µ of the torque columns.
+    pub mu: f64,
+}
+
+/// The key numbers of the characteristic, as (what, value with unit): printed at the end of
+/// `study run` and tabled on `index.html`.
+pub fn key_numbers(f: &Figures) -> Vec<(&'static str, String)> {
+    let rows = &f.rows;
+    let x_max = rows.last().map_or(0.0, |r| r[0]);
+    vec![
+        ("kiss point x̄", format!("{} mm", number(f.kiss_point * 1e3))),
+        ("pre-charge Fn0(w)", format!("{} N", number(f.precharge))),
+        (
+            "peak transmissible torque",
+            format!(
+                "{} N m at x = {} mm ({}, µ = {})",
+                number(f.peak_torque.1),
+                number(f.peak_torque.0),
+                f.model,
+                number(f.mu)
+            ),
+        ),
+        ("sweep", format!("x from 0 to {} mm, {} points, closing branch", number(x_max), rows.len())),
+    ]
+}
+
+/// The figures' files with their captions, in page order.
+const FIGURES: [(&str, &str); 6] = [
+    ("fig5_belleville.svg", "Fig. 5: Belleville bearing load, both branches and a path with reversals"),
+    ("fig6_inner_radius.svg", "Fig. 6: inner contact radius against clamp load"),
+    ("fig7_k.svg", "Fig. 7: coefficient k of the parabolic pressure"),
+    ("fig8_torque.svg", "Fig. 8: torque of the five friction models"),
+    ("fig9_relative_difference.svg", "Fig. 9: contact models relative to uniform wear"),
+    ("fig10_first_contact_radius.svg", "Fig. 10: effect of the first-contact radius"),
+];
+
+/// `index.html` of a characteristic study: the key numbers and Figs. 5–10.
+fn index_html(study: &Study, f: &Figures) -> String {
+    let mut body = super::heading("Static characteristic", study, &study.source.path.display().to_string());
+    body.push_str("<h2>Key numbers</h2>\n<table>\n");
+    for (what, value) in key_numbers(f) {
+        body.push_str(&format!("<tr><th>{}</th><td>{}</td></tr>\n", escape(what), escape(&value)));
+    }
+    body.push_str("</table>\n<p>Every curve: <a href=\"characteristic.csv\">characteristic.csv</a>.</p>\n<h2>Figures</h2>\n");
+    for (file, caption) in FIGURES {
+        body.push_str(&format!("<img src=\"{file}\" alt=\"{}\">\n", escape(caption)));
+    }
+    body.push_str(&super::study_file_html(study));
+    super::page(&format!("{} — static characteristic", study.name), &body)
 }
 
 fn evolution_color(e: ContactEvolution) -> plotters::style::RGBColor {
@@ -37,8 +93,8 @@ fn evolution_color(e: ContactEvolution) -> plotters::style::RGBColor {
     }
 }
 
-/// Writes Figs. 5–10.
-pub fn write(f: &Figures, out: &OutDir) -> Result<()> {
+/// Writes Figs. 5–10 and `index.html`.
+pub fn write(study: &Study, f: &Figures, out: &OutDir) -> Result<()> {
     let rows = &f.rows;
     let col = |j: usize| -> Curve { rows.iter().map(|r| (r[0], r[j])).collect() };
     let engaged =
@@ -64,14 +120,15 @@ pub fn write(f: &Figures, out: &OutDir) -> Result<()> {
     }
     out.write("fig6_inner_radius.svg", fig6.render()?)?;
 
-    // Fig. 7: k of (24).
+    // Fig. 7: k of (24), in N/mm⁴ (the CSV's N/m⁴ × 10⁻¹²: pressure in N/mm² over radii in mm).
     let mut fig7 = LineChart::new(
         "Fig. 7 — coefficient k of the parabolic pressure (24)",
         "throwout-bearing position x [mm]",
-        "k [N/m⁴]",
+        "k [N/mm⁴]",
     );
     for (i, e) in ContactEvolution::CONTACT.into_iter().enumerate() {
-        fig7 = fig7.with(Series::new(e.name(), evolution_color(e), engaged(col(11 + i))));
+        let k: Curve = engaged(col(11 + i)).into_iter().map(|(x, k)| (x, k * 1e-12)).collect();
+        fig7 = fig7.with(Series::new(e.name(), evolution_color(e), k));
     }
     out.write("fig7_k.svg", fig7.render()?)?;
 
@@ -94,7 +151,6 @@ pub fn write(f: &Figures, out: &OutDir) -> Result<()> {
         "throwout-bearing position x [mm]",
         "(T − T_uniform wear)/T_uniform wear [%]",
     );
-    fig9.legend = plotters::chart::SeriesLabelPosition::UpperLeft;
     for (i, e) in ContactEvolution::CONTACT.into_iter().enumerate() {
         fig9 = fig9.with(Series::new(format!("{} ri", e.name()), evolution_color(e), rel(5 + i)));
     }
@@ -105,7 +161,6 @@ pub fn write(f: &Figures, out: &OutDir) -> Result<()> {
         "throwout-bearing position x [mm]",
         "(T − T_uniform wear)/T_uniform wear [%]",
     );
-    fig10.legend = plotters::chart::SeriesLabelPosition::UpperLeft;
     for (i, (label, pts)) in f.first_contact.iter().enumerate() {
         fig10 = fig10.with(Series::new(
             label.clone(),
@@ -113,5 +168,6 @@ pub fn write(f: &Figures, out: &OutDir) -> Result<()> {
             pts.clone(),
         ));
     }
-    out.write("fig10_first_contact_radius.svg", fig10.render()?)
+    out.write("fig10_first_contact_radius.svg", fig10.render()?)?;
+    out.write("index.html", index_html(study, f))
 }

@@ -1,6 +1,7 @@
 //! The outputs of one or more simulated launches (`launch` studies and `study replay`):
-//! `metrics.json`, `trajectory.csv` of the nominal launch, and the charts of speeds (Fig. 11),
-//! torques, bearing position and vehicle jerk against time.
+//! `metrics.json`, `trajectory.csv` of the nominal launch, the charts of speeds (Fig. 11),
+//! torques, bearing position and vehicle jerk against time, and `index.html` with every case's
+//! metrics.
 
 use std::collections::BTreeMap;
 
@@ -10,9 +11,12 @@ use clutch::{Outcome, Sample};
 use serde::Serialize;
 
 use super::plot::{LineChart, Palette, Series};
+use super::{escape, number, param_value};
 use crate::Result;
 use crate::analysis::PerMetric;
 use crate::exec::OutDir;
+use crate::spec::Study;
+use crate::spec::params::metric_label;
 
 /// One simulated case.
 pub struct Case {
@@ -106,18 +110,97 @@ pub fn trajectory_file(out: &OutDir, name: &str, traj: &[Sample]) -> Result<()> 
     out.write_with(name, |w| write_trajectory(w, traj).map_err(crate::Error::io(path, "cannot write")))
 }
 
-/// Writes `metrics.json`, the nominal `trajectory.csv` and the charts of the cases (the first is
-/// the nominal launch; `kiss` is the nominal kiss point \[m\], drawn on the position chart).
-pub fn write(study: &str, description: &str, kiss: f64, cases: &[Case], out: &OutDir) -> Result<()> {
+/// Writes `metrics.json`, the nominal `trajectory.csv`, the charts of the cases (the first is
+/// the nominal launch) and `index.html` titled `title`.
+pub fn write(study: &Study, title: &str, cases: &[Case], out: &OutDir) -> Result<()> {
     let json = MetricsJson {
-        study,
-        description,
+        study: &study.name,
+        description: &study.description,
         nominal: CaseJson::of(&cases[0]),
         perturbations: cases[1..].iter().map(CaseJson::of).collect(),
     };
     out.write("metrics.json", serde_json::to_string_pretty(&serde_json::to_value(&json)?)? + "\n")?;
     trajectory_file(out, "trajectory.csv", &cases[0].trajectory)?;
-    charts(kiss, cases, out)
+    charts(study.model.nominal.nominal.kiss_point(), cases, out)?;
+    out.write("index.html", index_html(study, title, cases))
+}
+
+/// The metrics the end of `study run` prints for each case (the page shows all).
+const SUMMARY_METRICS: [&str; 4] = ["lock_time_s", "slip_time_s", "jerk_peak_m_s3", "engine_dip_rpm"];
+
+/// One line per case, under a line of column titles: name, status, lock-up time, slip time, peak
+/// jerk, engine dip (metric names and units from the one table), the reason of any but `locked`.
+pub fn summary_lines(cases: &[Case]) -> Vec<String> {
+    let ms: Vec<usize> = SUMMARY_METRICS.iter().filter_map(|n| clutch::Metrics::index(n)).collect();
+    let width = cases.iter().map(|c| c.name.chars().count()).max().unwrap_or(0).max(4);
+    let mut head = format!("{:<width$}  {:<10}", "case", "status");
+    for &m in &ms {
+        head.push_str(&format!("  {:>18}", metric_label(m)));
+    }
+    let mut lines = vec![head];
+    for c in cases {
+        let o = &c.outcome;
+        let name = super::visible(&c.name, &[]);
+        let pad = width.saturating_sub(c.name.chars().count());
+        let mut l = format!("{name}{}  {:<10}", " ".repeat(pad), o.status.name());
+        let values = o.metrics.values();
+        for &m in &ms {
+            l.push_str(&format!("  {:>18}", number(values[m])));
+        }
+        if !o.reason.is_empty() {
+            l.push_str(&format!("  {}", super::visible(&o.reason, &[])));
+        }
+        lines.push(l);
+    }
+    lines
+}
+
+/// The charts' files with their captions, in page order.
+const CHARTS: [(&str, &str); 4] = [
+    ("fig11_speeds.svg", "Fig. 11: engine and clutch speeds of every case"),
+    ("torques.svg", "torques of the nominal launch"),
+    ("position.svg", "bearing position of the nominal launch"),
+    ("jerk.svg", "vehicle jerk of every case"),
+];
+
+/// `index.html`: every case with its plant changes, status and the nine metrics; the charts.
+fn index_html(study: &Study, title: &str, cases: &[Case]) -> String {
+    let mut body = super::heading(title, study, &study.source.path.display().to_string());
+    body.push_str("<h2>Cases</h2>\n<table><tr><th>case</th><th>plant changes</th><th>status</th>");
+    for m in 0..clutch::Metrics::COUNT {
+        body.push_str(&format!("<th>{}</th>", escape(&metric_label(m))));
+    }
+    body.push_str("<th>reason</th></tr>\n");
+    for c in cases {
+        let set: Vec<String> = c.set.iter().map(|(p, v)| escape(&param_value(p, *v))).collect();
+        let o = &c.outcome;
+        body.push_str(&format!(
+            "<tr><td>{}</td><td>{}</td><td class=\"{}\">{}</td>",
+            escape(&c.name),
+            if set.is_empty() { "none (the study file's values)".to_string() } else { set.join("<br>") },
+            if o.status.failed() { "fail" } else { "pass" },
+            o.status.name()
+        ));
+        for v in o.metrics.values() {
+            body.push_str(&format!("<td class=\"num\">{}</td>", number(v)));
+        }
+        body.push_str(&format!("<td>{}</td></tr>\n", escape(&o.reason)));
+    }
+    body.push_str("</table>\n<p>");
+    // A replayed sample of a robustness study whose controller follows each sample's plant.
+    if study.kind == crate::spec::Kind::Robustness && study.robust.nominal_follows_plant {
+        body.push_str("The nominal case's controller has the study file's model; a replayed sample's controller takes that sample's plant as its model (<code>nominal_follows_plant = true</code>).");
+    } else {
+        body.push_str(
+            "The controller keeps the study file's model in every case: a case changes the plant only.",
+        );
+    }
+    body.push_str(" Every number: <a href=\"metrics.json\">metrics.json</a>; the nominal launch's trajectory: <a href=\"trajectory.csv\">trajectory.csv</a>.</p>\n<h2>Charts</h2>\n");
+    for (file, caption) in CHARTS {
+        body.push_str(&format!("<img src=\"{file}\" alt=\"{}\">\n", escape(caption)));
+    }
+    body.push_str(&super::study_file_html(study));
+    super::page(&format!("{} — {title}", study.name), &body)
 }
 
 fn color(i: usize) -> plotters::style::RGBColor {
@@ -141,7 +224,6 @@ fn charts(kiss: f64, cases: &[Case], out: &OutDir) -> Result<()> {
     // Fig. 11: engine (solid) and clutch (dashed) speeds, every case.
     let mut fig =
         LineChart::new("Fig. 11 — engine (solid) and clutch (dashed) speeds", "time t [s]", "speed [rpm]");
-    fig.legend = plotters::chart::SeriesLabelPosition::LowerRight;
     for (i, c) in cases.iter().enumerate() {
         fig = fig.with(Series::new(c.name.clone(), color(i), series(&c.trajectory, |s| s.y[S::WE] / RPM)));
         fig = fig.with(Series::dashed("", color(i), series(&c.trajectory, |s| s.y[S::WC] / RPM)));

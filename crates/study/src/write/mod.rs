@@ -36,6 +36,72 @@ pub fn escape(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// A number for a reader: rounded to four significant digits and written without trailing zeros
+/// ("293.99" → "294", "9.1496" → "9.15", "0.32" → "0.32"), whole numbers from 10⁴ on ("12346"),
+/// an exponent from 10⁶ on or below 10⁻⁴ ("2.5e7"); "—" for NaN or ±∞.
+pub fn number(v: f64) -> String {
+    if !v.is_finite() {
+        return "—".into();
+    }
+    let a = v.abs();
+    if a == 0.0 {
+        return "0".into();
+    }
+    let trim = |s: String| -> String {
+        if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s }
+    };
+    if !(1e-4..1e6).contains(&a) {
+        let s = format!("{v:.3e}");
+        let (mantissa, exp) = s.split_once('e').unwrap_or((&s, "0"));
+        return format!("{}e{exp}", trim(mantissa.to_string()));
+    }
+    let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+    trim(format!("{:.*}", decimals, v + 0.0))
+}
+
+/// A parameter's value as a reader reads it: "facing wear w = 1.000 mm" (its name and shown unit
+/// from [`crate::spec::params`]; the path and the file's value for a path the table does not know).
+pub fn param_value(path: &str, v: f64) -> String {
+    match crate::spec::params::param(path) {
+        Some(p) if p.shown == "–" => format!("{} = {}", p.name, number(p.show(v))),
+        Some(p) => format!("{} = {} {}", p.name, number(p.show(v)), p.shown),
+        None => format!("{path} = {}", number(v)),
+    }
+}
+
+/// A self-contained HTML page (no network, no script) in the reports' one style.
+pub fn page(title: &str, body: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title>\n<style>\
+body{{font-family:sans-serif;max-width:1700px;margin:2em auto;padding:0 1em;color:#222}}\
+table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:4px 8px;text-align:left;font-size:14px}}\
+td.num{{text-align:right;font-variant-numeric:tabular-nums}}\
+td.pass{{background:#d8f0d8;font-weight:bold}}td.fail{{background:#f6d0d0;font-weight:bold;color:#a00}}\
+p.note{{background:#fff8e0;border-left:4px solid #e0b000;padding:6px 10px;max-width:1100px}}\
+img{{width:800px;max-width:100%;margin:4px}}img.small{{width:400px}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}\
+</style></head><body>\n{body}</body></html>\n",
+        escape(title)
+    )
+}
+
+/// The top of a study's page: `kind` and name as the title, the description, the study file.
+pub fn heading(kind: &str, study: &crate::spec::Study, study_path: &str) -> String {
+    format!(
+        "<h1>{kind} — {}</h1>\n<p>{}</p>\n<p>Study file: <code>{}</code>.</p>\n",
+        escape(&study.name),
+        escape(&study.description),
+        escape(study_path)
+    )
+}
+
+/// The study file's text as a section of its page.
+pub fn study_file_html(study: &crate::spec::Study) -> String {
+    format!(
+        "<h2>Study file</h2>\n<pre>{}</pre>\n<p>Every parameter not in the file takes the <code>paper</code> preset (Table I and the defaults of docs/model.md; see studies/README.md).</p>\n",
+        escape(&study.source.text)
+    )
+}
+
 /// junit.xml: one test case per gate.
 pub fn junit_xml(study_name: &str, verdicts: &[Verdict]) -> String {
     let failures = verdicts.iter().filter(|v| !v.passed).count();
@@ -82,6 +148,27 @@ mod tests {
             estimate: None,
             detail: "p95 of slip_time_s = 2.5 (limit at most 2.2; 0 failed samples counted as +inf)".into(),
         }
+    }
+
+    #[test]
+    fn numbers_have_four_significant_digits_and_no_trailing_zeros() {
+        let cases = [
+            (293.9924, "294"),
+            (9.1496, "9.15"),
+            (0.0012, "0.0012"),
+            (12345.6, "12346"),
+            (100.0, "100"),
+            (-0.5, "-0.5"),
+            (0.0, "0"),
+            (1.0e-5, "1e-5"),
+            (2.5e7, "2.5e7"),
+            (f64::NAN, "—"),
+        ];
+        for (v, want) in cases {
+            assert_eq!(number(v), want, "{v}");
+        }
+        assert_eq!(param_value("clutch.spring.wear.wear", 0.001), "facing wear w = 1 mm");
+        assert_eq!(param_value("clutch.mu", 0.32), "friction coefficient µ = 0.32");
     }
 
     #[test]

@@ -11,15 +11,18 @@
 //! grey = confidence bands and markers.
 
 use plotters::prelude::*;
+use plotters::style::text_anchor::HPos;
 use rayon::prelude::*;
 
 use clutch::{Metrics, Sample, Status};
 
-use super::plot::{Palette, axis, chart, drawable, extremes, legend, svg};
+use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, drawable, extremes};
+use super::{escape as esc, number};
 use crate::Result;
-use crate::analysis::{Bands, Summary, bands};
+use crate::analysis::{Bands, NOTABLE_OUTSIDE, Outside, Summary, bands, outside};
 use crate::exec::fan::{FAN_DT, FAN_SIGNALS, Fan, signal_value};
 use crate::exec::{OutDir, SampleResult};
+use crate::spec::params::{metric_label, param, param_label, shown};
 use crate::spec::robust::QuantileName;
 use crate::spec::{Robust, Rule, Study};
 
@@ -41,8 +44,28 @@ pub fn gate_lines(robust: &Robust, m: usize) -> Vec<(f64, String)> {
         .collect()
 }
 
-/// Histogram of one metric with gate lines.
-pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
+/// A metric's name as titles show it ("engine dip").
+fn metric_name(m: usize) -> &'static str {
+    Metrics::TABLE[m].label
+}
+
+/// A parameter's name as titles and tornado rows show it ("facing wear w"; the path if the
+/// table does not know it).
+fn param_name(path: &str) -> &str {
+    param(path).map_or(path, |p| p.name)
+}
+
+/// Draws each gate's limit on a metric's axis as a red vertical line with its legend entry.
+fn draw_gates(c: &mut super::plot::Canvas, gates: &[(f64, String)], y: (f64, f64)) -> Result<()> {
+    for (v, label) in gates {
+        c.line(&[(*v, y.0), (*v, y.1)], Palette::RED, 2.0, false)?;
+        c.entry(format!("gate: {label}"), Glyph::Line(Palette::RED.to_rgba(), 2.0, false));
+    }
+    Ok(())
+}
+
+/// Histogram of metric m with gate lines.
+pub fn histogram(m: usize, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
     let lines: Vec<f64> = gates.iter().map(|g| g.0).collect();
     let (lo, hi) = range(vals, &lines);
     let bins = 40usize;
@@ -52,39 +75,41 @@ pub fn histogram(name: &str, vals: &[f64], gates: &[(f64, String)]) -> Result<St
         counts[(((v - lo) / w) as usize).min(bins - 1)] += 1;
     }
     let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.1 + 1.0;
-    svg(|root| {
-        let mut c = chart(&root, &format!("Histogram — {name}"), lo..hi, 0.0..top, 60)?;
-        c.configure_mesh().x_desc(name).y_desc("samples").label_style(("sans-serif", 14)).draw()?;
-        c.draw_series(counts.iter().enumerate().map(|(i, &n)| {
-            let x0 = lo + i as f64 * w;
-            Rectangle::new([(x0, 0.0), (x0 + w, n as f64)], Palette::BLUE.mix(0.7).filled())
-        }))?
-        .label(format!("{} samples", vals.iter().filter(|v| drawable(**v)).count()))
-        .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], Palette::BLUE.filled()));
-        for (v, label) in gates {
-            c.draw_series(LineSeries::new(vec![(*v, 0.0), (*v, top)], Palette::RED.stroke_width(2)))?
-                .label(format!("gate: {label}"))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::RED.stroke_width(2)));
-        }
-        legend(&mut c, SeriesLabelPosition::UpperRight)?;
-        Ok(())
+    let frame = Frame {
+        title: format!("Histogram — {}", metric_name(m)),
+        x: Axis::values(metric_label(m), (lo, hi)),
+        y: Axis::counts("samples [–]", top),
+    };
+    let n = vals.iter().filter(|v| drawable(**v)).count();
+    draw(&frame, |c| {
+        let bars: Vec<_> = counts
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| **n > 0)
+            .map(|(i, &n)| ((lo + i as f64 * w, 0.0), (lo + (i + 1) as f64 * w, n as f64)))
+            .collect();
+        let color = Palette::BLUE.mix(0.7);
+        c.boxes(&bars, color)?;
+        c.entry(format!("{n} samples"), Glyph::Fill(color));
+        draw_gates(c, gates, (0.0, top))
     })
 }
 
-/// Empirical CDF with p05/p50/p95 markers and the 95 % DKW band.
-pub fn ecdf(name: &str, vals: &[f64]) -> Result<String> {
+/// Empirical CDF of metric m with p05/p50/p95 markers, the 95 % DKW band and the gate limits.
+pub fn ecdf(m: usize, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
     let mut sorted: Vec<f64> = vals.iter().copied().filter(|v| drawable(*v)).collect();
     sorted.sort_by(f64::total_cmp);
     let n = sorted.len().max(1) as f64;
     let eps = ((2.0f64 / 0.05).ln() / (2.0 * n)).sqrt();
-    let (lo, hi) = range(&sorted, &[]);
-    svg(|root| {
-        let mut c = chart(&root, &format!("Empirical CDF — {name}"), lo..hi, 0.0..1.0, 60)?;
-        c.configure_mesh()
-            .x_desc(name)
-            .y_desc("fraction of samples ≤ x")
-            .label_style(("sans-serif", 14))
-            .draw()?;
+    let lines: Vec<f64> = gates.iter().map(|g| g.0).collect();
+    let (lo, hi) = range(&sorted, &lines);
+    let frame = Frame {
+        title: format!("Empirical CDF — {}", metric_name(m)),
+        x: Axis::values(metric_label(m), (lo, hi)),
+        y: Axis::values("fraction of samples ≤ x [–]", (0.0, 1.0)),
+    };
+    let unit = Metrics::TABLE[m].unit;
+    draw(&frame, |c| {
         // At most MAX_POINTS vertices: every k-th order statistic (and the last), so the file
         // stays small at a million samples; the step between two drawn vertices is below 1/MAX_POINTS.
         let k = sorted.len().div_ceil(MAX_POINTS).max(1);
@@ -96,24 +121,28 @@ pub fn ecdf(name: &str, vals: &[f64]) -> Result<String> {
                 .map(|(i, &v)| (v, ((i + 1) as f64 / n + off).clamp(0.0, 1.0)))
                 .collect()
         };
-        c.draw_series(LineSeries::new(step(eps), Palette::GREY.stroke_width(1)))?
-            .label("95 % confidence band (DKW)")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::GREY.stroke_width(1)));
-        c.draw_series(LineSeries::new(step(-eps), Palette::GREY.stroke_width(1)))?;
-        c.draw_series(LineSeries::new(step(0.0), Palette::BLUE.stroke_width(2)))?
-            .label("empirical CDF")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::BLUE.stroke_width(2)));
-        for (p, label) in [(0.05, "p05"), (0.5, "p50"), (0.95, "p95")] {
-            if sorted.is_empty() {
-                break;
-            }
-            let q = crate::analysis::stats::quantile_sorted(&sorted, p);
-            c.draw_series(std::iter::once(Circle::new((q, p), 5, Palette::BLACK.filled())))?;
-            // Label right of and above the marker, so that none leaves the plot area.
-            let at = (q + 0.015 * (hi - lo), p + 0.035);
-            c.draw_series(std::iter::once(Text::new(format!("{label} = {q:.4}"), at, ("sans-serif", 13))))?;
+        c.line(&step(eps), Palette::GREY, 1.0, false)?;
+        c.line(&step(-eps), Palette::GREY, 1.0, false)?;
+        c.entry("95 % confidence band (DKW)", Glyph::Line(Palette::GREY.to_rgba(), 1.0, false));
+        c.line(&step(0.0), Palette::BLUE, 2.0, false)?;
+        c.entry("empirical CDF", Glyph::Line(Palette::BLUE.to_rgba(), 2.0, false));
+        draw_gates(c, gates, (0.0, 1.0))?;
+        if sorted.is_empty() {
+            return Ok(());
         }
-        legend(&mut c, SeriesLabelPosition::LowerRight)?;
+        for (p, label) in [(0.05, "p05"), (0.5, "p50"), (0.95, "p95")] {
+            let q = crate::analysis::stats::quantile_sorted(&sorted, p);
+            c.dots(&[(q, p)], 5.0, Palette::BLACK.to_rgba())?;
+            // Below and right of the marker, where neither the curve (≥ p right of q) nor its
+            // band (≥ p − ε) passes; above and left (≤ p, ≤ p + ε there) in the right quarter.
+            let text = format!("{label} = {} {unit}", number(q));
+            let dx = 0.012 * (hi - lo);
+            if q < lo + 0.75 * (hi - lo) {
+                c.text(&text, (q + dx, (p - eps - 0.04).max(0.03)), HPos::Left)?;
+            } else {
+                c.text(&text, (q - dx, (p + eps + 0.04).min(0.97)), HPos::Right)?;
+            }
+        }
         Ok(())
     })
 }
@@ -121,66 +150,58 @@ pub fn ecdf(name: &str, vals: &[f64]) -> Result<String> {
 /// Most points drawn in one ECDF or scatter chart.
 pub const MAX_POINTS: usize = 4000;
 
-/// Scatter of a metric against a parameter; ρ is computed on every sample, the chart draws the
-/// first [`MAX_POINTS`] samples by index (a design's leading points cover the ranges evenly).
-pub fn scatter(metric: &str, param: &str, xs: &[f64], ys: &[f64]) -> Result<String> {
-    let all: Vec<(f64, f64)> =
-        xs.iter().zip(ys).filter(|(x, y)| drawable(**x) && drawable(**y)).map(|(x, y)| (*x, *y)).collect();
+/// Scatter of metric m against the parameter at `path` (values in the file's unit, drawn in the
+/// shown one); ρ is computed on every sample, the chart draws the first [`MAX_POINTS`] samples by
+/// index (a design's leading points cover the ranges evenly).
+pub fn scatter(m: usize, path: &str, xs: &[f64], ys: &[f64]) -> Result<String> {
+    let all: Vec<(f64, f64)> = xs
+        .iter()
+        .zip(ys)
+        .map(|(x, y)| (shown(path, *x), *y))
+        .filter(|(x, y)| drawable(*x) && drawable(*y))
+        .collect();
     let (ax, ay): (Vec<f64>, Vec<f64>) = all.iter().copied().unzip();
     let rho = crate::analysis::stats::spearman(&ax, &ay);
     let pts: Vec<(f64, f64)> = all.into_iter().take(MAX_POINTS).collect();
     let (px, py): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
-    let (x0, x1) = range(&px, &[]);
-    let (y0, y1) = range(&py, &[]);
-    svg(|root| {
-        let mut c = chart(
-            &root,
-            &format!(
-                "{metric} against {param} — Spearman ρ = {}",
-                rho.map_or("n/a".into(), |r| format!("{r:.3}"))
-            ),
-            x0..x1,
-            y0..y1,
-            70,
-        )?;
-        c.configure_mesh().x_desc(param).y_desc(metric).label_style(("sans-serif", 14)).draw()?;
-        c.draw_series(pts.iter().map(|&p| Circle::new(p, 2, Palette::BLUE.mix(0.5).filled())))?;
-        Ok(())
-    })
+    let frame = Frame {
+        title: format!(
+            "{} against {} — Spearman ρ = {}",
+            metric_name(m),
+            param_name(path),
+            rho.map_or("n/a".into(), |r| format!("{r:.3}"))
+        ),
+        x: Axis::values(param_label(path), range(&px, &[])),
+        y: Axis::values(metric_label(m), range(&py, &[])),
+    };
+    draw(&frame, |c| c.dots(&pts, 2.0, Palette::BLUE.mix(0.5)))
 }
 
-/// Tornado chart: Spearman correlation of each parameter with one metric, largest first.
-pub fn tornado(metric: &str, params: &[String], rho: &[Option<f64>]) -> Result<String> {
+/// Tornado chart: Spearman correlation of each parameter with metric m, largest first.
+pub fn tornado(m: usize, params: &[String], rho: &[Option<f64>]) -> Result<String> {
     let mut rows: Vec<(String, f64)> =
-        params.iter().zip(rho).map(|(p, r)| (p.clone(), r.unwrap_or(0.0))).collect();
+        params.iter().zip(rho).map(|(p, r)| (param_name(p).to_string(), r.unwrap_or(0.0))).collect();
     rows.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
     let n = rows.len();
-    svg(|root| {
-        let mut c = chart(
-            &root,
-            &format!("Sensitivity of {metric} (Spearman rank correlation)"),
-            -1.0..1.0,
-            -0.5..(n as f64 - 0.5),
-            230,
-        )?;
-        let labels: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
-        c.configure_mesh()
-            .x_desc("rank correlation ρ")
-            .y_labels(n)
-            .y_label_formatter(&|y: &f64| {
-                let k = y.round();
-                if (y - k).abs() > 1e-6 || k < 0.0 {
-                    return String::new();
-                }
-                labels.get(n.saturating_sub(1 + k as usize)).cloned().unwrap_or_default()
-            })
-            .label_style(("sans-serif", 14))
-            .draw()?;
-        c.draw_series(rows.iter().enumerate().map(|(i, (_, r))| {
+    // Row i (largest |ρ| first) at the top: y = n − 1 − i.
+    let names: Vec<String> = rows.iter().rev().map(|r| r.0.clone()).collect();
+    let frame = Frame {
+        title: format!("Sensitivity of {} (Spearman rank correlation)", metric_name(m)),
+        x: Axis::values("rank correlation ρ [–]", (-1.0, 1.0)),
+        y: Axis::names("uncertain parameter [–]", names),
+    };
+    draw(&frame, |c| {
+        let bar = |i: usize, r: f64| {
             let y = (n - 1 - i) as f64;
-            let col = if *r >= 0.0 { Palette::BLUE } else { Palette::ORANGE };
-            Rectangle::new([(0.0, y - 0.35), (*r, y + 0.35)], col.filled())
-        }))?;
+            ((0.0, y - 0.35), (r, y + 0.35))
+        };
+        let (up, down): (Vec<_>, Vec<_>) = rows.iter().enumerate().partition(|(_, (_, r))| *r >= 0.0);
+        let up: Vec<_> = up.into_iter().map(|(i, (_, r))| bar(i, *r)).collect();
+        let down: Vec<_> = down.into_iter().map(|(i, (_, r))| bar(i, *r)).collect();
+        c.boxes(&up, Palette::BLUE.to_rgba())?;
+        c.boxes(&down, Palette::ORANGE.to_rgba())?;
+        c.entry("ρ ≥ 0: rises with the parameter", Glyph::Fill(Palette::BLUE.to_rgba()));
+        c.entry("ρ < 0: falls as it rises", Glyph::Fill(Palette::ORANGE.to_rgba()));
         Ok(())
     })
 }
@@ -194,75 +215,56 @@ pub fn status_chart(results: &[SampleResult]) -> Result<String> {
         .collect();
     rows.sort();
     let top = rows.iter().map(|r| r.1).max().unwrap_or(1) as f64 * 1.15 + 1.0;
-    let n = rows.len();
-    svg(|root| {
-        let mut c = chart(&root, "Samples by status", -0.5..(n as f64 - 0.5), 0.0..top, 60)?;
-        let labels: Vec<String> = rows.iter().map(|r| r.0.clone()).collect();
-        c.configure_mesh()
-            .x_desc("status")
-            .y_desc("samples")
-            .x_labels(n)
-            .x_label_formatter(&|x: &f64| {
-                let k = x.round();
-                if (x - k).abs() > 1e-6 || k < 0.0 {
-                    String::new()
-                } else {
-                    labels.get(k as usize).cloned().unwrap_or_default()
-                }
-            })
-            .disable_x_mesh()
-            .label_style(("sans-serif", 14))
-            .draw()?;
-        c.draw_series(rows.iter().enumerate().map(|(i, (st, k))| {
+    let frame = Frame {
+        title: "Samples by status".into(),
+        x: Axis::names("status [–]", rows.iter().map(|r| r.0.clone()).collect()),
+        y: Axis::counts("samples [–]", top),
+    };
+    draw(&frame, |c| {
+        for (i, (st, k)) in rows.iter().enumerate() {
             let col = if st == Status::Locked.name() { Palette::BLUE } else { Palette::RED };
-            Rectangle::new([(i as f64 - 0.35, 0.0), (i as f64 + 0.35, *k as f64)], col.filled())
-        }))?;
-        c.draw_series(rows.iter().enumerate().map(|(i, (_, k))| {
-            Text::new(k.to_string(), (i as f64 - 0.05, *k as f64 + top * 0.02), ("sans-serif", 14))
-        }))?;
+            let x = i as f64;
+            c.boxes(&[((x - 0.35, 0.0), (x + 0.35, *k as f64))], col.to_rgba())?;
+            c.text(&k.to_string(), (x, *k as f64 + top * 0.03), HPos::Center)?;
+        }
         Ok(())
     })
 }
 
-/// Fan chart of a signal's bands with the nominal launch over them.
+/// Fan chart of a signal's bands with the nominal launch over them. Each band and the median are
+/// drawn as far as [`Bands::drawn`] says; the time axis ends with the median or the nominal
+/// launch, whichever is drawn further.
 pub fn fan_chart(b: &Bands, nominal: &[Sample]) -> Result<String> {
     let k = b.signal;
-    let (title, unit, _, _, _) = FAN_SIGNALS[k];
-    let points = b.quantiles[0].len();
+    let (name, unit, _, _, _) = FAN_SIGNALS[k];
     let t = |p: usize| p as f64 * FAN_DT;
-    // Quantile q of FAN_QUANTILES (0.05, 0.25, 0.5, 0.75, 0.95) over time.
-    let band = |q: usize| -> Vec<(f64, f64)> {
-        b.quantiles[q].iter().enumerate().map(|(p, v)| (t(p), *v)).collect()
+    // Quantile q of FAN_QUANTILES (0.05, 0.25, 0.5, 0.75, 0.95) over its first `n` grid points.
+    let curve = |q: usize, n: usize| -> Vec<(f64, f64)> {
+        b.quantiles[q].iter().take(n).enumerate().map(|(p, v)| (t(p), *v)).collect()
     };
+    let (outer, inner, mid) = (b.drawn[0].min(b.drawn[4]), b.drawn[1].min(b.drawn[3]), b.drawn[2]);
     let nom: Vec<(f64, f64)> = nominal.iter().map(|s| (s.t, signal_value(k, s))).collect();
-    let all: Vec<f64> = band(0).iter().chain(band(4).iter()).chain(nom.iter()).map(|p| p.1).collect();
-    let (lo, hi) = range(&all, &[]);
-    svg(|root| {
-        let mut c = chart(&root, &format!("Fan chart — {title}"), 0.0..t(points - 1), lo..hi, 70)?;
-        c.configure_mesh().x_desc("time t [s]").y_desc(unit).label_style(("sans-serif", 14)).draw()?;
-        let area = |a: usize, b: usize| -> Vec<(f64, f64)> {
-            let mut v = band(a);
-            v.extend(band(b).into_iter().rev());
-            v
-        };
-        c.draw_series(std::iter::once(Polygon::new(area(0, 4), Palette::BLUE.mix(0.18).filled())))?
-            .label("5–95 % of samples")
-            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], Palette::BLUE.mix(0.18).filled()));
-        c.draw_series(std::iter::once(Polygon::new(area(1, 3), Palette::BLUE.mix(0.4).filled())))?
-            .label("25–75 %")
-            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], Palette::BLUE.mix(0.4).filled()));
-        c.draw_series(LineSeries::new(band(2), Palette::BLUE.stroke_width(2)))?
-            .label("median")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::BLUE.stroke_width(2)));
-        c.draw_series(LineSeries::new(nom, Palette::BLACK.stroke_width(2)))?
-            .label("nominal launch")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Palette::BLACK.stroke_width(2)));
-        legend(&mut c, SeriesLabelPosition::UpperRight)?;
+    let (lo_band, hi_band, median) = (curve(0, outer), curve(4, outer), curve(2, mid));
+    let all: Vec<f64> = lo_band.iter().chain(&hi_band).chain(&median).chain(&nom).map(|p| p.1).collect();
+    let end = extremes(median.iter().chain(&nom).map(|p| p.0)).1;
+    let frame = Frame {
+        title: format!("Fan chart — {name}"),
+        x: Axis::values("time t [s]", axis(0.0, end.max(0.0), 0.0)),
+        y: Axis::values(format!("{name} [{unit}]"), range(&all, &[])),
+    };
+    draw(&frame, |c| {
+        let (wide, narrow) = (Palette::BLUE.mix(0.18), Palette::BLUE.mix(0.4));
+        c.band(&lo_band, &hi_band, wide)?;
+        c.entry("5–95 % of samples", Glyph::Fill(wide));
+        c.band(&curve(1, inner), &curve(3, inner), narrow)?;
+        c.entry("25–75 %", Glyph::Fill(narrow));
+        c.line(&median, Palette::BLUE, 2.0, false)?;
+        c.entry("median", Glyph::Line(Palette::BLUE.to_rgba(), 2.0, false));
+        c.line(&nom, Palette::BLACK, 2.0, false)?;
+        c.entry("nominal launch", Glyph::Line(Palette::BLACK.to_rgba(), 2.0, false));
         Ok(())
     })
 }
-
-use super::escape as esc;
 
 fn slug(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect()
@@ -272,7 +274,7 @@ fn slug(s: &str) -> String {
 const PARALLEL_CHARTS_MAX: usize = 200_000;
 
 /// `f(0..n)`, on the rayon pool or in order; results in index order either way.
-fn jobs(n: usize, parallel: bool, f: impl Fn(usize) -> Result<String> + Sync + Send) -> Vec<Result<String>> {
+fn jobs<T: Send>(n: usize, parallel: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
     if parallel { (0..n).into_par_iter().map(f).collect() } else { (0..n).map(f).collect() }
 }
 
@@ -297,12 +299,27 @@ pub fn write(
     body.push_str("<img src=\"status.svg\" alt=\"samples by status\">\n");
     if let Some((fan, nominal)) = fan {
         body.push_str("<h2>Launch signals over all samples</h2>\n");
-        let charts = jobs(FAN_SIGNALS.len(), parallel, |k| fan_chart(&bands(fan, k), nominal));
-        for (k, svg) in charts.into_iter().enumerate() {
+        body.push_str(
+            "<p>Median, 25–75 % and 5–95 % of the samples at each time, with the nominal launch. A launch ends at lock-up plus the settling window and holds its last value after that; a band is drawn only while the launches still simulated decide it whatever the ended ones would do: the 5–95 % band while at least 95 % of the launches are simulated, the 25–75 % band while 75 % are, the median while half are.</p>\n",
+        );
+        let drawn = jobs(FAN_SIGNALS.len(), parallel, |k| {
+            let b = bands(fan, k);
+            (fan_chart(&b, nominal), outside(&b, nominal))
+        });
+        let mut notes = Vec::new();
+        let mut imgs = String::new();
+        for (k, (svg, off)) in drawn.into_iter().enumerate() {
             let file = format!("{}.svg", FAN_SIGNALS[k].2);
             out.write(&file, svg?)?;
-            body.push_str(&format!("<img src=\"{file}\" alt=\"{}\">\n", FAN_SIGNALS[k].0));
+            imgs.push_str(&format!("<img src=\"{file}\" alt=\"fan chart of the {}\">\n", FAN_SIGNALS[k].0));
+            if let Some(o) = off.filter(|o| o.fraction >= NOTABLE_OUTSIDE) {
+                notes.push((k, o));
+            }
         }
+        if !notes.is_empty() {
+            body.push_str(&outside_note(study, results, &notes));
+        }
+        body.push_str(&imgs);
     }
     body.push_str("<h2>Metrics</h2>\n");
     // One metric at a time: at 10^6 samples each metric's column is 8 MB, and the memory target
@@ -310,38 +327,94 @@ pub fn write(
     for m in 0..Metrics::COUNT {
         body.push_str(&metric_charts(study, results, summary, m, parallel, out)?);
     }
-    let title = esc(&study.name);
-    let html = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>{title}</title>\n<style>\
-body{{font-family:sans-serif;max-width:1700px;margin:2em auto;padding:0 1em;color:#222}}\
-table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:4px 8px;text-align:left;font-size:14px}}\
-td.pass{{background:#d8f0d8;font-weight:bold}}td.fail{{background:#f6d0d0;font-weight:bold;color:#a00}}\
-img{{width:800px;max-width:100%;margin:4px}}img.small{{width:400px}}pre{{background:#f6f6f6;padding:1em;overflow:auto;font-size:12px}}\
-</style></head><body>\n{body}</body></html>\n"
-    );
-    out.write("index.html", html)
+    out.write("index.html", super::page(&format!("{} — robustness study", study.name), &body))
 }
 
-/// The `study replay` command that re-runs sample `index` of this run.
+/// Why the nominal launch lies outside the 5–95 % band of the signals in `notes`: it is not a
+/// sample, and (unless the controller's model follows each sample's plant) the only launch
+/// whose plant is the controller's own model; where its parameter values lie among the samples'.
+fn outside_note(study: &Study, results: &[SampleResult], notes: &[(usize, Outside)]) -> String {
+    let spans = |o: &Outside| {
+        let mut s: Vec<String> = o.spans.iter().take(3).map(|(a, b)| format!("{a:.2}–{b:.2} s")).collect();
+        if o.spans.len() > 3 {
+            s.push(format!("{} more spans", o.spans.len() - 3));
+        }
+        s.join(", ")
+    };
+    let signals: Vec<String> = notes
+        .iter()
+        .map(|(k, o)| format!("{} {:.0} % of the time ({})", FAN_SIGNALS[*k].0, 100.0 * o.fraction, spans(o)))
+        .collect();
+    let mut p = format!(
+        "<p class=\"note\">The nominal launch (black) lies outside the 5–95 % band for a notable part of the time the band is drawn: {}. It is not one of the samples: it is the launch of the study file's own parameter values. ",
+        signals.join("; ")
+    );
+    if study.robust.nominal_follows_plant {
+        p.push_str("Each sample's controller takes that sample's plant as its model (<code>nominal_follows_plant = true</code>), so no launch has a model mismatch; the nominal launch differs from the samples only through its parameter values, ");
+    } else {
+        p.push_str("Its plant is the model the controller is built on, so it is the one launch with no mismatch between the controller's model and the plant. Every sample runs a sampled plant that differs from that model while the controller keeps it (<code>nominal_follows_plant = false</code>), and the bands show those mismatched launches. The nominal values also need not lie in the middle of the sampled ranges: ");
+    }
+    let nominal = study.resolved();
+    let mut where_: Vec<String> = Vec::new();
+    for (j, u) in study.robust.uncertain.iter().enumerate() {
+        let Some(v) = nominal.iter().find(|r| r.path == u.path).and_then(|r| r.value.as_float()) else {
+            continue;
+        };
+        let vals: Vec<f64> = results.iter().map(|r| r.values[j]).filter(|x| x.is_finite()).collect();
+        if vals.is_empty() {
+            continue;
+        }
+        let below = vals.iter().filter(|x| **x < v).count() as f64 / vals.len() as f64;
+        where_.push(format!(
+            "{} ({:.0} % of the samples below it)",
+            esc(&super::param_value(&u.path, v)),
+            100.0 * below
+        ));
+    }
+    p.push_str(&where_.join(", "));
+    p.push_str(".</p>\n");
+    p
+}
+
+/// The `study replay` command that re-runs sample `index` of this run, from the folder the study
+/// was run from (the study file's path as given there, quoted for a POSIX shell).
 fn replay_command(study: &Study, study_path: &str, index: u64) -> String {
     format!(
-        "<code>study replay {} --sample {index} --samples {} --seed {} --out reports/{}-sample-{index}</code>",
-        esc(study_path),
+        "study replay {} --sample {index} --samples {} --seed {} --out reports/{}-sample-{index}",
+        shell_word(study_path),
         study.robust.samples,
         study.robust.seed,
-        esc(&study.name),
+        study.name,
     )
+}
+
+/// `s` as one word of a POSIX shell: unchanged if it holds only characters no shell treats
+/// specially, else in single quotes (a quote inside as `'\''`).
+fn shell_word(s: &str) -> String {
+    if !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "/._-+,:@%=".contains(c)) {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}
+
+/// The unit of a gate's value and limit.
+fn gate_unit(rule: &Rule) -> &'static str {
+    match rule {
+        Rule::Statistic { metric, .. } => Metrics::TABLE[*metric].unit,
+        Rule::Exceedance { .. } | Rule::Failure { .. } => "– (probability)",
+    }
+}
+
+/// A table cell with a number right-aligned.
+fn num(v: f64) -> String {
+    format!("<td class=\"num\">{}</td>", number(v))
 }
 
 /// The page down to the statistics table: title, run, gates, worst samples, parameters, the
 /// study file, the statistics.
 fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summary: &Summary) -> String {
-    let mut body = String::new();
-    body.push_str(&format!(
-        "<h1>Robustness study — {}</h1>\n<p>{}</p>\n",
-        esc(&study.name),
-        esc(&study.description)
-    ));
+    let mut body = super::heading("Robustness study", study, study_path);
     body.push_str(&format!(
         "<p>{} samples ({} design, seed {}), {} failed. Controller nominal characteristic: {}.</p>\n",
         summary.samples,
@@ -350,19 +423,43 @@ fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summar
         summary.failed,
         if study.robust.nominal_follows_plant { "follows the sampled plant" } else { "stays nominal" }
     ));
-    body.push_str("<h2>Gates</h2>\n<table><tr><th>gate</th><th>verdict</th><th>value</th><th>limit</th><th>detail</th></tr>\n");
-    for v in &summary.gates {
+    body.push_str("<h2>Gates</h2>\n<table><tr><th>gate</th><th>verdict</th><th>value</th><th>limit</th><th>unit</th><th>detail</th></tr>\n");
+    for (v, g) in summary.gates.iter().zip(&study.robust.gates) {
         body.push_str(&format!(
-            "<tr><td>{}</td><td class=\"{}\">{}</td><td>{:.6}</td><td>{}</td><td>{}</td></tr>\n",
+            "<tr><td>{}</td><td class=\"{}\">{}</td>{}{}<td>{}</td><td>{}</td></tr>\n",
             esc(&v.name),
             if v.passed { "pass" } else { "fail" },
             if v.passed { "PASS" } else { "FAIL" },
-            v.value,
-            v.limit,
+            num(v.value),
+            num(v.limit),
+            gate_unit(&g.rule),
             esc(&v.detail)
         ));
     }
-    body.push_str("</table>\n<h2>Worst samples of the gated metrics</h2>\n<ul>\n");
+    body.push_str("</table>\n");
+    body.push_str(&worst_html(study, study_path, results));
+    body.push_str("<h2>Uncertain parameters</h2>\n<table><tr><th>parameter</th><th>path</th><th>also sets</th><th>distribution (as in the file, in the file's unit)</th><th>sampled from</th><th>to</th></tr>\n");
+    for (j, u) in study.robust.uncertain.iter().enumerate() {
+        let (lo, hi) = extremes(results.iter().map(|r| shown(&u.path, r.values[j])));
+        body.push_str(&format!(
+            "<tr><td>{}</td><td><code>{}</code></td><td>{}</td><td>{}</td>{}{}</tr>\n",
+            esc(&param_label(&u.path)),
+            esc(&u.path),
+            esc(&u.also.join(", ")),
+            esc(&u.dist.describe()),
+            num(lo),
+            num(hi)
+        ));
+    }
+    body.push_str("</table>\n");
+    body.push_str(&super::study_file_html(study));
+    body.push_str(&statistics_html(summary));
+    body
+}
+
+/// The worst sample of each gated metric and the first failed sample: their values, parameters
+/// (in the shown units) and the command that replays each.
+fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> String {
     let mut gated: Vec<usize> = study
         .robust
         .gates
@@ -374,6 +471,7 @@ fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summar
         .collect();
     gated.sort();
     gated.dedup();
+    let mut rows: Vec<(String, &SampleResult)> = Vec::new();
     for m in gated {
         let lower_is_better = Metrics::TABLE[m].lower_is_better;
         let worst = results.iter().filter(|r| r.metrics[m].is_finite()).max_by(|a, b| {
@@ -381,67 +479,70 @@ fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summar
             if lower_is_better { x.total_cmp(&y) } else { y.total_cmp(&x) }
         });
         if let Some(w) = worst {
-            let name = Metrics::NAMES[m];
-            body.push_str(&format!(
-                "<li>{name}: sample {} ({name} = {:.6}) — {} (<a href=\"samples.csv\">samples.csv</a>, row {})</li>\n",
-                w.index,
-                w.metrics[m],
-                replay_command(study, study_path, w.index),
-                w.index + 1
+            let what = if lower_is_better { "highest" } else { "lowest" };
+            rows.push((
+                format!("{what} {} = {} {}", metric_name(m), number(w.metrics[m]), Metrics::TABLE[m].unit),
+                w,
             ));
         }
     }
     if let Some(f) = results.iter().find(|r| r.failed()) {
-        body.push_str(&format!(
-            "<li>first failed sample: {} ({}: {}) — {}</li>\n",
-            f.index,
-            esc(f.status.name()),
-            esc(&f.reason),
-            replay_command(study, study_path, f.index)
+        rows.push((format!("first failed sample ({}: {})", f.status.name(), f.reason), f));
+    }
+    if rows.is_empty() {
+        return String::new();
+    }
+    let params = study.robust.parameter_names();
+    let mut t = String::from(
+        "<h2>Worst samples of the gated metrics</h2>\n<p>Each replays alone, with its trajectory and charts, by the command beside it, run from the folder the study was run from.</p>\n<table><tr><th>sample</th><th>why</th>",
+    );
+    for p in &params {
+        t.push_str(&format!("<th>{}</th>", esc(&param_label(p))));
+    }
+    t.push_str("<th>replay</th></tr>\n");
+    for (why, r) in rows {
+        t.push_str(&format!("<tr><td class=\"num\">{}</td><td>{}</td>", r.index, esc(&why)));
+        for (p, v) in params.iter().zip(&r.values) {
+            t.push_str(&num(shown(p, *v)));
+        }
+        t.push_str(&format!(
+            "<td><code>{}</code></td></tr>\n",
+            esc(&replay_command(study, study_path, r.index))
         ));
     }
-    body.push_str("</ul>\n<h2>Uncertain parameters</h2>\n<table><tr><th>path</th><th>also sets</th><th>distribution</th></tr>\n");
-    for u in &study.robust.uncertain {
-        body.push_str(&format!(
-            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td></tr>\n",
-            esc(&u.path),
-            esc(&u.also.join(", ")),
-            esc(&u.dist.describe())
-        ));
-    }
-    body.push_str("</table>\n<h2>Base parameters</h2>\n<pre>");
-    body.push_str(&esc(&study.source.text));
-    body.push_str("</pre>\n<p>Every parameter not in the file takes the <code>paper</code> preset (Table I and the defaults of docs/model.md; see studies/README.md).</p>\n");
-    body.push_str(&statistics_html(summary));
-    body
+    t.push_str("</table>\n<p>Every sample's values: <a href=\"samples.csv\">samples.csv</a> (row = sample + 1, in the file's units).</p>\n");
+    t
 }
 
 /// The statistics table: one row per metric of the table.
 fn statistics_html(summary: &Summary) -> String {
     let mut t = String::from(
-        "<h2>Statistics</h2>\n<table><tr><th>metric</th><th>n</th><th>mean</th><th>std</th><th>min</th><th>p05</th><th>p50</th><th>p95</th><th>p99</th><th>max</th><th>p95 95 % CI</th></tr>\n",
+        "<h2>Statistics</h2>\n<table><tr><th>metric</th><th>key</th><th>n</th><th>mean</th><th>std</th><th>min</th><th>p05</th><th>p50</th><th>p95</th><th>p99</th><th>max</th><th>p95 95 % CI</th></tr>\n",
     );
-    let dash = || "—".to_string();
-    for (name, m) in Metrics::NAMES.iter().zip(&summary.metrics.0) {
-        let f = |v: f64| if v.is_finite() { format!("{v:.4}") } else { dash() };
-        let cells = match &m.stats {
-            None => vec![dash(); 8],
+    for (m, s) in summary.metrics.0.iter().enumerate() {
+        let cells: Vec<f64> = match &s.stats {
+            None => vec![f64::NAN; 8],
             Some(st) => {
                 let s = &st.summary;
-                let mut c = vec![f(s.mean), f(s.std), f(s.min)];
-                c.extend(QuantileName::ALL.iter().map(|q| f(s.quantile(*q))));
-                c.push(f(s.max));
+                let mut c = vec![s.mean, s.std, s.min];
+                c.extend(QuantileName::ALL.iter().map(|q| s.quantile(*q)));
+                c.push(s.max);
                 c
             }
         };
-        let ci =
-            m.stats.as_ref().and_then(|s| s.ci95[QuantileName::P95.name()]).map_or_else(dash, |[a, b]| {
-                let g = |v: f64| if v.is_finite() { format!("{v:.4}") } else { "NaN".to_string() };
-                format!("[{}, {}]", g(a), g(b))
-            });
-        t.push_str(&format!("<tr><td>{name}</td><td>{}</td>", m.n));
+        let ci = s
+            .stats
+            .as_ref()
+            .and_then(|s| s.ci95[QuantileName::P95.name()])
+            .map_or_else(|| "—".to_string(), |[a, b]| format!("[{}, {}]", number(a), number(b)));
+        t.push_str(&format!(
+            "<tr><td>{}</td><td><code>{}</code></td><td class=\"num\">{}</td>",
+            esc(&metric_label(m)),
+            Metrics::NAMES[m],
+            s.n
+        ));
         for c in cells {
-            t.push_str(&format!("<td>{c}</td>"));
+            t.push_str(&num(c));
         }
         t.push_str(&format!("<td>{ci}</td></tr>\n"));
     }
@@ -464,24 +565,29 @@ fn metric_charts(
     let (h, e, t) = (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
     let rho: Vec<Option<f64>> = params.iter().map(|p| summary.sensitivity.0[m][p]).collect();
     let scatters: Vec<String> = params.iter().map(|p| format!("scatter_{name}_{}.svg", slug(p))).collect();
+    let gates = gate_lines(&study.robust, m);
     let charts = jobs(3 + params.len(), parallel, |job| match job {
-        0 => histogram(name, &col, &gate_lines(&study.robust, m)),
-        1 => ecdf(name, &col),
-        2 => tornado(name, params, &rho),
+        0 => histogram(m, &col, &gates),
+        1 => ecdf(m, &col, &gates),
+        2 => tornado(m, params, &rho),
         _ => {
             let j = job - 3;
             let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
-            scatter(name, &params[j], &xs, &col)
+            scatter(m, &params[j], &xs, &col)
         }
     });
     for (file, svg) in [&h, &e, &t].into_iter().chain(&scatters).zip(charts) {
         out.write(file, svg?)?;
     }
+    let label = esc(&metric_label(m));
     let mut section = format!(
-        "<h3>{name}</h3>\n<img src=\"{h}\" alt=\"histogram\"><img src=\"{e}\" alt=\"ECDF\"><img src=\"{t}\" alt=\"sensitivity\">\n"
+        "<h3>{label} <code>{name}</code></h3>\n<img src=\"{h}\" alt=\"histogram of {label}\"><img src=\"{e}\" alt=\"ECDF of {label}\"><img src=\"{t}\" alt=\"sensitivity of {label}\">\n"
     );
     for (p, f) in params.iter().zip(&scatters) {
-        section.push_str(&format!("<img class=\"small\" src=\"{f}\" alt=\"{name} against {}\">\n", esc(p)));
+        section.push_str(&format!(
+            "<img class=\"small\" src=\"{f}\" alt=\"{label} against {}\">\n",
+            esc(&param_label(p))
+        ));
     }
     Ok(section)
 }
@@ -496,8 +602,10 @@ mod tests {
     #[test]
     fn histogram_shows_gate_lines_and_labels() {
         let vals: Vec<f64> = (0..100).map(|i| i as f64 / 10.0).collect();
-        let s = histogram("slip_time_s", &vals, &[(8.5, "p95 of slip_time_s at most 8.5".into())]).unwrap();
-        assert!(s.contains("Histogram — slip_time_s"));
+        let s = histogram(0, &vals, &[(8.5, "p95 of slip_time_s at most 8.5".into())]).unwrap();
+        assert!(
+            s.contains("Histogram — slip time") && s.contains("slip time [s]") && s.contains("samples [–]")
+        );
         assert!(s.contains("gate: p95 of slip_time_s at most 8.5"));
         assert!(s.contains("#D62728") || s.contains("#d62728"), "the gate line is drawn in red");
         assert!(s.contains("100 samples"));
@@ -506,9 +614,12 @@ mod tests {
     #[test]
     fn ecdf_has_markers_and_band() {
         let vals: Vec<f64> = (0..200).map(|i| i as f64).collect();
-        let s = ecdf("jerk_peak_m_s3", &vals).unwrap();
-        assert!(s.contains("p50 = 99.5"), "type-7 median of 0..199");
+        let s = ecdf(2, &vals, &[(150.0, "P(jerk above 150)".into())]).unwrap();
+        assert!(s.contains("p50 = 99.5 m/s³"), "type-7 median of 0..199");
         assert!(s.contains("95 % confidence band (DKW)"));
+        // The gate's threshold: a red line from 0 to 1 at x = 150, in the legend.
+        assert!(s.contains("gate: P(jerk above 150)"));
+        assert!(s.contains("#D62728") || s.contains("#d62728"), "the gate line is drawn in red");
     }
 
     #[test]
@@ -544,6 +655,9 @@ mod tests {
         for q in [0.05, 0.25, 0.5, 0.75, 0.95] {
             let exact = q * 1000.0;
             assert!((fan.quantile(0, 1, q) - exact).abs() <= width, "q {q}: {}", fan.quantile(0, 1, q));
+            // Interpolated within the bin: as close as the values' spacing (1 rpm), where the
+            // bin's centre could be 3 rpm off.
+            assert!((fan.quantile(0, 1, q) - exact).abs() <= 1.0, "q {q}: {}", fan.quantile(0, 1, q));
         }
         let svg = fan_chart(&bands(&fan, 0), &[]).unwrap();
         assert!(
@@ -552,11 +666,35 @@ mod tests {
     }
 
     #[test]
+    fn the_note_on_the_nominal_outside_the_band_says_why() {
+        let text = "name = \"n\"\nkind = \"robustness\"\nsamples = 4\n\n[[uncertain]]\npath = \"clutch.spring.wear.wear\"\ndist = { kind = \"uniform\", low = 0.0, high = 0.001 }\n";
+        let source = crate::spec::source::Source { path: "n.toml".into(), text: text.into() };
+        let mut study = Study::check(source).unwrap();
+        let results: Vec<SampleResult> =
+            (0..4).map(|i| SampleResult::failure(i, Box::new([0.00025 * i as f64]), "")).collect();
+        let o = Outside { fraction: 0.25, spans: vec![(0.5, 0.62), (1.0, 1.1)] };
+        let note = outside_note(&study, &results, &[(3, o.clone())]);
+        for part in [
+            "vehicle jerk 25 % of the time (0.50–0.62 s, 1.00–1.10 s)",
+            "the one launch with no mismatch between the controller's model and the plant",
+            "<code>nominal_follows_plant = false</code>",
+            // The nominal wear is 0, below none of the samples; shown in mm.
+            "facing wear w = 0 mm (0 % of the samples below it)",
+        ] {
+            assert!(note.contains(part), "{part}: {note}");
+        }
+        study.robust.nominal_follows_plant = true;
+        let note = outside_note(&study, &results, &[(3, o)]);
+        assert!(
+            note.contains("no launch has a model mismatch") && !note.contains("no mismatch between"),
+            "{note}"
+        );
+    }
+
+    #[test]
     fn tornado_and_status_render_labels() {
-        let s =
-            tornado("slip_time_s", &["clutch.mu".into(), "clutch.pad.r0".into()], &[Some(-0.8), Some(0.1)])
-                .unwrap();
-        assert!(s.contains("clutch.mu") && s.contains("clutch.pad.r0"));
+        let s = tornado(0, &["clutch.mu".into(), "clutch.pad.r0".into()], &[Some(-0.8), Some(0.1)]).unwrap();
+        assert!(s.contains("friction coefficient µ") && s.contains("first-contact radius R0"), "{s}");
         let mut r = SampleResult::failure(0, Box::new([]), "");
         r.status = Status::Stalled;
         let s = status_chart(&[r]).unwrap();
