@@ -33,7 +33,7 @@ pub fn run(study: &Study, out: &OutDir) -> Result<()> {
         let (o, t) = simulate(&l, dt);
         cases.push(Case { name: p.name.clone(), set, outcome: o, trajectory: t });
     }
-    write(study, "Launch study", &cases, out)?;
+    write(study, "Launch study", &cases, &[], out)?;
     for line in summary_lines(&cases) {
         eprintln!("{line}");
     }
@@ -57,7 +57,8 @@ pub fn replay(
         Case { name: "nominal".into(), set: Vec::new(), outcome: o, trajectory: t },
         Case { name: name.into(), set, outcome: o2, trajectory: t2 },
     ];
-    write(study, &format!("Replay of {name}"), &cases, out)?;
-    trajectory_file(out, "sample_trajectory.csv", &cases[1].trajectory)?;
+    let files = [("sample_trajectory.csv", "the replayed launch's trajectory")];
+    write(study, &format!("Replay of {name}"), &cases, &files, out)?;
+    trajectory_file(out, files[0].0, &cases[1].trajectory)?;
     Ok(cases.pop().expect("two cases").outcome)
 }

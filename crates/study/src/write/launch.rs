@@ -111,8 +111,9 @@ pub fn trajectory_file(out: &OutDir, name: &str, traj: &[Sample]) -> Result<()> 
 }
 
 /// Writes `metrics.json`, the nominal `trajectory.csv`, the charts of the cases (the first is
-/// the nominal launch) and `index.html` titled `title`.
-pub fn write(study: &Study, title: &str, cases: &[Case], out: &OutDir) -> Result<()> {
+/// the nominal launch) and `index.html` titled `title`, linking also the `files` (name, what)
+/// the caller writes beside them.
+pub fn write(study: &Study, title: &str, cases: &[Case], files: &[(&str, &str)], out: &OutDir) -> Result<()> {
     let json = MetricsJson {
         study: &study.name,
         description: &study.description,
@@ -122,7 +123,7 @@ pub fn write(study: &Study, title: &str, cases: &[Case], out: &OutDir) -> Result
     out.write("metrics.json", serde_json::to_string_pretty(&serde_json::to_value(&json)?)? + "\n")?;
     trajectory_file(out, "trajectory.csv", &cases[0].trajectory)?;
     charts(study.model.nominal.nominal.kiss_point(), cases, out)?;
-    out.write("index.html", index_html(study, title, cases))
+    out.write("index.html", index_html(study, title, cases, files))
 }
 
 /// The metrics the end of `study run` prints for each case (the page shows all).
@@ -164,7 +165,7 @@ const CHARTS: [(&str, &str); 4] = [
 ];
 
 /// `index.html`: every case with its plant changes, status and the nine metrics; the charts.
-fn index_html(study: &Study, title: &str, cases: &[Case]) -> String {
+fn index_html(study: &Study, title: &str, cases: &[Case], files: &[(&str, &str)]) -> String {
     let mut body = super::heading(title, study, &study.source.path.display().to_string());
     body.push_str("<h2>Cases</h2>\n<table><tr><th>case</th><th>plant changes</th><th>status</th>");
     for m in 0..clutch::Metrics::COUNT {
@@ -195,7 +196,11 @@ fn index_html(study: &Study, title: &str, cases: &[Case]) -> String {
             "The controller keeps the study file's model in every case: a case changes the plant only.",
         );
     }
-    body.push_str(" Every number: <a href=\"metrics.json\">metrics.json</a>; the nominal launch's trajectory: <a href=\"trajectory.csv\">trajectory.csv</a>.</p>\n<h2>Charts</h2>\n");
+    body.push_str(" Every number: <a href=\"metrics.json\">metrics.json</a>; the nominal launch's trajectory: <a href=\"trajectory.csv\">trajectory.csv</a>");
+    for (file, what) in files {
+        body.push_str(&format!("; {}: <a href=\"{file}\">{file}</a>", escape(what)));
+    }
+    body.push_str(".</p>\n<h2>Charts</h2>\n");
     for (file, caption) in CHARTS {
         body.push_str(&format!("<img src=\"{file}\" alt=\"{}\">\n", escape(caption)));
     }

@@ -1,11 +1,13 @@
 //! The report of a robustness study: SVG charts of the statistics and one `index.html` that
 //! opens from the file system with no network.
 //!
-//! Charts: per metric a histogram with its gate limits, the empirical CDF with the p05/p50/p95
-//! markers and a 95 % Dvoretzky–Kiefer–Wolfowitz band (ε = √(ln(2/0.05)/(2n))), a tornado chart of
-//! the Spearman rank correlations, a scatter against each uncertain parameter; fan charts of the
-//! launch signals (median, 25–75 % and 5–95 % bands, nominal drawn over them, see [`Fan`]); and a
-//! breakdown of the samples by status.
+//! Charts: per metric a histogram and the empirical CDF, each with the metric's gate limits (the
+//! CDF with the p05/p50/p95 markers and a 95 % Dvoretzky–Kiefer–Wolfowitz band,
+//! ε = √(ln(2/0.05)/(2n))), a tornado chart of the Spearman rank correlations, a scatter against
+//! each uncertain parameter (in its shown unit); fan charts of the launch signals (median, 25–75 %
+//! and 5–95 % bands, each drawn as far as [`Bands::drawn`] allows, nominal drawn over them, see
+//! [`Fan`]); and a breakdown of the samples by status. Names and units come from
+//! [`crate::spec::params`].
 //!
 //! Colours: blue = the sample population, black = the nominal launch, red = limits and failures,
 //! grey = confidence bands and markers.
@@ -31,14 +33,27 @@ fn range(vals: &[f64], extra: &[f64]) -> (f64, f64) {
     axis(lo, hi, 0.05)
 }
 
-/// Gate limits drawn on a metric's axis: (value, label).
+/// Gate limits drawn on a metric's axis: (value, legend label in the metric's unit, e.g.
+/// "gate: p95 at most 400 rpm", "gate: P(above 10 m/s³) at most 1 %").
 pub fn gate_lines(robust: &Robust, m: usize) -> Vec<(f64, String)> {
+    let unit = Metrics::TABLE[m].unit;
     robust
         .gates
         .iter()
         .filter_map(|g| match &g.rule {
-            Rule::Statistic { metric, limit, .. } if *metric == m => Some((*limit, g.name.clone())),
-            Rule::Exceedance { metric, threshold, .. } if *metric == m => Some((*threshold, g.name.clone())),
+            Rule::Statistic { metric, statistic, limit, upper } if *metric == m => Some((
+                *limit,
+                format!(
+                    "gate: {} {} {} {unit}",
+                    statistic.name(),
+                    if *upper { "at most" } else { "at least" },
+                    number(*limit)
+                ),
+            )),
+            Rule::Exceedance { metric, threshold, limit, .. } if *metric == m => Some((
+                *threshold,
+                format!("gate: P(above {} {unit}) at most {} %", number(*threshold), number(100.0 * limit)),
+            )),
             _ => None,
         })
         .collect()
@@ -59,7 +74,7 @@ fn param_name(path: &str) -> &str {
 fn draw_gates(c: &mut super::plot::Canvas, gates: &[(f64, String)], y: (f64, f64)) -> Result<()> {
     for (v, label) in gates {
         c.line(&[(*v, y.0), (*v, y.1)], Palette::RED, 2.0, false)?;
-        c.entry(format!("gate: {label}"), Glyph::Line(Palette::RED.to_rgba(), 2.0, false));
+        c.entry(label.clone(), Glyph::Line(Palette::RED.to_rgba(), 2.0, false));
     }
     Ok(())
 }
@@ -602,11 +617,11 @@ mod tests {
     #[test]
     fn histogram_shows_gate_lines_and_labels() {
         let vals: Vec<f64> = (0..100).map(|i| i as f64 / 10.0).collect();
-        let s = histogram(0, &vals, &[(8.5, "p95 of slip_time_s at most 8.5".into())]).unwrap();
+        let s = histogram(0, &vals, &[(8.5, "gate: p95 at most 8.5 s".into())]).unwrap();
         assert!(
             s.contains("Histogram — slip time") && s.contains("slip time [s]") && s.contains("samples [–]")
         );
-        assert!(s.contains("gate: p95 of slip_time_s at most 8.5"));
+        assert!(s.contains("gate: p95 at most 8.5 s"));
         assert!(s.contains("#D62728") || s.contains("#d62728"), "the gate line is drawn in red");
         assert!(s.contains("100 samples"));
     }
@@ -614,11 +629,11 @@ mod tests {
     #[test]
     fn ecdf_has_markers_and_band() {
         let vals: Vec<f64> = (0..200).map(|i| i as f64).collect();
-        let s = ecdf(2, &vals, &[(150.0, "P(jerk above 150)".into())]).unwrap();
+        let s = ecdf(2, &vals, &[(150.0, "gate: P(above 150 m/s³) at most 1 %".into())]).unwrap();
         assert!(s.contains("p50 = 99.5 m/s³"), "type-7 median of 0..199");
         assert!(s.contains("95 % confidence band (DKW)"));
         // The gate's threshold: a red line from 0 to 1 at x = 150, in the legend.
-        assert!(s.contains("gate: P(jerk above 150)"));
+        assert!(s.contains("gate: P(above 150 m/s³) at most 1 %"));
         assert!(s.contains("#D62728") || s.contains("#d62728"), "the gate line is drawn in red");
     }
 
@@ -663,6 +678,25 @@ mod tests {
         assert!(
             svg.contains("5–95 % of samples") && svg.contains("median") && svg.contains("nominal launch")
         );
+    }
+
+    #[test]
+    fn gate_lines_read_in_the_metrics_unit() {
+        let text = "name = \"g\"\nkind = \"robustness\"\nsamples = 4\n\n[[uncertain]]\npath = \"clutch.mu\"\ndist = { kind = \"uniform\", low = 0.26, high = 0.3 }\n\n[[gate]]\nmetric = \"engine_dip_rpm\"\nstatistic = \"p95\"\nat_most = 400.0\n\n[[gate]]\nmetric = \"engine_dip_rpm\"\nexceeds = 350.0\nprobability_at_most = 0.01\n\n[[gate]]\nmetric = \"min_engine_speed_rpm\"\nstatistic = \"min\"\nat_least = 800.0\n";
+        let source = crate::spec::source::Source { path: "g.toml".into(), text: text.into() };
+        let study = Study::check(source).unwrap();
+        let dip = Metrics::index("engine_dip_rpm").unwrap();
+        let lines = gate_lines(&study.robust, dip);
+        assert_eq!(
+            lines,
+            vec![
+                (400.0, "gate: p95 at most 400 rpm".to_string()),
+                (350.0, "gate: P(above 350 rpm) at most 1 %".to_string())
+            ]
+        );
+        let min = Metrics::index("min_engine_speed_rpm").unwrap();
+        assert_eq!(gate_lines(&study.robust, min), vec![(800.0, "gate: min at least 800 rpm".to_string())]);
+        assert!(gate_lines(&study.robust, 0).is_empty());
     }
 
     #[test]
