@@ -79,6 +79,27 @@ enum Command {
         /// The study file (TOML).
         file: PathBuf,
     },
+    /// Compare a candidate with a baseline on the same samples (a comparison file names both
+    /// robustness studies and the regression gates); exit 1 when a regression gate fails.
+    Compare {
+        /// The comparison file (TOML).
+        file: PathBuf,
+        /// Output folder. Default: reports/<comparison name>/.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Read the baseline's results from this output folder instead of running it.
+        #[arg(long)]
+        baseline_from: Option<PathBuf>,
+        /// Read the candidate's results from this output folder instead of running it.
+        #[arg(long)]
+        candidate_from: Option<PathBuf>,
+        /// Worker threads. Default: one per core.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Merge the output folders of the shards of one run into the unsharded outputs.
     Merge {
         /// Shard output folders.
@@ -209,6 +230,16 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
             let mut s = robustness_study(&file, "bench")?;
             s.robust.samples = samples.unwrap_or(s.robust.samples);
             study::exec::pool(threads)?.install(|| robustness::bench(&s, &file, s.robust.samples))?;
+        }
+        Command::Compare { file, out, baseline_from, candidate_from, threads, quiet } => {
+            let c = study::spec::compare::Comparison::load(&file)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("reports").join(&c.name));
+            let passed = study::kinds::compare::run(&c, &out, (baseline_from, candidate_from), threads, quiet)?;
+            if !passed {
+                eprintln!("{}: a regression gate failed; wrote {}", shown(&file), shown(&out));
+                return Ok(Exit::GateFailed);
+            }
+            eprintln!("{}: wrote {}", shown(&file), shown(&out));
         }
         Command::Merge { dirs, out } => {
             if !robustness::merge(&dirs, &out)? {

@@ -1,42 +1,13 @@
 //! A newcomer's first commands: `study init` for every kind, `check`, `show`, a short `run` of
 //! what init wrote, and the unit-mistake warnings at `check` and `run`.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+mod common;
 
-const BIN: &str = env!("CARGO_BIN_EXE_study");
-
-/// A fresh folder, removed on drop unless the test is failing.
-struct Dir(PathBuf);
-
-impl Dir {
-    fn new(test: &str) -> Dir {
-        let p = std::env::temp_dir().join(format!("study-newcomer-{}-{test}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).expect("create temp dir");
-        Dir(p)
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-}
-
-fn study(cwd: &Path, args: &[&str]) -> Output {
-    Command::new(BIN).args(args).current_dir(cwd).stdin(Stdio::null()).output().expect("spawn study")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+use common::{Dir, study, text};
 
 #[test]
 fn init_writes_a_study_of_each_kind_that_checks_shows_and_runs() {
-    let d = Dir::new("init");
+    let d = Dir::new("newcomer-init");
     for kind in ["characteristic", "launch", "robustness"] {
         let o = study(&d.0, &["init", kind]);
         assert!(o.status.success(), "{kind}: {}", text(&o.stderr));
@@ -71,7 +42,7 @@ fn init_writes_a_study_of_each_kind_that_checks_shows_and_runs() {
 
 #[test]
 fn a_bearing_table_in_millimetres_warns_at_check_and_run() {
-    let d = Dir::new("mm");
+    let d = Dir::new("newcomer-mm");
     let file = "name = \"mm\"\nkind = \"characteristic\"\n\n[clutch.spring.bearing]\nsource = \"table\"\nx       = [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0]\nclosing = [0.0, 900, 1700, 2400, 2900, 3100, 3000, 2800, 2600]\nopening = [200, 1100, 1950, 2650, 3150, 3350, 3250, 3050, 2850]\n";
     std::fs::write(d.0.join("mm.toml"), file).unwrap();
     for args in [&["check", "mm.toml"][..], &["run", "mm.toml", "--out", "out"][..]] {

@@ -37,18 +37,25 @@ pub fn verdicts(robust: &Robust, results: &[SampleResult]) -> Vec<Verdict> {
 
 /// The statistic of `vals` (failed samples already ±∞).
 fn statistic_of(stat: Statistic, vals: &[f64], worst: f64) -> f64 {
-    if vals.iter().any(|v| v.is_infinite()) && matches!(stat, Statistic::Mean | Statistic::Std) {
-        return worst;
+    let i = Statistic::ALL.iter().position(|s| *s == stat).unwrap_or(0);
+    statistics(&mut vals.to_vec(), worst)[i]
+}
+
+/// Every statistic of `vals` (failed samples already ±∞), in [`Statistic::ALL`] order: a mean or
+/// std over a ±∞ value is `worst`. `vals` is sorted in place; NaN for every statistic when empty.
+pub fn statistics(vals: &mut [f64], worst: f64) -> [f64; 8] {
+    if vals.is_empty() {
+        return [f64::NAN; 8];
     }
-    let mut sorted = vals.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    match stat {
-        Statistic::Min => sorted[0],
-        Statistic::Max => sorted[sorted.len() - 1],
-        Statistic::Quantile(q) => stats::quantile_sorted(&sorted, q.p()),
-        Statistic::Mean => stats::summarize(vals).map_or(f64::NAN, |s| s.mean),
-        Statistic::Std => stats::summarize(vals).map_or(f64::NAN, |s| s.std),
-    }
+    let infinite = vals.iter().any(|v| v.is_infinite());
+    // Moments in index order, before sorting (the sums' order is part of the bits).
+    let (mean, std) = match (infinite, stats::summarize(vals)) {
+        (false, Some(s)) => (s.mean, s.std),
+        _ => (worst, worst),
+    };
+    vals.sort_by(f64::total_cmp);
+    let q = |p: f64| stats::quantile_sorted(vals, p);
+    [mean, std, vals[0], vals[vals.len() - 1], q(0.05), q(0.50), q(0.95), q(0.99)]
 }
 
 fn verdict(g: &Gate, results: &[SampleResult], n: u64) -> Verdict {

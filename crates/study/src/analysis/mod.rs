@@ -15,6 +15,7 @@ use std::collections::BTreeMap;
 use clutch::{Metrics, Status};
 use serde::{Serialize, Serializer};
 
+pub mod compare;
 pub mod gates;
 pub mod stats;
 

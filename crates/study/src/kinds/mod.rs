@@ -4,6 +4,7 @@
 //! shards, merge, replay, bench).
 
 pub mod characteristic;
+pub mod compare;
 pub mod launch;
 pub mod robustness;
 

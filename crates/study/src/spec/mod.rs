@@ -8,6 +8,7 @@ use std::path::Path;
 use clutch::{Clutch, ClutchParams, Decoupling, Driveline, Manoeuvre, Solver};
 use serde::Deserialize;
 
+pub mod compare;
 pub mod dist;
 pub mod model;
 pub mod params;

@@ -543,31 +543,39 @@ fn check_uncertain(
     Ok(())
 }
 
-/// Checks gate i: exactly one of the three forms, its metric, statistic, limits and confidence;
-/// its name (given, or made from the rule).
-fn check_gate(src: &Source, i: usize, g: &GateFile) -> Result<Gate, FileError> {
-    let key = format!("gate[{i}]");
-    let metric = match &g.metric {
-        Some(m) => Some(Metrics::index(m).ok_or_else(|| {
+/// The metric named at `<key>.metric`, if any (gates and regression gates).
+pub(super) fn metric_at(src: &Source, key: &str, name: Option<&str>) -> Result<Option<usize>, FileError> {
+    name.map(|m| {
+        Metrics::index(m).ok_or_else(|| {
             src.error(
                 &format!("{key}.metric"),
                 format!("unknown metric `{m}`; metrics are {}", Metrics::NAMES.join(", ")),
             )
-        })?),
-        None => None,
-    };
+        })
+    })
+    .transpose()
+}
+
+/// The statistic named at `<key>.statistic` (gates and regression gates).
+pub(super) fn statistic_at(src: &Source, key: &str, name: &str) -> Result<Statistic, FileError> {
+    Statistic::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Statistic::ALL.iter().map(|s| s.name()).collect();
+        src.error(&format!("{key}.statistic"), format!("must be one of {}", names.join(", ")))
+    })
+}
+
+/// Checks gate i: exactly one of the three forms, its metric, statistic, limits and confidence;
+/// its name (given, or made from the rule).
+fn check_gate(src: &Source, i: usize, g: &GateFile) -> Result<Gate, FileError> {
+    let key = format!("gate[{i}]");
+    let metric = metric_at(src, &key, g.metric.as_deref())?;
     let confidence = g.confidence.unwrap_or(0.95);
     if !prob_ok(confidence) {
         return Err(src.error(&format!("{key}.confidence"), "must lie in (0, 1)"));
     }
     let rule = match (metric, &g.statistic, g.exceeds, g.failures) {
         (Some(m), Some(stat), None, None) => {
-            let Some(stat) = Statistic::from_name(stat) else {
-                let names: Vec<&str> = Statistic::ALL.iter().map(|s| s.name()).collect();
-                return Err(
-                    src.error(&format!("{key}.statistic"), format!("must be one of {}", names.join(", ")))
-                );
-            };
+            let stat = statistic_at(src, &key, stat)?;
             let (limit, upper) = match (g.at_most, g.at_least) {
                 (Some(v), None) => (v, true),
                 (None, Some(v)) => (v, false),

@@ -5,6 +5,7 @@
 use crate::analysis::Verdict;
 
 pub mod characteristic;
+pub mod compare;
 pub mod launch;
 pub mod plot;
 pub mod report;

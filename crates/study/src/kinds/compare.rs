@@ -1,0 +1,192 @@
+//! `study compare FILE`: a baseline and a candidate robustness study on the same samples. Each
+//! side is run into `<out>/baseline/` and `<out>/candidate/` (a full robustness output each), or
+//! read from an output folder written earlier (`--baseline-from DIR`, `--candidate-from DIR`,
+//! possibly by another build: the CI case; merged shards are such a folder). The comparison is
+//! refused unless both sides have the same design, seed, sample count and uncertain parameters,
+//! and sample i has bit for bit the same parameter values on both sides.
+
+use std::path::{Path, PathBuf};
+
+use crate::analysis::compare::{Compared, compare};
+use crate::exec::{OutDir, RunOptions, SampleResult};
+use crate::spec::compare::Comparison;
+use crate::spec::{Kind, Study};
+use crate::write::{self, junit_xml};
+use crate::{Result, refuse};
+
+/// One side of a comparison: its study, and the folder its results are in.
+pub struct Side {
+    /// "baseline" or "candidate".
+    pub role: &'static str,
+    /// The study file as given (resolved against the comparison file's folder).
+    pub file: PathBuf,
+    /// The study.
+    pub study: Study,
+    /// The folder holding its `samples.csv` and `summary.json`.
+    pub dir: PathBuf,
+    /// Its results, in index order.
+    pub results: Vec<SampleResult>,
+}
+
+/// Loads a side's study file: it must be a robustness study.
+fn load(role: &str, file: &Path) -> Result<Study> {
+    let s = Study::load(file)?;
+    for w in &s.warnings {
+        eprintln!("warning: {}", write::visible(&w.to_string(), &[]));
+    }
+    if s.kind != Kind::Robustness {
+        refuse!("{}: the {role} of a comparison must be a robustness study", file.display());
+    }
+    Ok(s)
+}
+
+/// The two studies must sample the same points: same design, seed, sample count and uncertain
+/// parameters (paths and distributions).
+fn check_same_samples(b: &Study, c: &Study) -> Result<()> {
+    let (rb, rc) = (&b.robust, &c.robust);
+    let differ = |what: &str, x: String, y: String| -> Result<()> {
+        if x != y {
+            refuse!(
+                "the baseline `{}` and the candidate `{}` must sample the same points, but their {what} differ ({x} against {y})",
+                b.name,
+                c.name
+            );
+        }
+        Ok(())
+    };
+    differ("designs", rb.design.name().into(), rc.design.name().into())?;
+    differ("seeds", rb.seed.to_string(), rc.seed.to_string())?;
+    differ("sample counts", rb.samples.to_string(), rc.samples.to_string())?;
+    let describe = |s: &Study| -> String {
+        let u: Vec<String> = s
+            .robust
+            .uncertain
+            .iter()
+            .map(|u| {
+                format!(
+                    "{} {}{}",
+                    u.path,
+                    u.dist.describe(),
+                    if u.also.is_empty() { String::new() } else { format!(" (also {})", u.also.join(", ")) }
+                )
+            })
+            .collect();
+        u.join("; ")
+    };
+    differ("uncertain parameters", describe(b), describe(c))
+}
+
+/// Reads a side's results from its output folder and checks they are its study's run.
+fn read_side(role: &'static str, file: PathBuf, study: Study, dir: PathBuf) -> Result<Side> {
+    let shown = dir.display().to_string();
+    let read = |name: &str| {
+        std::fs::read_to_string(dir.join(name)).map_err(|e| {
+            crate::Error::Refused(format!(
+                "{shown}: cannot read the {role}'s {name} ({e}); the folder must hold the outputs of a finished robustness run (or merge)"
+            ))
+        })
+    };
+    let summary: serde_json::Value = serde_json::from_str(&read("summary.json")?)
+        .map_err(|e| crate::Error::Refused(format!("{shown}/summary.json: not JSON ({e})")))?;
+    let r = &study.robust;
+    for (key, want) in [
+        ("study", serde_json::json!(study.name)),
+        ("design", serde_json::json!(r.design.name())),
+        ("seed", serde_json::json!(r.seed)),
+        ("samples", serde_json::json!(r.samples)),
+        ("parameters", serde_json::json!(r.parameter_names())),
+    ] {
+        if summary.get(key) != Some(&want) {
+            refuse!(
+                "{shown}/summary.json: `{key}` is {}, but the {role} study {} has {want}: the folder holds another run",
+                summary.get(key).map_or("missing".to_string(), |v| v.to_string()),
+                file.display()
+            );
+        }
+    }
+    let (header, results) = crate::exec::results::parse_rows(&read("samples.csv")?, r.uncertain.len());
+    if header != crate::exec::results::header(&r.parameter_names()) {
+        refuse!("{shown}/samples.csv: its header is not that of {}'s samples", file.display());
+    }
+    if results.len() as u64 != r.samples || results.iter().enumerate().any(|(i, x)| x.index != i as u64) {
+        refuse!(
+            "{shown}/samples.csv: holds {} rows, not the samples 0..{} in order",
+            results.len(),
+            r.samples
+        );
+    }
+    Ok(Side { role, file, study, dir, results })
+}
+
+/// Sample i must have bit for bit the same parameter values on both sides.
+fn check_same_values(b: &Side, c: &Side) -> Result<()> {
+    for (x, y) in b.results.iter().zip(&c.results) {
+        if x.values.len() != y.values.len()
+            || x.values.iter().zip(&y.values).any(|(p, q)| p.to_bits() != q.to_bits())
+        {
+            refuse!(
+                "sample {} has other parameter values in {} ({:?}) than in {} ({:?}): the two runs did not sample the same points",
+                x.index,
+                c.dir.display(),
+                y.values,
+                b.dir.display(),
+                x.values
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Runs (or reads) both sides and writes the comparison into `out`. `from`: output folders to
+/// read instead of running the baseline and the candidate. Returns whether every regression
+/// gate passed.
+pub fn run(
+    c: &Comparison,
+    out: &Path,
+    from: (Option<PathBuf>, Option<PathBuf>),
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<bool> {
+    let (b, cand) = (load("baseline", &c.baseline)?, load("candidate", &c.candidate)?);
+    check_same_samples(&b, &cand)?;
+    for dir in [&from.0, &from.1].into_iter().flatten() {
+        if std::fs::canonicalize(dir).ok().is_some_and(|d| std::fs::canonicalize(out).ok() == Some(d)) {
+            refuse!("--out {}: the output folder is an input folder; choose another", out.display());
+        }
+    }
+    let side = |role: &'static str, file: &Path, study: Study, dir: Option<PathBuf>| -> Result<Side> {
+        let dir = match dir {
+            Some(d) => d,
+            None => {
+                let d = out.join(role);
+                let r = &study.robust;
+                let opts = RunOptions { samples: r.samples, seed: r.seed, shard: None, resume: false, quiet };
+                eprintln!("{role}: {}", file.display());
+                super::run(&study, file, &d, threads, &opts)?;
+                d
+            }
+        };
+        read_side(role, file.to_path_buf(), study, dir)
+    };
+    let base = side("baseline", &c.baseline.clone(), b, from.0)?;
+    let cand = side("candidate", &c.candidate.clone(), cand, from.1)?;
+    check_same_values(&base, &cand)?;
+    let t = crate::exec::pool(threads)?;
+    let compared: Compared =
+        t.install(|| compare(c, (&base.study.name, &cand.study.name), &base.results, &cand.results));
+    let dir = OutDir::create(out)?;
+    dir.transaction(|| {
+        dir.write("summary.json", compared.to_json()?)?;
+        dir.write("junit.xml", junit_xml(&c.name, &compared.regressions))?;
+        write::compare::write(c, &base, &cand, &compared, &dir)
+    })?;
+    for v in &compared.regressions {
+        let (name, detail) = (write::visible(&v.name, &[]), write::visible(&v.detail, &[]));
+        eprintln!("{} regression gate: {name} — {detail}", if v.passed { "PASS" } else { "FAIL" });
+    }
+    eprintln!(
+        "{} samples compared, {} newly failed, {} fixed",
+        compared.samples, compared.newly_failed, compared.fixed
+    );
+    Ok(compared.passed())
+}

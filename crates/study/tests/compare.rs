@@ -1,0 +1,130 @@
+//! `study compare` end to end: a study against itself, a candidate made worse, the refusals
+//! (different samples, a tampered folder), and the same bytes whatever the thread count.
+
+mod common;
+
+use common::{Dir, study, text};
+
+/// A 48-sample robustness study; `extra` goes before the first table.
+fn side(name: &str, extra: &str, tables: &str) -> String {
+    format!(
+        "name = \"{name}\"\nkind = \"robustness\"\nsamples = 48\nseed = 7\n{extra}\n{tables}\n[solver]\nrtol = 1e-5\natol = 1e-7\n\n[[uncertain]]\npath = \"clutch.mu\"\nalso = [\"clutch.mu_s\"]\ndist = {{ kind = \"uniform\", low = 0.25, high = 0.31 }}\n\n[[uncertain]]\npath = \"clutch.spring.hysteresis.width\"\ndist = {{ kind = \"triangular\", low = 0.5, mode = 1.0, high = 2.0 }}\n"
+    )
+}
+
+const GATES: &str = "resamples = 300\n\n[[regression]]\nmetric = \"slip_time_s\"\nstatistic = \"p95\"\nchange_at_most = 0.005\n\n[[regression]]\nmetric = \"jerk_peak_m_s3\"\nexceeds = 5.0\nchange_at_most = 0.0\n\n[[regression]]\nnew_failures_at_most = 0\n";
+
+fn comparison(name: &str, base: &str, cand: &str) -> String {
+    format!("name = \"{name}\"\nbaseline = \"{base}\"\ncandidate = \"{cand}\"\n{GATES}")
+}
+
+#[test]
+fn a_study_against_itself_passes_with_every_change_zero() {
+    let d = Dir::new("compare-self");
+    d.write("a.toml", &side("a", "", ""));
+    d.write("self.toml", &comparison("self", "a.toml", "a.toml"));
+    let o = study(&d.0, &["compare", "self.toml", "--out", "out", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let s: serde_json::Value = serde_json::from_str(&d.read("out/summary.json")).unwrap();
+    for (m, v) in s["metrics"].as_object().unwrap() {
+        for (stat, c) in v["statistics"].as_object().unwrap() {
+            assert_eq!(c["change"], 0.0, "{m} {stat}");
+            assert_eq!(c["paired_ci95"], serde_json::json!([0.0, 0.0]), "{m} {stat}");
+        }
+    }
+    assert!(d.read("out/junit.xml").contains("failures=\"0\""));
+    for f in [
+        "index.html",
+        "ecdf_slip_time_s.svg",
+        "diff_slip_time_s.svg",
+        "scatter_slip_time_s.svg",
+        "baseline/summary.json",
+        "candidate/samples.csv",
+    ] {
+        assert!(d.0.join("out").join(f).is_file(), "{f} missing");
+    }
+}
+
+#[test]
+fn a_worse_candidate_fails_and_the_bytes_do_not_depend_on_threads() {
+    let d = Dir::new("compare-worse");
+    d.write("a.toml", &side("a", "", ""));
+    // A 50 % longer reference: every launch slips about 1 s longer.
+    d.write("b.toml", &side("b", "", "[manoeuvre]\nduration = 3.0\nhorizon = 4.0\n"));
+    d.write("worse.toml", &comparison("worse", "a.toml", "b.toml"));
+    let o = study(&d.0, &["compare", "worse.toml", "--out", "one", "--threads", "1", "--quiet"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("FAIL regression gate: change of p95 of slip_time_s"),
+        "{}",
+        text(&o.stderr)
+    );
+    // From the folders of the first run, on two threads: the same bytes.
+    let o = study(
+        &d.0,
+        &[
+            "compare",
+            "worse.toml",
+            "--out",
+            "two",
+            "--threads",
+            "2",
+            "--baseline-from",
+            "one/baseline",
+            "--candidate-from",
+            "one/candidate",
+            "--quiet",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    assert_eq!(d.read("one/summary.json"), d.read("two/summary.json"));
+    assert!(!d.0.join("two/baseline").exists(), "a side read from a folder is not run again");
+}
+
+#[test]
+fn comparisons_of_different_samples_are_refused() {
+    let d = Dir::new("compare-refuse");
+    d.write("a.toml", &side("a", "", ""));
+    d.write("s.toml", &side("s", "", "").replace("seed = 7", "seed = 8"));
+    d.write("seed.toml", &comparison("seed", "a.toml", "s.toml"));
+    let o = study(&d.0, &["compare", "seed.toml", "--out", "out"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("must sample the same points, but their seeds differ (7 against 8)"),
+        "{}",
+        text(&o.stderr)
+    );
+    assert!(!d.0.join("out").exists(), "nothing is written before the refusal");
+    // A folder whose parameter values were edited.
+    d.write("self.toml", &comparison("self", "a.toml", "a.toml"));
+    let o = study(&d.0, &["compare", "self.toml", "--out", "run", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let csv = d.read("run/candidate/samples.csv");
+    let row: Vec<&str> = csv.lines().nth(3).unwrap().split(',').collect();
+    let edited = csv.replacen(row[1], "0.2999", 1);
+    std::fs::write(d.0.join("run/candidate/samples.csv"), edited).unwrap();
+    let o = study(
+        &d.0,
+        &[
+            "compare",
+            "self.toml",
+            "--out",
+            "again",
+            "--baseline-from",
+            "run/baseline",
+            "--candidate-from",
+            "run/candidate",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("has other parameter values"), "{}", text(&o.stderr));
+    // A bad comparison file is located.
+    d.write("bad.toml", "name = \"bad\"\nbaseline = \"a.toml\"\ncandidate = \"a.toml\"\n[[regression]]\nmetric = \"slip_time_s\"\nstatistic = \"p95\"\n");
+    let o = study(&d.0, &["compare", "bad.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).starts_with("error: bad.toml:4:1: `regression[0]`: a regression gate is one of"),
+        "{}",
+        text(&o.stderr)
+    );
+}
