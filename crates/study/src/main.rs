@@ -234,7 +234,8 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
         Command::Compare { file, out, baseline_from, candidate_from, threads, quiet } => {
             let c = study::spec::compare::Comparison::load(&file)?;
             let out = out.unwrap_or_else(|| PathBuf::from("reports").join(&c.name));
-            let passed = study::kinds::compare::run(&c, &out, (baseline_from, candidate_from), threads, quiet)?;
+            let passed =
+                study::kinds::compare::run(&c, &out, (baseline_from, candidate_from), threads, quiet)?;
             if !passed {
                 eprintln!("{}: a regression gate failed; wrote {}", shown(&file), shown(&out));
                 return Ok(Exit::GateFailed);

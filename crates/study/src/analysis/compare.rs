@@ -40,8 +40,24 @@ use super::PerMetric;
 use super::gates::{Verdict, statistics};
 use super::stats;
 use crate::exec::SampleResult;
+use crate::spec::Study;
 use crate::spec::compare::{Comparison, Measure, Regression};
 use crate::spec::robust::Statistic;
+use std::path::PathBuf;
+
+/// One side of a comparison: its study, and the folder its results are in.
+pub struct Side {
+    /// "baseline" or "candidate".
+    pub role: &'static str,
+    /// The study file as given (resolved against the comparison file's folder).
+    pub file: PathBuf,
+    /// The study.
+    pub study: Study,
+    /// The folder holding its `samples.csv` and `summary.json`.
+    pub dir: PathBuf,
+    /// Its results, in index order.
+    pub results: Vec<SampleResult>,
+}
 
 /// A metric's values with failures as its worst value.
 pub fn worst_values(results: &[SampleResult], m: usize) -> Vec<f64> {

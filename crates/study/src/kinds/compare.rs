@@ -7,26 +7,12 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::analysis::compare::{Compared, compare};
-use crate::exec::{OutDir, RunOptions, SampleResult};
+use crate::analysis::compare::{Compared, Side, compare};
+use crate::exec::{OutDir, RunOptions};
 use crate::spec::compare::Comparison;
 use crate::spec::{Kind, Study};
 use crate::write::{self, junit_xml};
 use crate::{Result, refuse};
-
-/// One side of a comparison: its study, and the folder its results are in.
-pub struct Side {
-    /// "baseline" or "candidate".
-    pub role: &'static str,
-    /// The study file as given (resolved against the comparison file's folder).
-    pub file: PathBuf,
-    /// The study.
-    pub study: Study,
-    /// The folder holding its `samples.csv` and `summary.json`.
-    pub dir: PathBuf,
-    /// Its results, in index order.
-    pub results: Vec<SampleResult>,
-}
 
 /// Loads a side's study file: it must be a robustness study.
 fn load(role: &str, file: &Path) -> Result<Study> {

@@ -11,9 +11,8 @@ use plotters::style::Color;
 use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, extremes};
 use super::{escape, number, page};
 use crate::Result;
-use crate::analysis::compare::{Compared, change};
+use crate::analysis::compare::{Compared, Side, change};
 use crate::exec::OutDir;
-use crate::kinds::compare::Side;
 use crate::spec::compare::{Comparison, Measure};
 use crate::spec::params::metric_label;
 
