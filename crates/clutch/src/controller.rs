@@ -37,8 +37,23 @@
 //!
 //! A control law is a [`Controller`]: it reads the measurements, the references and its own
 //! states ([`Inputs`]) and returns the commands and its states' rates ([`Command`]), in the slip
-//! or the post-lock [`Phase`]. [`Decoupling`], the law above, is the first; its parameters are the
-//! study file's `[controller]` section.
+//! or the post-lock [`Phase`]. Three kinds, selected in the study file's `[controller]` section by
+//! `kind` ([`ControlLaw`], one enum matched in the right-hand side: static dispatch):
+//! - [`Decoupling`], the law above, continuous in time (the default, `kind` left out);
+//! - [`Sampled`] (`kind = "sampled"`): the same law run by an ECU task of period Ts, on measurements
+//!   delayed by τm and quantised, its commands held (zero-order hold) and applied after τu
+//!   (docs/model.md §4.12);
+//! - [`Conventional`] (`kind = "conventional"`): a calibrated clutch-torque ramp through the
+//!   nominal inverse and an engine-speed PI, the kind of launch strategy used before model-based
+//!   control (docs/model.md §4.13).
+
+mod conventional;
+mod law;
+mod sampled;
+
+pub use conventional::Conventional;
+pub use law::{ControlLaw, LawKind};
+pub use sampled::{Discrete, Reading, Sampled};
 
 use serde::{Deserialize, Serialize};
 
@@ -175,6 +190,8 @@ pub struct States {
 /// What a controller reads at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Inputs {
+    /// Time from the manoeuvre's start \[s\] (a sampled-data controller's task time).
+    pub t: f64,
     /// Measured engine speed ωe \[rad/s\].
     pub we: f64,
     /// Measured clutch speed ωc \[rad/s\].
@@ -182,7 +199,7 @@ pub struct Inputs {
     /// Measured bearing position x \[m\].
     pub x: f64,
     /// The references and their slopes (ωe_ref, ω̇e_ref, ωc_ref, ω̇c_ref) of
-    /// [`Manoeuvre::references`] \[rad/s, rad/s²\].
+    /// [`Controller::references`] \[rad/s, rad/s²\].
     pub refs: [f64; 4],
     /// The controller's states.
     pub states: States,
@@ -223,6 +240,14 @@ pub trait Controller {
     /// inputs `u` there and the slip law's command `slip` at `u`: bumpless transfer, the engine
     /// torque command stays continuous.
     fn lock_up(&self, u: &Inputs, slip: &Command, nominal: Nominal<'_>) -> States;
+
+    /// The references at t and their slopes (ωe_ref, ω̇e_ref, ωc_ref, ω̇c_ref) \[rad/s, rad/s²\]:
+    /// by default the manoeuvre's smoothstep references ([`Manoeuvre::references`]). The engine
+    /// speed reference is also the one the engine dip and overshoot metrics are taken against.
+    #[inline]
+    fn references(&self, m: &Manoeuvre, t: f64) -> [f64; 4] {
+        m.references(t)
+    }
 }
 
 /// The post-lock engine feed-forward `(Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe` \[N m\] (nominal
@@ -239,8 +264,9 @@ impl Controller for Decoupling {
     /// `Te_ref = T̂f(x) + Je ω̇e_ref + βe ωe + PIe(ωe_ref − ωe)`. Post-lock phase: x_ref = x_min,
     /// `Te_ref = (Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe + PIe(ωe_ref − ωe)`. Te_ref saturates at
     /// [te_min, te_max]; both integrators have back-calculation anti-windup
-    /// `İ = ki e + (u_sat − u)/Tt` (docs/model.md §4).
-    #[inline]
+    /// `İ = ki e + (u_sat − u)/Tt` (docs/model.md §4). Always inlined: the right-hand side's
+    /// default path is this law, as fast as before the controller kinds existed.
+    #[inline(always)]
     fn command(&self, u: &Inputs, phase: Phase, nominal: Nominal<'_>, warm: &WarmStart) -> Command {
         let (c, nd) = (self, nominal.driveline);
         let [we_ref, dwe_ref, wc_ref, dwc_ref] = u.refs;

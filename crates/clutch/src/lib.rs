@@ -19,8 +19,10 @@
 //! A closed-loop vehicle start-up ([`launch`], docs/model.md §3–§5) joins that characteristic to:
 //! - the driveline (1)–(4): its right-hand side, the holding torque while locked and the jerk
 //!   model ([`driveline`]);
-//! - the control law behind the [`Controller`] trait, with the decoupling controller
-//!   [`Decoupling`] as its implementation, and the manoeuvre's references ([`controller`]);
+//! - the control law behind the [`Controller`] trait, one of the kinds of [`ControlLaw`]: the
+//!   decoupling controller [`Decoupling`], the same law as a sampled-data controller [`Sampled`],
+//!   and the conventional baseline [`Conventional`]; and the manoeuvre's references
+//!   ([`controller`]);
 //! - the explicit Runge–Kutta integrator with dense output and event location it runs on
 //!   ([`ode`]).
 //!
@@ -31,7 +33,7 @@
 //! | [`characteristic`] | clamp load, torque Tf(x, z), capacity, inverse characteristic |
 //! | [`friction`] | pressure distribution, friction radius, torque of the pad |
 //! | [`driveline`] | driveline parameters and equations |
-//! | [`controller`] | the [`Controller`] trait, [`Decoupling`], the [`Manoeuvre`] |
+//! | [`controller`] | the [`Controller`] trait, the kinds ([`ControlLaw`]: [`Decoupling`], [`Sampled`], [`Conventional`]), the [`Manoeuvre`] |
 //! | [`launch`] | one launch: state layout, right-hand side, events, lock-up, metrics, the loop |
 //! | [`ode`] | Dormand–Prince 5(4) with dense output and root location |
 //!
@@ -51,7 +53,7 @@ pub mod ode;
 
 pub use belleville::{Bearing, Diaphragm, Hysteresis, Interp, Spring, SpringModel, Table, Wear};
 pub use characteristic::{Clutch, ClutchParams};
-pub use controller::{Controller, Decoupling, Manoeuvre};
+pub use controller::{ControlLaw, Controller, Conventional, Decoupling, LawKind, Manoeuvre, Sampled};
 pub use driveline::{Driveline, DrivelineModel};
 pub use error::{ParamError, sig};
 pub use friction::{ContactEvolution, FrictionModel, Pad, PressureModel};

@@ -133,7 +133,7 @@ fn random_launch(c: Clutch, nominal: &Clutch, rng: &mut ChaCha8Rng, model: Drive
         driveline: d,
         nominal: nominal.clone(),
         nominal_driveline: Driveline { model, ..Driveline::default() },
-        controller: Decoupling::default(),
+        controller: Decoupling::default().into(),
         manoeuvre: m,
         solver: Solver::default(),
     }

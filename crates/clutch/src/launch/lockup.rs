@@ -5,7 +5,6 @@ use nalgebra::SVector;
 
 use super::rhs::Rhs;
 use super::state::{LaunchState as S, Mode, N, set_controller_states};
-use crate::controller::Controller;
 use crate::driveline::{Driveline, DrivelineModel};
 
 /// The mode of a state without slip: locked if the holding torque lies within the static
@@ -54,12 +53,18 @@ pub(super) fn conserve_momentum(d: &Driveline, y: &mut SVector<f64, N>) {
 }
 
 /// Bumpless transfer at the first lock-up: re-sets the controller's states in `y` to those its
-/// [`Controller::lock_up`] gives from the slip law's command at (t, y), `r` being the slip phase's
-/// right-hand side.
+/// [`Controller::lock_up`](crate::Controller::lock_up) gives from the slip law's command at
+/// (t, y), `r` being the slip phase's right-hand side. The sampled-data controller's states are
+/// left alone: its task makes the transfer at its first reading of the lock-up.
 pub(super) fn bumpless_transfer(r: &Rhs<'_>, t: f64, y: &mut SVector<f64, N>) {
+    if r.held.is_some() {
+        return;
+    }
     let mut dy = SVector::<f64, N>::zeros();
     let slip = r.eval(t, y, &mut dy).command;
-    set_controller_states(y, r.l.controller.lock_up(&r.inputs(t, y), &slip, r.nominal()));
+    if let Some(states) = r.l.controller.lock_up(&r.inputs(t, y), &slip, r.nominal()) {
+        set_controller_states(y, states);
+    }
 }
 
 /// ω̇c at (t, y) in the mode of `r` \[rad/s²\].

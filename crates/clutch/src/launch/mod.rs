@@ -40,8 +40,10 @@
 //! `state` (the state layout, [`Mode`], [`Sample`]), `rhs` (the right-hand side: controller,
 //! actuator and engine lags, plant clutch, driveline), `events` (the guards and the location of
 //! the earliest event in a step), `lockup` (stick or slip, the momentum-conserving lock-up, the
-//! bumpless transfer), `metrics` ([`Metrics`], [`Status`], the running maxima), `sim` (the loop).
+//! bumpless transfer), `metrics` ([`Metrics`], [`Status`], the running maxima), `ecu` (a
+//! sampled-data controller's readings, tasks and held commands), `sim` (the loop).
 
+mod ecu;
 mod events;
 mod lockup;
 mod metrics;
@@ -57,7 +59,7 @@ pub use state::{LaunchState, Mode, N, STATE_SCALE, Sample};
 
 use crate::ParamError;
 use crate::characteristic::Clutch;
-use crate::controller::{Decoupling, Manoeuvre, RPM};
+use crate::controller::{ControlLaw, Manoeuvre, RPM};
 use crate::driveline::{Driveline, DrivelineModel};
 use crate::ode::Counters;
 use state::LaunchState as S;
@@ -150,8 +152,8 @@ pub struct Launch {
     pub nominal: Clutch,
     /// The controller's nominal driveline (Je, Jv, βe, TL, ratios of the feed-forward).
     pub nominal_driveline: Driveline,
-    /// Gains and actuators.
-    pub controller: Decoupling,
+    /// The control law (its kind, gains and actuators).
+    pub controller: ControlLaw,
     /// References and limits.
     pub manoeuvre: Manoeuvre,
     /// Integrator settings.
@@ -186,7 +188,7 @@ impl Launch {
             driveline: d,
             nominal,
             nominal_driveline: d,
-            controller: Decoupling::default(),
+            controller: ControlLaw::default(),
             manoeuvre: Manoeuvre::default(),
             solver: Solver::default(),
         }
@@ -199,28 +201,23 @@ impl Launch {
         self.controller.validate().map_err(|e| e.within("controller"))?;
         self.manoeuvre.validate().map_err(|e| e.within("manoeuvre"))?;
         self.solver.validate().map_err(|e| e.within("solver"))?;
+        let (x_min, x_max) = (self.controller.x_min(), self.controller.x_max());
         if let Some(ol) = self.manoeuvre.open_loop
-            && !(ol.x >= self.controller.x_min && ol.x <= self.controller.x_max)
+            && !(ol.x >= x_min && ol.x <= x_max)
         {
             return Err(ParamError::new(
                 "manoeuvre.open_loop.x",
                 ol.x,
-                &format!(
-                    "must lie within [controller.x_min, controller.x_max] = [{}, {}] m",
-                    self.controller.x_min, self.controller.x_max
-                ),
+                &format!("must lie within [controller.x_min, controller.x_max] = [{x_min}, {x_max}] m"),
             ));
         }
         if let Some(x) = self.manoeuvre.x_start
-            && !(x >= self.controller.x_min && x <= self.controller.x_max)
+            && !(x >= x_min && x <= x_max)
         {
             return Err(ParamError::new(
                 "manoeuvre.x_start",
                 x,
-                &format!(
-                    "must lie within [controller.x_min, controller.x_max] = [{}, {}] m",
-                    self.controller.x_min, self.controller.x_max
-                ),
+                &format!("must lie within [controller.x_min, controller.x_max] = [{x_min}, {x_max}] m"),
             ));
         }
         Ok(())
@@ -238,12 +235,13 @@ impl Launch {
         y[S::WC] = wc;
         y[S::WM] = wc;
         y[S::WW] = wc / d.ratio();
-        y[S::X] = m.x_start.unwrap_or(self.controller.x_max);
+        let a = self.controller.actuators();
+        y[S::X] = m.x_start.unwrap_or(a.x_max);
         y[S::Z] = -1.0;
         y[S::Z_HAT] = -1.0;
         y[S::TE] = match m.open_loop {
             Some(ol) => ol.te,
-            None => (d.beta_e * y[S::WE]).clamp(self.controller.te_min, self.controller.te_max),
+            None => (d.beta_e * y[S::WE]).clamp(a.te_min, a.te_max),
         };
         y
     }

@@ -6,7 +6,7 @@ use nalgebra::SVector;
 use super::Launch;
 use super::state::{LaunchState as S, Mode, N, controller_states, shafts};
 use crate::characteristic::WarmStart;
-use crate::controller::{Command, Controller, Inputs, Nominal, Phase};
+use crate::controller::{Command, ControlLaw, Controller, Decoupling, Inputs, Nominal, Phase, Sampled};
 use crate::driveline::ClutchSide;
 use crate::ode::System;
 
@@ -17,6 +17,9 @@ pub(super) struct Rhs<'a> {
     pub(super) phase: Phase,
     /// Warm start of the controller's inverse characteristic (where the last inverse ended).
     pub(super) warm: &'a WarmStart,
+    /// The sampled-data controller's held command (its integrator rates 0), `None` for the
+    /// continuous kinds (and for a sampled one outside the loop: its law then runs continuously).
+    pub(super) held: Option<Command>,
 }
 
 /// Everything the right-hand side computes besides the derivative.
@@ -41,8 +44,8 @@ impl Rhs<'_> {
     /// What the controller reads at (t, y).
     #[inline]
     pub(super) fn inputs(&self, t: f64, y: &SVector<f64, N>) -> Inputs {
-        let refs = self.l.manoeuvre.references(t);
-        Inputs { we: y[S::WE], wc: y[S::WC], x: y[S::X], refs, states: controller_states(y) }
+        let refs = self.l.controller.references(&self.l.manoeuvre, t);
+        Inputs { t, we: y[S::WE], wc: y[S::WC], x: y[S::X], refs, states: controller_states(y) }
     }
 
     /// Torque the clutch transmits in the current mode \[N m\]: ±Tf(x, z) while slipping, the
@@ -65,21 +68,29 @@ impl Rhs<'_> {
     }
 
     /// The derivative at (t, y) into `dy`: the controller's command (docs/model.md §4; open loop: the
-    /// constant inputs, integrators frozen), the actuator `ẋ = (x_ref − x)/τa`, the plant's
-    /// hysteresis ż and the controller's estimate ẑ, the engine lag `Ṫe = (Te_ref − Te)/τe`, the
-    /// driveline (1)–(4) with Tf of the mode, and the work integrals.
+    /// constant inputs, integrators frozen; sampled: the held command), the actuator
+    /// `ẋ = (x_ref − x)/τa`, the plant's hysteresis ż and the controller's estimate ẑ, the engine
+    /// lag `Ṫe = (Te_ref − Te)/τe`, the driveline (1)–(4) with Tf of the mode, and the work
+    /// integrals.
     pub(super) fn eval(&self, t: f64, y: &SVector<f64, N>, dy: &mut SVector<f64, N>) -> Aux {
         let l = self.l;
-        let (d, c, m) = (&l.driveline, &l.controller, &l.manoeuvre);
+        let (d, m) = (&l.driveline, &l.manoeuvre);
         let (we, wc, x, z, te) = (y[S::WE], y[S::WC], y[S::X], y[S::Z], y[S::TE]);
-        let inputs = self.inputs(t, y);
+        let inputs = Inputs { t, we, wc, x, refs: m.references(t), states: controller_states(y) };
 
-        // Controller.
-        let command = match m.open_loop {
-            Some(ol) => Command { x_ref: ol.x, te_ref: ol.te, d_ic: 0.0, d_ie: 0.0 },
-            None => c.command(&inputs, self.phase, self.nominal(), self.warm),
+        // Controller: one match over the kinds (static dispatch). The default kind's law is
+        // inlined here, the other kinds and the open loop are a call away ([`Rhs::other_law`]),
+        // so the default path is as short as before the kinds existed.
+        let nominal = self.nominal();
+        let (command, actuator_tau, engine_tau, observer, refs) = match (&l.controller, m.open_loop) {
+            (ControlLaw::Decoupling(c), None) => {
+                let command = c.command(&inputs, self.phase, nominal, self.warm);
+                (command, c.actuator_tau, c.engine_tau, Some(c), inputs.refs)
+            }
+            // Not `inputs` by reference: the default path keeps it in registers.
+            _ => self.other_law(t, y),
         };
-        let dx = (command.x_ref - x) / c.actuator_tau;
+        let dx = (command.x_ref - x) / actuator_tau;
 
         // Plant.
         let tf = self.transmitted(y);
@@ -94,8 +105,8 @@ impl Rhs<'_> {
         dy[S::W_BMW] = r.damping_power;
         dy[S::X] = dx;
         dy[S::Z] = l.plant.params().spring.hysteresis.rate(z, dx);
-        dy[S::Z_HAT] = c.estimate_rate(y[S::Z_HAT], dx, self.nominal());
-        dy[S::TE] = (command.te_ref - te) / c.engine_tau;
+        dy[S::Z_HAT] = observer.map_or(0.0, |c| c.estimate_rate(y[S::Z_HAT], dx, nominal));
+        dy[S::TE] = (command.te_ref - te) / engine_tau;
         dy[S::IC] = command.d_ic;
         dy[S::IE] = command.d_ie;
         // |Tf (ωe − ωc)| with the mode's sign rather than abs(): equal while the mode holds, and
@@ -105,7 +116,37 @@ impl Rhs<'_> {
         dy[S::W_ENG] = te * we;
         dy[S::W_BE] = d.beta_e * we * we;
         dy[S::W_LOAD] = r.road_load * ww;
-        Aux { tf, command, we_ref: inputs.refs[0], wc_ref: inputs.refs[2] }
+        Aux { tf, command, we_ref: refs[0], wc_ref: refs[2] }
+    }
+
+    /// The command, the actuator and engine time constants and the law whose hysteresis estimate
+    /// runs, for every kind but the continuous decoupling controller in closed loop: the open-loop
+    /// inputs, the sampled-data controller's held command (or, outside the loop, its law run
+    /// continuously), the conventional baseline (which reads its own references into `inputs`).
+    #[cold]
+    #[inline(never)]
+    fn other_law(&self, t: f64, y: &SVector<f64, N>) -> (Command, f64, f64, Option<&Decoupling>, [f64; 4]) {
+        let (l, nominal) = (self.l, self.nominal());
+        let u = self.inputs(t, y);
+        let observer = match &l.controller {
+            ControlLaw::Decoupling(c) | ControlLaw::Sampled(Sampled { law: c, .. }) => Some(c),
+            ControlLaw::Conventional(_) => None,
+        };
+        if let Some(ol) = l.manoeuvre.open_loop {
+            let a = l.controller.actuators();
+            let command = Command { x_ref: ol.x, te_ref: ol.te, d_ic: 0.0, d_ie: 0.0 };
+            return (command, a.actuator_tau, a.engine_tau, observer, u.refs);
+        }
+        let (command, actuator_tau, engine_tau) = match (&l.controller, &self.held) {
+            (ControlLaw::Sampled(c), Some(held)) => (*held, c.law.actuator_tau, c.law.engine_tau),
+            (ControlLaw::Conventional(c), _) => {
+                (c.command(&u, self.phase, nominal, self.warm), c.actuator_tau, c.engine_tau)
+            }
+            (ControlLaw::Decoupling(c) | ControlLaw::Sampled(Sampled { law: c, .. }), _) => {
+                (c.command(&u, self.phase, nominal, self.warm), c.actuator_tau, c.engine_tau)
+            }
+        };
+        (command, actuator_tau, engine_tau, observer.filter(|_| self.held.is_none()), u.refs)
     }
 
     /// Vehicle acceleration and jerk ([`Driveline::accel_jerk`](crate::Driveline::accel_jerk))
@@ -137,7 +178,8 @@ impl Launch {
     pub fn derivative(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
         let cold = std::cell::Cell::new(None);
         let mut dy = SVector::<f64, N>::zeros();
-        Rhs { l: self, mode: Mode::SlipForward, phase: Phase::Slip, warm: &cold }.eval(t, y, &mut dy);
+        Rhs { l: self, mode: Mode::SlipForward, phase: Phase::Slip, warm: &cold, held: None }
+            .eval(t, y, &mut dy);
         dy
     }
 }

@@ -3,14 +3,15 @@
 
 use nalgebra::SVector;
 
+use super::ecu::{Ecu, INSTANT_TOL};
 use super::events::{self, Event, Guards};
 use super::lockup;
 use super::metrics::{Running, Status};
 use super::rhs::Rhs;
-use super::state::{LaunchState as S, Mode, N, STATE_SCALE, Sample};
+use super::state::{LaunchState as S, Mode, N, STATE_SCALE, Sample, set_controller_states};
 use super::{Launch, Outcome};
 use crate::characteristic::WarmStart;
-use crate::controller::Phase;
+use crate::controller::{ControlLaw, Phase};
 use crate::ode::{Dopri5, Options};
 
 /// Largest step after lock-up \[s\] (10 ms before). The event scan then samples the break-away
@@ -42,11 +43,31 @@ pub(super) struct Sim<'a> {
     next_grid: f64,
     /// Grid points from the dense output alone ([`Launch::simulate_signals`]).
     signals_only: bool,
+    /// The sampled-data controller's schedule and discrete state (closed loop, `kind = "sampled"`).
+    ecu: Option<Ecu>,
+    /// Why the launch cannot run (a sampled-data controller whose period or delays break their
+    /// rules would never leave its first instant): it ends `failed` at once.
+    refused: Option<String>,
 }
 
 impl<'a> Sim<'a> {
     pub(super) fn new(l: &'a Launch, warm: &'a WarmStart, signals_only: bool) -> Sim<'a> {
-        let y0 = l.initial_state();
+        let mut y0 = l.initial_state();
+        // A sampled-data controller runs the tasks that read at t <= 0 (the plant rests in y0
+        // before 0) and applies what arrives at 0, before the integrator starts.
+        let (mut ecu, mut refused) = (None, None);
+        if let (ControlLaw::Sampled(law), None) = (&l.controller, l.manoeuvre.open_loop) {
+            match law.validate() {
+                Ok(()) => {
+                    let mut e = Ecu::new(*law, &y0);
+                    e.advance(0.0, &y0.clone(), false, l, warm);
+                    set_controller_states(&mut y0, e.held_states);
+                    ecu = Some(e);
+                }
+                Err(e) => refused = Some(format!("invalid parameters: controller.{e}")),
+            }
+        }
+        let held = ecu.as_ref().map(|e| e.held);
         let opts = Options {
             rtol: l.solver.rtol,
             atol: l.solver.atol,
@@ -59,9 +80,9 @@ impl<'a> Sim<'a> {
         } else if y0[S::WE] < y0[S::WC] {
             Mode::SlipBackward
         } else {
-            lockup::stick_or_slip(&Rhs { l, mode: Mode::Locked, phase: Phase::Slip, warm }, &y0)
+            lockup::stick_or_slip(&Rhs { l, mode: Mode::Locked, phase: Phase::Slip, warm, held }, &y0)
         };
-        let rhs = Rhs { l, mode, phase: Phase::Slip, warm };
+        let rhs = Rhs { l, mode, phase: Phase::Slip, warm, held };
         Sim {
             l,
             warm,
@@ -79,11 +100,35 @@ impl<'a> Sim<'a> {
             metrics: Running::new(),
             next_grid: 0.0,
             signals_only,
+            ecu,
+            refused,
         }
     }
 
     fn rhs(&self) -> Rhs<'a> {
-        Rhs { l: self.l, mode: self.mode, phase: self.phase, warm: self.warm }
+        let held = self.ecu.as_ref().map(|e| e.held);
+        Rhs { l: self.l, mode: self.mode, phase: self.phase, warm: self.warm, held }
+    }
+
+    /// The sampled-data controller's instants due at the current time: readings, tasks and the
+    /// commands that arrive (the integrator restarts on the new command). Returns the next
+    /// instant, where the coming step must end (infinity without a sampled-data controller).
+    fn ecu_instants(&mut self) -> f64 {
+        let Some(ecu) = self.ecu.as_mut() else {
+            return f64::INFINITY;
+        };
+        let t = self.ode.t();
+        if ecu.next_instant() <= t + INSTANT_TOL {
+            let mut y = *self.ode.y();
+            if ecu.advance(t, &y, self.t_lock.is_some(), self.l, self.warm) {
+                set_controller_states(&mut y, ecu.held_states);
+                let next = ecu.next_instant();
+                let rhs = self.rhs();
+                self.ode.reset(&rhs, t, y);
+                return next;
+            }
+        }
+        ecu.next_instant()
     }
 
     /// Steps to the horizon (or to the end of the settling window after lock-up), handling the
@@ -93,6 +138,9 @@ impl<'a> Sim<'a> {
         let tol = self.l.solver.event_tol;
         let y0 = *self.ode.y();
         self.probe(0.0, &y0, observe, grid.is_some(), true);
+        if let Some(reason) = self.refused.take() {
+            return Err((Status::Failed, reason));
+        }
         if let Some(dt) = grid {
             self.next_grid = dt;
         }
@@ -109,6 +157,8 @@ impl<'a> Sim<'a> {
             if t0 >= t_stop {
                 return Ok(if self.t_lock.is_some() { Status::Locked } else { Status::NoLockUp });
             }
+            // No step crosses a sampled-data controller's reading or command instant.
+            let t_stop = t_stop.min(self.ecu_instants());
             let rhs = self.rhs();
             let t1 = match self.ode.step(&rhs, t_stop) {
                 Ok(t) => t,
@@ -252,7 +302,7 @@ impl<'a> Sim<'a> {
         let at = self.ode.dense_at(t);
         let (accel, jerk) = r.accel_jerk(|i| y[i], |i| at.derivative(i));
         let tf = r.transmitted(y);
-        let [we_ref, _, wc_ref, _] = self.l.manoeuvre.references(t);
+        let [we_ref, _, wc_ref, _] = self.l.controller.references(&self.l.manoeuvre, t);
         let nan = f64::NAN;
         Sample { t, y: *y, mode: self.mode, tf, te_ref: nan, x_ref: nan, we_ref, wc_ref, accel, jerk }
     }
@@ -270,7 +320,7 @@ impl<'a> Sim<'a> {
             let (_, jerk) = self.rhs().accel_jerk(y, |i| at.derivative(i));
             let (we, wc) = (y(S::WE), y(S::WC));
             let m = &self.l.manoeuvre;
-            self.metrics.update(m, self.phase, we, wc, jerk, m.references(t)[0]);
+            self.metrics.update(m, self.phase, we, wc, jerk, self.l.controller.references(m, t)[0]);
         }
         if let Some(dt) = grid {
             while self.next_grid <= t1 {

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use clutch::{Clutch, ClutchParams, Decoupling, Driveline, Manoeuvre, Solver};
+use clutch::{Clutch, ClutchParams, ControlLaw, Driveline, Manoeuvre, Solver};
 use serde::Deserialize;
 
 pub mod compare;
@@ -133,7 +133,7 @@ struct StudyFile {
     #[serde(default)]
     driveline: Driveline,
     #[serde(default)]
-    controller: Decoupling,
+    controller: ControlLaw,
     #[serde(default)]
     manoeuvre: Manoeuvre,
     #[serde(default)]
@@ -373,7 +373,7 @@ impl Study {
         if l.manoeuvre.x_start.is_none() {
             out.push(Resolved {
                 path: "manoeuvre.x_start".into(),
-                value: toml::Value::Float(l.controller.x_max),
+                value: toml::Value::Float(l.controller.x_max()),
                 origin: Origin::Preset,
             });
         }
@@ -541,7 +541,7 @@ impl Study {
         }
         let l = &study.model.nominal;
         if study.kind != Kind::Characteristic && l.manoeuvre.open_loop.is_none() {
-            let (kiss, x_max) = (l.nominal.kiss_point(), l.controller.x_max);
+            let (kiss, x_max) = (l.nominal.kiss_point(), l.controller.x_max());
             if kiss >= x_max {
                 out.push(src.error(
                     "controller.x_max",
@@ -696,10 +696,14 @@ mod tests {
     /// open-loop manoeuvre.
     const EVERY_PART: &str = "name = \"s\"\nkind = \"launch\"\n\n[clutch.spring.bearing]\nsource = \"table\"\nx = [0.0, 1.0e-3, 2.0e-3, 3.0e-3]\nclosing = [0.0, 1700.0, 2900.0, 3000.0]\nopening = [150.0, 2000.0, 3200.0, 3300.0]\n\n[manoeuvre]\nx_start = 0.002\n\n[manoeuvre.open_loop]\nte = 20.0\nx = 0.001\n";
 
+    /// A launch study of each controller kind beside the decoupling one.
+    const SAMPLED: &str = "name = \"s\"\nkind = \"launch\"\n\n[controller]\nkind = \"sampled\"\nperiod = 0.005\n";
+    const CONVENTIONAL: &str = "name = \"s\"\nkind = \"launch\"\n\n[controller]\nkind = \"conventional\"\n";
+
     #[test]
     fn the_parameter_table_has_a_row_for_every_parameter_and_no_other() {
         let mut numeric = std::collections::BTreeSet::new();
-        for text in [GOOD, EVERY_PART] {
+        for text in [GOOD, EVERY_PART, SAMPLED, CONVENTIONAL] {
             for r in load(text).resolved() {
                 if matches!(r.value, toml::Value::Float(_) | toml::Value::Integer(_) | toml::Value::Array(_))
                 {

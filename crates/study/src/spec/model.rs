@@ -2,7 +2,7 @@
 //! `[solver]`) and parameter paths into them: the nominal launch, and any launch with parameters
 //! replaced by path (`clutch.pad.r0 = 0.2`), checked by the model's own rules.
 
-use clutch::{Clutch, ClutchParams, Decoupling, Driveline, Launch, Manoeuvre, ParamError, Solver};
+use clutch::{Clutch, ClutchParams, ControlLaw, Driveline, Launch, Manoeuvre, ParamError, Solver};
 use serde::Deserialize;
 
 pub use super::source::MODEL_SECTIONS;
@@ -16,7 +16,7 @@ pub(super) struct ModelFile {
     #[serde(default)]
     pub driveline: Driveline,
     #[serde(default)]
-    pub controller: Decoupling,
+    pub controller: ControlLaw,
     #[serde(default)]
     pub manoeuvre: Manoeuvre,
     #[serde(default)]

@@ -421,7 +421,7 @@ fn check_corners(src: &Source, model: &Model, uncertain: &[Uncertain]) -> Result
             .collect()
     };
     // A nominal clutch the actuator cannot open is warned about once, by the nominal check.
-    let nominal_opens = model.nominal.nominal.kiss_point() < model.nominal.controller.x_max;
+    let nominal_opens = model.nominal.nominal.kiss_point() < model.nominal.controller.x_max();
     let all = corners(uncertain.len());
     let checked = if uncertain.len() <= ALL_CORNERS_UP_TO {
         format!("all {} corners of the {} ranges were checked", all.len(), uncertain.len())
@@ -437,7 +437,7 @@ fn check_corners(src: &Source, model: &Model, uncertain: &[Uncertain]) -> Result
             corner.iter().zip(&ends).map(|(&high, &(lo, hi))| if high { hi } else { lo }).collect();
         let e = match model.with_overrides(&set(&values)) {
             Ok(l) => {
-                let (kiss, x_max) = (l.plant.kiss_point(), l.controller.x_max);
+                let (kiss, x_max) = (l.plant.kiss_point(), l.controller.x_max());
                 if warnings.is_empty() && kiss >= x_max && nominal_opens && l.manoeuvre.open_loop.is_none() {
                     let at: Vec<String> = uncertain
                         .iter()
