@@ -52,7 +52,7 @@ mod law;
 mod sampled;
 
 pub use conventional::Conventional;
-pub use law::{ControlLaw, LawKind};
+pub use law::{Actuators, ControlLaw, LawKind};
 pub use sampled::{Discrete, Reading, Sampled};
 
 use serde::{Deserialize, Serialize};
