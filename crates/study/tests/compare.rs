@@ -40,6 +40,8 @@ fn a_study_against_itself_passes_with_every_change_zero() {
         "scatter_slip_time_s.svg",
         "baseline/summary.json",
         "candidate/samples.csv",
+        "fan_engine_speed.svg",
+        "baseline/fan.csv",
     ] {
         assert!(d.0.join("out").join(f).is_file(), "{f} missing");
     }

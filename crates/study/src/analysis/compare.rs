@@ -30,7 +30,7 @@
 
 use std::collections::BTreeMap;
 
-use clutch::Metrics;
+use clutch::{Metrics, sig};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -57,6 +57,8 @@ pub struct Side {
     pub dir: PathBuf,
     /// Its results, in index order.
     pub results: Vec<SampleResult>,
+    /// Its fan-chart bands, from its `fan.csv` (none in a folder without one).
+    pub bands: Option<Vec<super::Bands>>,
 }
 
 /// A metric's values with failures as its worst value.
@@ -316,11 +318,15 @@ pub fn compare(
                         lower,
                         upper,
                         format!(
-                            "{} of {}: baseline {b}, candidate {cc} {unit}; change {} {unit}, paired bootstrap bounds at {} %: [{lower}, {upper}]",
+                            "{} of {}: baseline {}, candidate {} {unit}; change {} {unit}, paired bootstrap bounds at {} %: [{}, {}]",
                             statistic.name(),
                             Metrics::NAMES[metric],
-                            change(b, cc),
-                            g.confidence * 100.0
+                            sig(b),
+                            sig(cc),
+                            sig(change(b, cc)),
+                            g.confidence * 100.0,
+                            sig(lower),
+                            sig(upper)
                         ),
                     )
                 }
@@ -337,10 +343,12 @@ pub fn compare(
                         lower,
                         upper,
                         format!(
-                            "P({} > {threshold}): baseline {kb}/{n}, candidate {kc}/{n}; {only_c} samples exceed only in the candidate, {only_b} only in the baseline; change {}, paired bootstrap bounds at {} %: [{lower}, {upper}]",
+                            "P({} > {threshold}): baseline {kb}/{n}, candidate {kc}/{n}; {only_c} samples exceed only in the candidate, {only_b} only in the baseline; change {}, paired bootstrap bounds at {} %: [{}, {}]",
                             Metrics::NAMES[metric],
-                            (only_c as f64 - only_b as f64) / n as f64,
-                            g.confidence * 100.0
+                            sig((only_c as f64 - only_b as f64) / n as f64),
+                            g.confidence * 100.0,
+                            sig(lower),
+                            sig(upper)
                         ),
                     )
                 }

@@ -79,9 +79,11 @@ fn verdict(g: &Gate, results: &[SampleResult], n: u64) -> Verdict {
                 limit: *limit,
                 estimate: None,
                 detail: format!(
-                    "{} of {} = {value} ({} {limit}; {failed} failed samples counted as {})",
+                    "{} of {} = {} {} ({} {limit}; {failed} failed samples counted as {})",
                     stat.name(),
                     Metrics::NAMES[*metric],
+                    clutch::sig(value),
+                    Metrics::TABLE[*metric].unit,
                     if *upper { "limit at most" } else { "limit at least" },
                     if *upper { "+inf" } else { "-inf" }
                 ),

@@ -190,6 +190,78 @@ pub struct Bands {
     pub drawn: [usize; 5],
 }
 
+impl Bands {
+    /// `fan.csv`: one row a grid point (`t_s`), then per signal of `bands` (in order) its
+    /// [`FAN_QUANTILES`] as `<signal>_p05` … `<signal>_p95`, each cell empty where that quantile
+    /// is not drawn. Numbers as every CSV writes them (they read back to the same f64).
+    pub fn to_csv(bands: &[Bands]) -> String {
+        let names = ["p05", "p25", "p50", "p75", "p95"];
+        let mut s = String::from("t_s");
+        for b in bands {
+            let stem = crate::exec::fan::FAN_SIGNALS[b.signal].2.trim_start_matches("fan_");
+            for q in names {
+                s.push_str(&format!(",{stem}_{q}"));
+            }
+        }
+        s.push('\n');
+        let rows = bands.iter().flat_map(|b| b.drawn).max().unwrap_or(0);
+        for p in 0..rows {
+            s.push_str(&crate::exec::results::cell(p as f64 * FAN_DT));
+            for b in bands {
+                for q in 0..5 {
+                    s.push(',');
+                    if p < b.drawn[q] {
+                        s.push_str(&crate::exec::results::cell(b.quantiles[q][p]));
+                    }
+                }
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// The bands of every signal from a `fan.csv` ([`Bands::to_csv`] of all signals in order);
+    /// `None` if the text is not such a file.
+    pub fn from_csv(text: &str) -> Option<Vec<Bands>> {
+        let mut lines = text.lines();
+        let header = lines.next()?;
+        let signals = crate::exec::fan::FAN_SIGNALS.len();
+        if header
+            != Bands::to_csv(
+                &(0..signals)
+                    .map(|k| Bands { signal: k, quantiles: Default::default(), drawn: [0; 5] })
+                    .collect::<Vec<_>>(),
+            )
+            .trim_end()
+        {
+            return None;
+        }
+        let mut out: Vec<Bands> =
+            (0..signals).map(|k| Bands { signal: k, quantiles: Default::default(), drawn: [0; 5] }).collect();
+        for (p, line) in lines.enumerate() {
+            let cells: Vec<&str> = line.split(',').collect();
+            if cells.len() != 1 + 5 * signals {
+                return None;
+            }
+            for (k, b) in out.iter_mut().enumerate() {
+                for q in 0..5 {
+                    let c = cells[1 + 5 * k + q];
+                    if c.is_empty() {
+                        continue;
+                    }
+                    // A quantile is drawn over leading grid points only.
+                    if b.drawn[q] != p {
+                        return None;
+                    }
+                    b.quantiles[q].push(c.parse().ok()?);
+                    b.drawn[q] += 1;
+                }
+            }
+        }
+        Some(out)
+    }
+}
+
 /// The bands of signal k.
 pub fn bands(fan: &Fan, k: usize) -> Bands {
     let launches = fan.launches() as f64;
@@ -333,6 +405,29 @@ mod tests {
         twice.merge(&fan);
         assert_eq!(twice.simulated[9], 190);
         assert!(Fan::from_bytes(&bytes[..bytes.len() - 4], 200).is_none());
+    }
+
+    #[test]
+    fn fan_csv_reads_back_to_the_drawn_bands() {
+        let fan = staggered();
+        let all: Vec<Bands> = (0..crate::exec::fan::FAN_SIGNALS.len()).map(|k| bands(&fan, k)).collect();
+        let text = Bands::to_csv(&all);
+        assert!(text.starts_with("t_s,engine_speed_p05,engine_speed_p25,"), "{}", &text[..60]);
+        let back = Bands::from_csv(&text).expect("a fan.csv");
+        for (a, b) in all.iter().zip(&back) {
+            assert_eq!((a.signal, a.drawn), (b.signal, b.drawn));
+            for q in 0..5 {
+                let drawn: Vec<u64> = a.quantiles[q][..a.drawn[q]].iter().map(|v| v.to_bits()).collect();
+                assert_eq!(drawn, b.quantiles[q].iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+            }
+        }
+        // Not a fan.csv: another header, a torn row, a gap in a column.
+        assert!(Bands::from_csv("t_s,x\n0,1\n").is_none());
+        let torn = text.lines().take(3).collect::<Vec<_>>().join("\n") + "\n0.03,1";
+        assert!(Bands::from_csv(&torn).is_none());
+        let mut rows: Vec<String> = text.lines().map(String::from).collect();
+        rows[2] = rows[2].replacen(&rows[2].split(',').nth(1).unwrap().to_string(), "", 1);
+        assert!(Bands::from_csv(&rows.join("\n")).is_none(), "a gap");
     }
 
     #[test]

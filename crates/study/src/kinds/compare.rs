@@ -101,7 +101,9 @@ fn read_side(role: &'static str, file: PathBuf, study: Study, dir: PathBuf) -> R
             r.samples
         );
     }
-    Ok(Side { role, file, study, dir, results })
+    let bands =
+        std::fs::read_to_string(dir.join("fan.csv")).ok().and_then(|t| crate::analysis::Bands::from_csv(&t));
+    Ok(Side { role, file, study, dir, results, bands })
 }
 
 /// Sample i must have bit for bit the same parameter values on both sides.

@@ -11,8 +11,10 @@ use plotters::style::Color;
 use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, extremes};
 use super::{escape, number, page};
 use crate::Result;
+use crate::analysis::Bands;
 use crate::analysis::compare::{Compared, Side, change};
 use crate::exec::OutDir;
+use crate::exec::fan::{FAN_DT, FAN_SIGNALS};
 use crate::spec::compare::{Comparison, Measure};
 use crate::spec::params::metric_label;
 
@@ -107,6 +109,36 @@ fn scatter(m: usize, pairs: &[(f64, f64)]) -> Result<String> {
     })
 }
 
+/// Signal k's fan bands of both sides: each side's 5–95 % band and median.
+fn fans(k: usize, base: &Bands, cand: &Bands, names: (&str, &str)) -> Result<String> {
+    let (name, unit, _, _, _) = FAN_SIGNALS[k];
+    let curve = |b: &Bands, q: usize| -> Vec<(f64, f64)> {
+        b.quantiles[q].iter().take(b.drawn[q]).enumerate().map(|(p, v)| (p as f64 * FAN_DT, *v)).collect()
+    };
+    let sides = [(base, Palette::BLACK, names.0), (cand, Palette::BLUE, names.1)];
+    let all: Vec<(f64, f64)> =
+        sides.iter().flat_map(|(b, _, _)| [0, 2, 4].map(|q| curve(b, q))).flatten().collect();
+    let (t0, t1) = extremes(all.iter().map(|p| p.0));
+    let (y0, y1) = extremes(all.iter().map(|p| p.1));
+    let frame = Frame {
+        title: format!("Fan charts — {name}"),
+        x: Axis::values("time t [s]", axis(t0.min(0.0), t1, 0.0)),
+        y: Axis::values(format!("{name} [{unit}]"), axis(y0, y1, 0.05)),
+    };
+    draw(&frame, |c| {
+        for (b, color, who) in sides {
+            let n = b.drawn[0].min(b.drawn[4]);
+            let (lo, hi): (Vec<_>, Vec<_>) =
+                (curve(b, 0).into_iter().take(n).collect(), curve(b, 4).into_iter().take(n).collect());
+            c.band(&lo, &hi, color.mix(0.15))?;
+            c.entry(format!("{who}: 5–95 %"), Glyph::Fill(color.mix(0.15)));
+            c.line(&curve(b, 2), color, 2.0, false)?;
+            c.entry(format!("{who}: median"), Glyph::Line(color.to_rgba(), 2.0, false));
+        }
+        Ok(())
+    })
+}
+
 /// The command that re-runs sample `index` of a side.
 fn replay(side: &Side, index: u64) -> String {
     let r = &side.study.robust;
@@ -192,6 +224,15 @@ pub fn write(c: &Comparison, base: &Side, cand: &Side, cmp: &Compared, out: &Out
             ));
         }
         body.push_str("</table>\n");
+    }
+    if let (Some(bb), Some(cb)) = (&base.bands, &cand.bands) {
+        body.push_str("<h2>Launch signals</h2>\n<p>Each side's median and 5–95 % band over its samples (drawn while the launches still simulated decide them, as in the robustness reports).</p>\n");
+        for (k, (b, cc)) in bb.iter().zip(cb).enumerate() {
+            let file = FAN_SIGNALS[k].2;
+            out.write(&format!("{file}.svg"), fans(k, b, cc, ("baseline", "candidate"))?)?;
+            body.push_str(&format!("<img src=\"{file}.svg\" class=\"small\">"));
+        }
+        body.push('\n');
     }
     // The metrics the gates name first, then the rest.
     let gated: Vec<usize> = c

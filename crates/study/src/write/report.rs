@@ -321,6 +321,8 @@ pub fn write(
             let b = bands(fan, k);
             (fan_chart(&b, nominal), outside(&b, nominal))
         });
+        let all: Vec<Bands> = (0..FAN_SIGNALS.len()).map(|k| bands(fan, k)).collect();
+        out.write("fan.csv", Bands::to_csv(&all))?;
         let mut notes = Vec::new();
         let mut imgs = String::new();
         for (k, (svg, off)) in drawn.into_iter().enumerate() {
