@@ -697,7 +697,8 @@ mod tests {
     const EVERY_PART: &str = "name = \"s\"\nkind = \"launch\"\n\n[clutch.spring.bearing]\nsource = \"table\"\nx = [0.0, 1.0e-3, 2.0e-3, 3.0e-3]\nclosing = [0.0, 1700.0, 2900.0, 3000.0]\nopening = [150.0, 2000.0, 3200.0, 3300.0]\n\n[manoeuvre]\nx_start = 0.002\n\n[manoeuvre.open_loop]\nte = 20.0\nx = 0.001\n";
 
     /// A launch study of each controller kind beside the decoupling one.
-    const SAMPLED: &str = "name = \"s\"\nkind = \"launch\"\n\n[controller]\nkind = \"sampled\"\nperiod = 0.005\n";
+    const SAMPLED: &str =
+        "name = \"s\"\nkind = \"launch\"\n\n[controller]\nkind = \"sampled\"\nperiod = 0.005\n";
     const CONVENTIONAL: &str = "name = \"s\"\nkind = \"launch\"\n\n[controller]\nkind = \"conventional\"\n";
 
     #[test]
