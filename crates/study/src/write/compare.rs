@@ -210,7 +210,7 @@ pub fn write(c: &Comparison, base: &Side, cand: &Side, cmp: &Compared, out: &Out
     }
     body.push_str("</table>\n");
     if !cmp.probabilities.is_empty() {
-        body.push_str("<table><tr><th>probability</th><th>baseline → candidate</th><th>change, exact paired 95 % CI</th><th>unpaired 95 % CI</th></tr>\n");
+        body.push_str("<table><tr><th>probability</th><th>baseline → candidate</th><th>change, paired 95 % CI</th><th>unpaired 95 % CI</th></tr>\n");
         for p in &cmp.probabilities {
             body.push_str(&format!(
                 "<tr><td>P({} &gt; {})</td><td>{} → {}</td><td>{} {}</td><td>{}</td></tr>\n",
