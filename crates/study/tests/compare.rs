@@ -130,3 +130,24 @@ fn comparisons_of_different_samples_are_refused() {
         text(&o.stderr)
     );
 }
+
+#[test]
+fn merged_shards_compare_as_the_unsharded_run() {
+    let d = Dir::new("compare-shards");
+    d.write("a.toml", &side("a", "", ""));
+    for k in ["0/3", "1/3", "2/3"] {
+        let out = format!("shard{}", &k[..1]);
+        let o = study(&d.0, &["run", "a.toml", "--shard", k, "--out", &out, "--quiet"]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+    }
+    let o = study(&d.0, &["merge", "shard0", "shard1", "shard2", "--out", "merged"]);
+    assert!(o.status.code() == Some(0) || o.status.code() == Some(1), "{}", text(&o.stderr));
+    d.write("self.toml", &comparison("self", "a.toml", "a.toml"));
+    let o = study(&d.0, &["compare", "self.toml", "--out", "out", "--baseline-from", "merged", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("48 samples compared, 0 newly failed, 0 fixed"), "{}", text(&o.stderr));
+    // The merged folder and the candidate run here hold the same bytes.
+    for f in ["samples.csv", "fan.csv"] {
+        assert_eq!(d.read(&format!("merged/{f}")), d.read(&format!("out/candidate/{f}")), "{f}");
+    }
+}
