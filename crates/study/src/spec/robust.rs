@@ -447,7 +447,7 @@ fn check_corners(src: &Source, model: &Model, uncertain: &[Uncertain]) -> Result
                     warnings.push(src.error(
                         "uncertain",
                         format!(
-                            "at {} the plant's kiss point {} lies beyond controller.x_max = {}: the actuator cannot open that clutch, so its launch transmits torque from the start",
+                            "at {}: the plant's kiss point {} lies beyond controller.x_max = {}: the actuator cannot open that clutch, so its launch transmits torque from the start",
                             at.join(", "),
                             with_unit("controller.x_max", kiss),
                             with_unit("controller.x_max", x_max)
