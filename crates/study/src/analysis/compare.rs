@@ -240,7 +240,7 @@ pub fn compare(
         let mut col = column(k);
         [quantile(&mut col, 0.025), quantile(&mut col, 0.975)]
     };
-    let metrics = (0..Metrics::COUNT)
+    let metrics: Vec<MetricComparison> = (0..Metrics::COUNT)
         .map(|m| {
             let w = worst(m);
             let (b, cc) = (statistics(&mut bv[m].clone(), w), statistics(&mut cv[m].clone(), w));
@@ -304,11 +304,9 @@ pub fn compare(
             let (value, lower, upper, detail) = match g.measure {
                 Measure::Statistic { metric, statistic } => {
                     let s = Statistic::ALL.iter().position(|x| *x == statistic).unwrap_or(0);
-                    let w = worst(metric);
-                    let (b, cc) = (
-                        statistics(&mut bv[metric].clone(), w)[s],
-                        statistics(&mut cv[metric].clone(), w)[s],
-                    );
+                    let Change { baseline: b, candidate: cc, .. } =
+                        &metrics[metric].statistics[statistic.name()];
+                    let (b, cc) = (*b, *cc);
                     let mut col = column((metric * 8 + s) * 2);
                     let lower = quantile(&mut col, 1.0 - g.confidence);
                     let upper = quantile(&mut col, g.confidence);
