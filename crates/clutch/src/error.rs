@@ -35,8 +35,14 @@ impl ParamError {
     }
 }
 
-/// `v` to 6 significant digits, shortest form (`3963.46`, `0.000571`), for limits in messages.
+/// `v` to 6 significant digits, shortest form (`3963.46`, `0.000571`; an exponent below 1e-4 and
+/// from 1e9 on, `6.67807e-12`), for limits in messages.
 pub fn sig(v: f64) -> String {
     let rounded: f64 = format!("{v:.5e}").parse().unwrap_or(v);
-    format!("{rounded}")
+    let a = rounded.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e9).contains(&a) {
+        format!("{rounded:e}")
+    } else {
+        format!("{rounded}")
+    }
 }

@@ -61,7 +61,7 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
-    /// Check a study file without running it.
+    /// Check a study file (or a comparison file and its two studies) without running it.
     Check {
         /// The study file (TOML).
         file: PathBuf,
@@ -147,9 +147,16 @@ fn shown(p: &std::path::Path) -> String {
     study::write::visible(&p.display().to_string(), &[])
 }
 
-/// A checked study file, its warnings printed.
+/// A checked study file, its warnings printed (when it breaks a rule, the unit warnings of what
+/// it wrote, before the error).
 fn load(file: &std::path::Path) -> anyhow::Result<Study> {
-    let s = Study::load(file)?;
+    let s = Study::load(file).inspect_err(|_| {
+        if let Ok(src) = study::spec::Source::read(file) {
+            for w in study::spec::params::written(&src) {
+                eprintln!("warning: {}", study::write::visible(&w.to_string(), &[]));
+            }
+        }
+    })?;
     for w in &s.warnings {
         eprintln!("warning: {}", study::write::visible(&w.to_string(), &[]));
     }
@@ -184,6 +191,18 @@ impl From<Exit> for ExitCode {
 
 fn run(cli: Cli) -> anyhow::Result<Exit> {
     match cli.command {
+        Command::Check { file } if study::spec::compare::is_comparison(&file) => {
+            let c = study::spec::compare::Comparison::load(&file)?;
+            let (b, cand) = study::kinds::compare::studies(&c)?;
+            println!(
+                "{}: ok (comparison `{}`: baseline `{}`, candidate `{}`, {} samples each)",
+                shown(&file),
+                c.name,
+                b.name,
+                cand.name,
+                b.robust.samples
+            );
+        }
         Command::Check { file } => {
             let s = load(&file)?;
             println!("{}: ok ({:?} study `{}`)", shown(&file), s.kind, s.name);
@@ -200,13 +219,18 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
             let out = out.unwrap_or_else(|| PathBuf::from(format!("my-{}.toml", k.name())));
             let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
             let text = study::spec::template::template(k, &study::spec::template::name_from(&stem));
-            let mut f =
-                std::fs::OpenOptions::new().write(true).create_new(true).open(&out).with_context(|| {
-                    format!("{}: cannot create the study file (init never overwrites a file)", shown(&out))
-                })?;
+            let mut f = std::fs::OpenOptions::new().write(true).create_new(true).open(&out).map_err(|e| {
+                let why = if e.kind() == std::io::ErrorKind::AlreadyExists {
+                    "it exists, and init never overwrites a file".to_string()
+                } else {
+                    e.to_string()
+                };
+                anyhow::anyhow!("{}: cannot create the study file: {why}", shown(&out))
+            })?;
             std::io::Write::write_all(&mut f, text.as_bytes())
                 .with_context(|| format!("{}: cannot write", shown(&out)))?;
-            println!("wrote {}; next: study check {0}, study show {0}, study run {0}", shown(&out));
+            let word = study::write::shell_word(&shown(&out));
+            println!("wrote {}; next: study check {word}, study show {word}, study run {word}", shown(&out));
         }
         Command::Show { file } => {
             let s = load(&file)?;

@@ -151,3 +151,33 @@ fn merged_shards_compare_as_the_unsharded_run() {
         assert_eq!(d.read(&format!("merged/{f}")), d.read(&format!("out/candidate/{f}")), "{f}");
     }
 }
+
+#[test]
+fn folders_the_comparison_writes_into_are_refused_as_inputs_and_checked_first() {
+    let d = Dir::new("compare-folders");
+    d.write("a.toml", &side("a", "", ""));
+    d.write("self.toml", &comparison("self", "a.toml", "a.toml"));
+    let o = study(&d.0, &["compare", "self.toml", "--out", "R", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    // The candidate read from the folder the baseline would be run into.
+    let before = d.read("R/baseline/samples.csv");
+    let o = study(&d.0, &["compare", "self.toml", "--out", "R", "--candidate-from", "R/baseline", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("the comparison writes into that folder"), "{}", text(&o.stderr));
+    assert_eq!(d.read("R/baseline/samples.csv"), before, "the input folder is untouched");
+    // A folder that is no run output is refused before the other side runs.
+    let o = study(&d.0, &["compare", "self.toml", "--out", "N", "--candidate-from", "nowhere", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!d.0.join("N").exists(), "nothing ran or was written");
+    // A link planted where a side would be run.
+    std::fs::create_dir_all(d.0.join("L")).unwrap();
+    std::fs::create_dir_all(d.0.join("victim")).unwrap();
+    std::os::unix::fs::symlink("../victim", d.0.join("L/baseline")).unwrap();
+    let o = study(&d.0, &["compare", "self.toml", "--out", "L", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("is a symbolic link"), "{}", text(&o.stderr));
+    assert_eq!(std::fs::read_dir(d.0.join("victim")).unwrap().count(), 0);
+    // `check` takes a comparison file: both studies, the same samples.
+    let o = study(&d.0, &["check", "self.toml"]);
+    assert!(o.status.success() && text(&o.stdout).contains("ok (comparison `self`"), "{}", text(&o.stderr));
+}

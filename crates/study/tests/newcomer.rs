@@ -50,7 +50,7 @@ fn a_bearing_table_in_millimetres_warns_at_check_and_run() {
         assert!(o.status.success(), "{}", text(&o.stderr));
         let err = text(&o.stderr);
         assert!(
-            err.contains("warning: mm.toml:6:1: `clutch.spring.bearing.x`: bearing position x = 4 m is larger than any clutch would have")
+            err.contains("warning: mm.toml:6:1: `clutch.spring.bearing.x`: bearing position x = 4 m is larger than a clutch or vehicle would have")
                 && err.contains("this key takes metres"),
             "{args:?}: {err}"
         );

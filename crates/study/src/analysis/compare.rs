@@ -24,8 +24,8 @@
 //!   change in 84 % of 200 seeds at a nominal 95 % (the coverage test below).
 //! - Newly failed samples: counted exactly.
 //!
-//! Every resample r draws from ChaCha8 seeded with the comparison's seed on stream r, and the
-//! resamples are reduced in index order: the same inputs give the same bits whatever the
+//! Resample r draws from ChaCha8 seeded with the comparison's seed, its paired indices on stream
+//! 2r and the unpaired candidate's on stream 2r + 1, and the resamples are reduced in index order: the same inputs give the same bits whatever the
 //! thread count.
 
 use std::collections::BTreeMap;
@@ -73,6 +73,12 @@ pub fn worst_values(results: &[SampleResult], m: usize) -> Vec<f64> {
 /// The worst value of metric `m`: +∞ where lower is better, −∞ where higher is better.
 fn worst(m: usize) -> f64 {
     if Metrics::TABLE[m].lower_is_better { f64::INFINITY } else { f64::NEG_INFINITY }
+}
+
+/// Whether a value (failures already ±∞) exceeds `t`: a failed sample exceeds whatever the
+/// metric's direction, as in the absolute exceedance gates.
+fn exceeds(v: f64, t: f64) -> bool {
+    v > t || v.is_infinite()
 }
 
 /// candidate − baseline, 0 where equal (two equal infinities are no change).
@@ -146,7 +152,8 @@ pub struct Compared {
     pub regressions: Vec<Verdict>,
 }
 
-/// An exceedance probability on both sides; its paired interval is the exact conditional one.
+/// An exceedance probability on both sides, with the paired and unpaired bootstrap intervals of
+/// its change.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct ProbabilityChange {
     /// The metric.
@@ -206,7 +213,8 @@ fn resample(
         }
     }
     for &(m, t) in thresholds {
-        let p = |v: &[f64], idx: &[usize]| idx.iter().filter(|&&i| v[i] > t).count() as f64 / n as f64;
+        let p =
+            |v: &[f64], idx: &[usize]| idx.iter().filter(|&&i| exceeds(v[i], t)).count() as f64 / n as f64;
         out.push(p(&cand[m], &i1) - p(&base[m], &i1));
         out.push(p(&cand[m], &i2) - p(&base[m], &i1));
     }
@@ -279,7 +287,7 @@ pub fn compare(
         .iter()
         .enumerate()
         .map(|(j, &(m, t))| {
-            let k = |v: &[f64]| v.iter().filter(|&&x| x > t).count();
+            let k = |v: &[f64]| v.iter().filter(|&&x| exceeds(x, t)).count();
             let (only_c, only_b) = discordant(&bv[m], &cv[m], t);
             let (pb, pc) = (k(&bv[m]) as f64 / n as f64, k(&cv[m]) as f64 / n as f64);
             ProbabilityChange {
@@ -334,8 +342,8 @@ pub fn compare(
                     let mut col = column(Metrics::COUNT * 16 + 2 * j);
                     let lower = quantile(&mut col, 1.0 - g.confidence);
                     let upper = quantile(&mut col, g.confidence);
-                    let kb = bv[metric].iter().filter(|&&v| v > threshold).count();
-                    let kc = cv[metric].iter().filter(|&&v| v > threshold).count();
+                    let kb = bv[metric].iter().filter(|&&v| exceeds(v, threshold)).count();
+                    let kc = cv[metric].iter().filter(|&&v| exceeds(v, threshold)).count();
                     (
                         (only_c as f64 - only_b as f64) / n as f64,
                         lower,
@@ -376,7 +384,9 @@ pub fn compare(
 /// The discordant pairs of P(value > t): (samples above only in the candidate, only in the
 /// baseline).
 fn discordant(base: &[f64], cand: &[f64], t: f64) -> (u64, u64) {
-    let only = |x: &[f64], y: &[f64]| x.iter().zip(y).filter(|(a, b)| **a > t && **b <= t).count() as u64;
+    let only = |x: &[f64], y: &[f64]| {
+        x.iter().zip(y).filter(|(a, b)| exceeds(**a, t) && !exceeds(**b, t)).count() as u64
+    };
     (only(cand, base), only(base, cand))
 }
 
@@ -454,6 +464,32 @@ mod tests {
         let x = one.install(|| compare(&c, ("a", "b"), &b, &d)).to_json().unwrap();
         let y = two.install(|| compare(&c, ("a", "b"), &b, &d)).to_json().unwrap();
         assert_eq!(x, y);
+    }
+
+    #[test]
+    fn a_run_with_failures_against_itself_has_no_nan_and_passes() {
+        // Metric 6 (minimum engine speed) is higher-is-better: its failures are −∞, and p05
+        // interpolates between −∞ and a finite value.
+        let c = comparison(
+            200,
+            "[[regression]]\nmetric = \"min_engine_speed_rpm\"\nstatistic = \"p05\"\nchange_at_least = -50.0\n[[regression]]\nmetric = \"min_engine_speed_rpm\"\nexceeds = 2000.0\nchange_at_most = 0.0\n",
+        );
+        let mut r = results(&(0..64).map(|i| i as f64).collect::<Vec<_>>());
+        for x in &mut r {
+            x.metrics[6] = 1000.0 + x.index as f64;
+        }
+        r[3] = SampleResult::failure(3, Box::new([]), "stalled");
+        r[40] = SampleResult::failure(40, Box::new([]), "stalled");
+        let out = compare(&c, ("a", "a"), &r, &r);
+        assert!(out.passed(), "{:?}", out.regressions);
+        for mc in &out.metrics.0 {
+            for (name, ch) in &mc.statistics {
+                assert_eq!((ch.change, ch.paired_ci95), (0.0, [0.0, 0.0]), "{name}");
+                assert!(!ch.unpaired_ci95.iter().any(|v| v.is_nan()), "{name}: {:?}", ch.unpaired_ci95);
+            }
+        }
+        // The failed samples exceed whatever the metric's direction, as in the absolute gates.
+        assert_eq!(out.probabilities[0].change.baseline, 2.0 / 64.0);
     }
 
     #[test]

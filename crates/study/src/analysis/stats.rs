@@ -102,10 +102,19 @@ pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
     let lo = h.floor() as usize;
     let hi = (lo + 1).min(n - 1);
     let (a, b, frac) = (sorted[lo], sorted[hi], h - lo as f64);
-    // On an order statistic, or between equal ones, the quantile is that value: infinite values
-    // (failed samples counted as ±∞ by a gate) must not make 0 × ∞ or ∞ − ∞ a NaN. Elsewhere the
-    // formula, whose result is the same for finite values.
-    if frac == 0.0 || a == b { a } else { a + frac * (b - a) }
+    // On an order statistic, or between equal ones, the quantile is that value; between an
+    // infinite value (a failed sample counted as ±∞ by a gate) and a finite one it is the
+    // infinite one, the limit of the formula (which would give 0 × ∞ or ∞ − ∞, a NaN).
+    // Elsewhere the formula.
+    if frac == 0.0 || a == b {
+        a
+    } else if a.is_infinite() {
+        a
+    } else if b.is_infinite() {
+        b
+    } else {
+        a + frac * (b - a)
+    }
 }
 
 /// Distribution-free confidence interval for the `p`-quantile from order
@@ -267,6 +276,15 @@ mod tests {
 
     fn close(a: f64, b: f64, tol: f64) -> bool {
         (a - b).abs() <= tol
+    }
+
+    #[test]
+    fn a_quantile_next_to_an_infinite_value_is_that_value() {
+        let v = [f64::NEG_INFINITY, 1.0, 2.0, 3.0];
+        assert_eq!(quantile_sorted(&v, 0.1), f64::NEG_INFINITY);
+        let w = [1.0, 2.0, 3.0, f64::INFINITY];
+        assert_eq!(quantile_sorted(&w, 0.9), f64::INFINITY);
+        assert_eq!(quantile_sorted(&w, 0.5), 2.5);
     }
 
     #[test]

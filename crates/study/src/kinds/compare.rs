@@ -14,9 +14,18 @@ use crate::spec::{Kind, Study};
 use crate::write::{self, junit_xml};
 use crate::{Result, refuse};
 
-/// Loads a side's study file: it must be a robustness study.
-fn load(role: &str, file: &Path) -> Result<Study> {
-    let s = Study::load(file)?;
+/// Loads a side's study file: it must be a robustness study. A file that cannot be read is
+/// reported at the comparison file's key.
+fn load(c: &Comparison, role: &str, file: &Path) -> Result<Study> {
+    let s = match Study::load(file) {
+        Err(crate::spec::SpecError::Read { err, .. }) => {
+            return Err(crate::spec::SpecError::from(
+                c.source.error(role, format!("cannot read the {role} study file {}: {err}", file.display())),
+            )
+            .into());
+        }
+        other => other?,
+    };
     for w in &s.warnings {
         eprintln!("warning: {}", write::visible(&w.to_string(), &[]));
     }
@@ -60,6 +69,14 @@ fn check_same_samples(b: &Study, c: &Study) -> Result<()> {
         u.join("; ")
     };
     differ("uncertain parameters", describe(b), describe(c))
+}
+
+/// The two studies of a comparison, checked to sample the same points (`study check` of a
+/// comparison file stops here).
+pub fn studies(c: &Comparison) -> Result<(Study, Study)> {
+    let (b, cand) = (load(c, "baseline", &c.baseline)?, load(c, "candidate", &c.candidate)?);
+    check_same_samples(&b, &cand)?;
+    Ok((b, cand))
 }
 
 /// Reads a side's results from its output folder and checks they are its study's run.
@@ -135,29 +152,61 @@ pub fn run(
     threads: Option<usize>,
     quiet: bool,
 ) -> Result<bool> {
-    let (b, cand) = (load("baseline", &c.baseline)?, load("candidate", &c.candidate)?);
-    check_same_samples(&b, &cand)?;
+    let (b, cand) = studies(c)?;
+    // An input folder must not be where this comparison writes: the output folder or the folder
+    // it would run a side into (running there would replace the input before it is read).
+    let canon = |p: &Path| std::fs::canonicalize(p).ok();
+    let written = [canon(out), canon(&out.join("baseline")), canon(&out.join("candidate"))];
     for dir in [&from.0, &from.1].into_iter().flatten() {
-        if std::fs::canonicalize(dir).ok().is_some_and(|d| std::fs::canonicalize(out).ok() == Some(d)) {
-            refuse!("--out {}: the output folder is an input folder; choose another", out.display());
+        if let Some(d) = canon(dir)
+            && written.contains(&Some(d))
+        {
+            refuse!(
+                "--baseline-from/--candidate-from {}: the comparison writes into that folder (--out {} and its baseline/ and candidate/); choose another --out",
+                dir.display(),
+                out.display()
+            );
         }
     }
-    let side = |role: &'static str, file: &Path, study: Study, dir: Option<PathBuf>| -> Result<Side> {
-        let dir = match dir {
-            Some(d) => d,
-            None => {
-                let d = out.join(role);
-                let r = &study.robust;
-                let opts = RunOptions { samples: r.samples, seed: r.seed, shard: None, resume: false, quiet };
-                eprintln!("{role}: {}", file.display());
-                super::run(&study, file, &d, threads, &opts)?;
-                d
-            }
+    // A side run goes into <out>/<role>/: never through a link planted there.
+    for (role, d) in [("baseline", &from.0), ("candidate", &from.1)] {
+        let p = out.join(role);
+        if d.is_none() && std::fs::symlink_metadata(&p).is_ok_and(|m| m.file_type().is_symlink()) {
+            refuse!(
+                "{}: is a symbolic link; a comparison runs its {role} into that folder and never writes through a link",
+                p.display()
+            );
+        }
+    }
+    // The folders given are read and checked before anything runs: a side is its results, or
+    // its study still to run.
+    let read =
+        |role, file: &Path, study: Study, dir: Option<PathBuf>| -> Result<std::result::Result<Side, Study>> {
+            Ok(match dir {
+                Some(d) => Ok(read_side(role, file.to_path_buf(), study, d)?),
+                None => Err(study),
+            })
         };
-        read_side(role, file.to_path_buf(), study, dir)
-    };
-    let base = side("baseline", &c.baseline.clone(), b, from.0)?;
-    let cand = side("candidate", &c.candidate.clone(), cand, from.1)?;
+    let base = read("baseline", &c.baseline, b, from.0)?;
+    let cand = read("candidate", &c.candidate, cand, from.1)?;
+    if let (Ok(x), Ok(y)) = (&base, &cand) {
+        check_same_values(x, y)?;
+    }
+    let run_side =
+        |role: &'static str, file: &Path, side: std::result::Result<Side, Study>| -> Result<Side> {
+            let study = match side {
+                Ok(side) => return Ok(side),
+                Err(study) => study,
+            };
+            let d = out.join(role);
+            let r = &study.robust;
+            let opts = RunOptions { samples: r.samples, seed: r.seed, shard: None, resume: false, quiet };
+            eprintln!("{role}: {}", file.display());
+            super::run(&study, file, &d, threads, &opts)?;
+            read_side(role, file.to_path_buf(), study, d)
+        };
+    let base = run_side("baseline", &c.baseline, base)?;
+    let cand = run_side("candidate", &c.candidate, cand)?;
     check_same_values(&base, &cand)?;
     let t = crate::exec::pool(threads)?;
     let compared: Compared =

@@ -124,6 +124,15 @@ pub struct Comparison {
     pub regressions: Vec<Regression>,
 }
 
+/// Whether a file is a comparison file rather than a study file: its top level has `baseline` or
+/// `candidate` (keys no study file has). A file that cannot be read or parsed is not.
+pub fn is_comparison(path: &Path) -> bool {
+    Source::read(path)
+        .ok()
+        .and_then(|s| s.table().ok())
+        .is_some_and(|t| t.contains_key("baseline") || t.contains_key("candidate"))
+}
+
 impl Comparison {
     /// Reads and checks a comparison file.
     pub fn load(path: &Path) -> Result<Comparison, SpecError> {
@@ -173,7 +182,18 @@ fn check_regression(
 ) -> Result<Regression, FileError> {
     let key = format!("regression[{i}]");
     if let Some(name) = &r.name {
+        if name.trim().is_empty() {
+            return Err(
+                src.error(&format!("{key}.name"), "must not be empty (leave it out for a generated name)")
+            );
+        }
         super::plain_text(src, &format!("{key}.name"), name, false)?;
+    }
+    if r.new_failures_at_most.is_some() && r.confidence.is_some() {
+        return Err(src.error(
+            &format!("{key}.confidence"),
+            "belongs to statistic and exceedance regression gates; new_failures_at_most is an exact count",
+        ));
     }
     let confidence = r.confidence.unwrap_or(confidence);
     if !(confidence > 0.0 && confidence < 1.0) {

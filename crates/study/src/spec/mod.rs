@@ -487,36 +487,20 @@ impl Study {
         let study = self;
         let src = &study.source;
         let mut out = Vec::new();
-        let numbers = |v: &toml::Value| -> Vec<f64> {
-            match v {
-                toml::Value::Float(x) => vec![*x],
-                toml::Value::Integer(i) => vec![*i as f64],
-                toml::Value::Array(a) => {
-                    a.iter().filter_map(|x| x.as_float().or(x.as_integer().map(|i| i as f64))).collect()
-                }
-                _ => Vec::new(),
-            }
-        };
-        // The value of largest magnitude of a key is the one a unit mistake inflates most.
-        let worst = |p: &params::Param, vals: &[f64]| {
-            let mut by_size = vals.to_vec();
-            by_size.sort_by(|a, b| b.abs().total_cmp(&a.abs()));
-            by_size.iter().find_map(|&v| p.implausible(v))
-        };
+        // Values written in the file; those read from its CSV table.
+        out.extend(params::written(src));
         for r in study.resolved() {
             let Some(p) = params::param(&r.path) else { continue };
-            let vals = numbers(&r.value);
-            let Some(why) = worst(p, &vals) else { continue };
-            match &r.origin {
-                Origin::File => out.push(src.error(&r.path, why)),
-                Origin::Csv(csv) => out.push(src.error(
+            if let Origin::Csv(csv) = &r.origin
+                && let Some(why) = p.worst(&params::numbers(&r.value))
+            {
+                out.push(src.error(
                     "clutch.spring.bearing.csv",
                     format!(
                         "column `{}` of {csv}: {why}",
                         r.path.trim_start_matches("clutch.spring.bearing.")
                     ),
-                )),
-                Origin::Preset => {}
+                ));
             }
         }
         if let Some(x) = study.characteristic.x_max
@@ -534,7 +518,7 @@ impl Study {
         for (i, u) in study.robust.uncertain.iter().enumerate() {
             let (lo, hi) = u.dist.ends();
             for path in std::iter::once(&u.path).chain(&u.also) {
-                if let Some(why) = params::param(path).and_then(|p| worst(p, &[lo, hi])) {
+                if let Some(why) = params::param(path).and_then(|p| p.worst(&[lo, hi])) {
                     out.push(src.error(&format!("uncertain[{i}].dist"), format!("`{path}`: {why}")));
                 }
             }
@@ -806,6 +790,35 @@ mod tests {
             })
             .is_ok()
         );
+    }
+
+    #[test]
+    fn a_rule_broken_inside_a_range_whose_ends_pass_is_an_error() {
+        // Fn0(w) rises and falls with wear: fn0 = 6400 N passes at 0 and 3 mm, not at 0.45 mm.
+        let text = "name = \"s\"\nkind = \"robustness\"\nsamples = 8\n[clutch]\nfn0 = 6400.0\n[[uncertain]]\npath = \"clutch.spring.wear.wear\"\ndist = { kind = \"uniform\", low = 0.0, high = 0.003 }\n";
+        let e = first_error(text);
+        assert_eq!(e.key, "uncertain[0].dist");
+        assert!(e.rule.contains("the range's ends pass, but the model rejects"), "{e}");
+        // An unbounded range: its 0.1 % quantile, named as such.
+        let e = first_error(&GOOD.replace(
+            "{ kind = \"uniform\", low = 0.25, high = 0.32 }",
+            "{ kind = \"normal\", mean = 0.28, sd = 0.1 }",
+        ));
+        assert!(e.rule.contains("(its 0.1 % quantile), which the model rejects"), "{e}");
+    }
+
+    #[test]
+    fn unit_warnings_come_from_the_text_even_when_a_rule_breaks() {
+        let src = Source {
+            path: "s.toml".into(),
+            text:
+                "name = \"e\"\nkind = \"characteristic\"\n[clutch.spring.diaphragm]\nyoungs_modulus = 206.0\n"
+                    .into(),
+        };
+        let w = params::written(&src);
+        assert_eq!(w.len(), 1);
+        assert!(w[0].rule.contains("this key takes pascals") && w[0].line == 4, "{}", w[0]);
+        assert!(Study::check(src).is_err(), "E = 206 Pa breaks the pre-charge rule");
     }
 
     #[test]

@@ -37,6 +37,14 @@ impl Param {
         v * self.scale
     }
 
+    /// Why the value of largest magnitude among `vals` that looks like a unit mistake does (a
+    /// unit mistake inflates the largest values most), or `None`.
+    pub fn worst(&self, vals: &[f64]) -> Option<String> {
+        let mut by_size = vals.to_vec();
+        by_size.sort_by(|a, b| b.abs().total_cmp(&a.abs()));
+        by_size.iter().find_map(|&v| self.implausible(v))
+    }
+
     /// Why `v` looks like a unit mistake, or `None`.
     pub fn implausible(&self, v: f64) -> Option<String> {
         let (lo, hi) = self.plausible;
@@ -47,11 +55,11 @@ impl Param {
         let bound = if v.abs() > hi { hi } else { lo };
         Some(
             format!(
-                "{} = {} {} is {side} than any clutch would have ({} {}): this key takes {}{}",
+                "{} = {} {} is {side} than a clutch or vehicle would have ({} {}): this key takes {}{}",
                 self.name,
-                super::source::number(v),
+                clutch::sig(v),
                 self.unit,
-                super::source::number(bound),
+                clutch::sig(bound),
                 self.unit,
                 unit_name(self.unit),
                 if self.unit == "m" { " (1 mm = 0.001)" } else { "" },
@@ -241,4 +249,36 @@ pub fn flatten(path: &str, v: toml::Value, out: &mut Vec<Resolved>, origin: &dyn
 /// the stroke.
 pub fn sweep_end() -> Param {
     mm("characteristic.x_max", "sweep end x_max", STROKE)
+}
+
+/// The numbers of a value: itself, or the numbers of a list (empty for names and switches).
+pub fn numbers(v: &toml::Value) -> Vec<f64> {
+    match v {
+        toml::Value::Float(x) => vec![*x],
+        toml::Value::Integer(i) => vec![*i as f64],
+        toml::Value::Array(a) => {
+            a.iter().filter_map(|x| x.as_float().or(x.as_integer().map(|i| i as f64))).collect()
+        }
+        _ => Vec::new(),
+    }
+}
+
+/// The unit-mistake warnings of the model parameters written in a study file, from its text
+/// alone: `study` prints them even when the file breaks a rule (a unit mistake often does, and
+/// the warning then says why).
+pub fn written(source: &super::source::Source) -> Vec<super::source::FileError> {
+    let Ok(table) = source.table() else { return Vec::new() };
+    let mut leaves = Vec::new();
+    for (section, v) in table {
+        if super::source::MODEL_SECTIONS.contains(&section.as_str()) {
+            flatten(&section, v, &mut leaves, &|_| Origin::File);
+        }
+    }
+    leaves
+        .iter()
+        .filter_map(|r| {
+            let why = param(&r.path)?.worst(&numbers(&r.value))?;
+            Some(source.error(&r.path, why))
+        })
+        .collect()
 }

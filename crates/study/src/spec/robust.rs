@@ -494,7 +494,7 @@ fn check_corners(src: &Source, model: &Model, uncertain: &[Uncertain]) -> Result
         return Err(src.error(
             key.as_deref().unwrap_or("uncertain"),
             format!(
-                "the uncertain ranges break a model rule together, although each end passes alone: at {}: {e}; {fix} ({checked})",
+                "the uncertain ranges break a model rule together, although each range passes alone: at {}: {e}; {fix} ({checked})",
                 at.join(", ")
             ),
         ));
@@ -530,18 +530,48 @@ fn check_uncertain(
             return Err(src.error(&pkey, e.to_string()));
         }
     }
-    for v in u.dist.extremes() {
-        let set: Vec<(String, f64)> =
-            std::iter::once(&u.path).chain(&u.also).map(|p| (p.clone(), v)).collect();
-        if let Err(e) = model.with_overrides(&set) {
+    let set = |v: f64| -> Vec<(String, f64)> {
+        std::iter::once(&u.path).chain(&u.also).map(|p| (p.clone(), v)).collect()
+    };
+    let extremes = u.dist.extremes();
+    let (lo, hi) = u.dist.ends();
+    // A bounded range's reachable values at its ends (a list: every value); an unbounded one's
+    // 0.1 % and 99.9 % quantiles.
+    let ends: Vec<(f64, &str)> = if extremes.is_empty() {
+        vec![(lo, " (its 0.1 % quantile)"), (hi, " (its 99.9 % quantile)")]
+    } else {
+        extremes.iter().map(|&v| (v, "")).collect()
+    };
+    for (v, what) in ends {
+        if let Err(e) = model.with_overrides(&set(v)) {
             return Err(src.error(
                 &format!("{key}.dist"),
-                format!("the range reaches {v}, which the model rejects: {e}"),
+                format!("the range reaches {}{what}, which the model rejects: {e}", clutch::sig(v)),
             ));
+        }
+    }
+    // Inside a continuous range: a rule need not hold between two ends that pass.
+    if !matches!(u.dist, super::dist::Dist::Discrete { .. }) {
+        for j in 1..=INTERIOR_POINTS {
+            let v = lo + (hi - lo) * j as f64 / (INTERIOR_POINTS + 1) as f64;
+            if let Err(e) = model.with_overrides(&set(v)) {
+                return Err(src.error(
+                    &format!("{key}.dist"),
+                    format!(
+                        "the range's ends pass, but the model rejects {} inside it ({} of {INTERIOR_POINTS} evenly spaced points checked, the other parameters nominal): {e}",
+                        clutch::sig(v),
+                        j
+                    ),
+                ));
+            }
         }
     }
     Ok(())
 }
+
+/// Points inside each continuous uncertain range that `check` evaluates the model's rules at,
+/// evenly spaced between its ends, the other parameters at their nominal values.
+pub const INTERIOR_POINTS: usize = 32;
 
 /// The metric named at `<key>.metric`, if any (gates and regression gates).
 pub(super) fn metric_at(src: &Source, key: &str, name: Option<&str>) -> Result<Option<usize>, FileError> {

@@ -9,7 +9,7 @@ use clutch::Metrics;
 use plotters::style::Color;
 
 use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, extremes};
-use super::{escape, number, page};
+use super::{escape, number, page, shell_word};
 use crate::Result;
 use crate::analysis::Bands;
 use crate::analysis::compare::{Compared, Side, change};
@@ -143,11 +143,11 @@ fn fans(k: usize, base: &Bands, cand: &Bands, names: (&str, &str)) -> Result<Str
 fn replay(side: &Side, index: u64) -> String {
     let r = &side.study.robust;
     format!(
-        "<code>study replay {} --sample {index} --samples {} --seed {} --out reports/{}-sample-{index}</code>",
-        escape(&side.file.display().to_string()),
+        "<code>study replay {} --sample {index} --samples {} --seed {} --out {}</code>",
+        escape(&shell_word(&side.file.display().to_string())),
         r.samples,
         r.seed,
-        escape(&side.study.name)
+        escape(&shell_word(&format!("reports/{}-{}-sample-{index}", side.study.name, side.role)))
     )
 }
 

@@ -187,3 +187,13 @@ mod tests {
         assert!(!x.chars().any(|c| c.is_control() && c != '\n'), "{x:?}");
     }
 }
+
+/// `s` as one word of a POSIX shell: unchanged if it holds only characters no shell treats
+/// specially, else in single quotes (a quote inside as `'\''`).
+pub fn shell_word(s: &str) -> String {
+    if !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "/._-+,:@%=".contains(c)) {
+        s.to_string()
+    } else {
+        format!("'{}'", s.replace('\'', "'\\''"))
+    }
+}

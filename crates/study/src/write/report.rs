@@ -398,21 +398,11 @@ fn outside_note(study: &Study, results: &[SampleResult], notes: &[(usize, Outsid
 fn replay_command(study: &Study, study_path: &str, index: u64) -> String {
     format!(
         "study replay {} --sample {index} --samples {} --seed {} --out reports/{}-sample-{index}",
-        shell_word(study_path),
+        super::shell_word(study_path),
         study.robust.samples,
         study.robust.seed,
         study.name,
     )
-}
-
-/// `s` as one word of a POSIX shell: unchanged if it holds only characters no shell treats
-/// specially, else in single quotes (a quote inside as `'\''`).
-fn shell_word(s: &str) -> String {
-    if !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "/._-+,:@%=".contains(c)) {
-        s.to_string()
-    } else {
-        format!("'{}'", s.replace('\'', "'\\''"))
-    }
 }
 
 /// The unit of a gate's value and limit.
