@@ -188,13 +188,17 @@ pub fn write(c: &Comparison, base: &Side, cand: &Side, cmp: &Compared, out: &Out
     if cmp.regressions.is_empty() {
         body.push_str("<tr><td colspan=\"3\">no regression gates</td></tr>\n");
     }
-    body.push_str("</table>\n<h2>Changes</h2>\n<table><tr><th>metric</th><th>pairs</th><th>mean of d</th><th>p05 / p50 / p95 of d</th><th>p95: baseline → candidate</th><th>change of p95, paired 95 % CI</th><th>unpaired 95 % CI</th><th>mean: change, paired CI</th></tr>\n");
+    body.push_str("</table>\n<h2>Changes</h2>\n<table><tr><th>metric</th><th>pairs</th><th>mean of d</th><th>p05 / p50 / p95 of d</th><th>p95: baseline → candidate</th><th>change of p95, paired 95 % CI</th><th>unpaired 95 % CI</th><th>mean: change, paired CI</th><th>p99: change, paired CI</th><th>max: change, paired CI</th></tr>\n");
     for (m, mc) in cmp.metrics.0.iter().enumerate() {
         let p95 = &mc.statistics["p95"];
         let mean = &mc.statistics["mean"];
         let d = mc.differences.as_ref();
+        let paired = |name: &str| {
+            let c = &mc.statistics[name];
+            format!("{} {}", number(c.change), interval(c.paired_ci95))
+        };
         body.push_str(&format!(
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{} → {}</td><td>{} {}</td><td>{}</td><td>{} {}</td></tr>\n",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{} → {}</td><td>{} {}</td><td>{}</td><td>{} {}</td><td>{}</td><td>{}</td></tr>\n",
             escape(&metric_label(m)),
             mc.pairs,
             d.map_or("—".into(), |d| number(d.mean)),
@@ -206,6 +210,8 @@ pub fn write(c: &Comparison, base: &Side, cand: &Side, cmp: &Compared, out: &Out
             interval(p95.unpaired_ci95),
             number(mean.change),
             interval(mean.paired_ci95),
+            paired("p99"),
+            paired("max"),
         ));
     }
     body.push_str("</table>\n");
