@@ -8,7 +8,7 @@
 use clutch::Metrics;
 use plotters::style::Color;
 
-use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, extremes};
+use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, extremes, histogram_bars};
 use super::{escape, number, page, shell_word};
 use crate::Result;
 use crate::analysis::Bands;
@@ -59,14 +59,9 @@ fn ecdf(m: usize, base: &Side, cand: &Side) -> Result<String> {
 
 /// The paired differences' histogram.
 fn differences(m: usize, d: &[f64]) -> Result<String> {
-    let (lo, hi) = axis(extremes(d.iter().copied()).0, extremes(d.iter().copied()).1, 0.05);
-    let bins = 40usize;
-    let w = (hi - lo) / bins as f64;
-    let mut counts = vec![0u32; bins];
-    for v in d {
-        counts[(((v - lo) / w) as usize).min(bins - 1)] += 1;
-    }
-    let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.1;
+    let (e0, e1) = extremes(d.iter().copied());
+    let (lo, hi) = axis(e0, e1, 0.05);
+    let (boxes, top, n) = histogram_bars(d, (lo, hi));
     let info = &Metrics::TABLE[m];
     let frame = Frame {
         title: format!("Paired differences — {}", info.label),
@@ -74,14 +69,8 @@ fn differences(m: usize, d: &[f64]) -> Result<String> {
         y: Axis::counts("samples [–]", top),
     };
     draw(&frame, |canvas| {
-        let boxes: Vec<_> = counts
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| **n > 0)
-            .map(|(i, &n)| ((lo + i as f64 * w, 0.0), (lo + (i + 1) as f64 * w, n as f64)))
-            .collect();
         canvas.boxes(&boxes, Palette::BLUE.mix(0.7))?;
-        canvas.entry(format!("{} pairs", d.len()), Glyph::Fill(Palette::BLUE.mix(0.7)));
+        canvas.entry(format!("{n} pairs"), Glyph::Fill(Palette::BLUE.mix(0.7)));
         if lo < 0.0 && hi > 0.0 {
             canvas.line(&[(0.0, 0.0), (0.0, top)], Palette::GREY, 1.5, true)?;
             canvas.entry("no change", Glyph::Line(Palette::GREY.to_rgba(), 1.5, true));

@@ -126,6 +126,28 @@ pub fn extremes(vals: impl IntoIterator<Item = f64>) -> (f64, f64) {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
 }
 
+/// Bins of a histogram chart.
+pub const HISTOGRAM_BINS: usize = 40;
+
+/// A histogram of the drawable values of `vals` over `[lo, hi]` in [`HISTOGRAM_BINS`] bins: its
+/// non-empty bars (corners for [`Canvas::boxes`]), the top of a count axis above them, and how
+/// many values it counts.
+pub fn histogram_bars(vals: &[f64], (lo, hi): (f64, f64)) -> (Vec<((f64, f64), (f64, f64))>, f64, usize) {
+    let w = (hi - lo) / HISTOGRAM_BINS as f64;
+    let mut counts = vec![0u32; HISTOGRAM_BINS];
+    for v in vals.iter().filter(|v| drawable(**v)) {
+        counts[(((v - lo) / w) as usize).min(HISTOGRAM_BINS - 1)] += 1;
+    }
+    let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.1 + 1.0;
+    let bars = counts
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| **n > 0)
+        .map(|(i, &n)| ((lo + i as f64 * w, 0.0), (lo + (i + 1) as f64 * w, n as f64)))
+        .collect();
+    (bars, top, counts.iter().map(|&c| c as usize).sum())
+}
+
 /// The drawable points of a polyline.
 fn drawn(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     points.iter().copied().filter(|(x, y)| drawable(*x) && drawable(*y)).collect()

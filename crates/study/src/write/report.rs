@@ -18,7 +18,7 @@ use rayon::prelude::*;
 
 use clutch::{Metrics, Sample, Status};
 
-use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, drawable, extremes};
+use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, drawable, extremes, histogram_bars};
 use super::{escape as esc, number};
 use crate::Result;
 use crate::analysis::{Bands, NOTABLE_OUTSIDE, Outside, Summary, bands, outside};
@@ -83,26 +83,13 @@ fn draw_gates(c: &mut super::plot::Canvas, gates: &[(f64, String)], y: (f64, f64
 pub fn histogram(m: usize, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
     let lines: Vec<f64> = gates.iter().map(|g| g.0).collect();
     let (lo, hi) = range(vals, &lines);
-    let bins = 40usize;
-    let w = (hi - lo) / bins as f64;
-    let mut counts = vec![0u32; bins];
-    for v in vals.iter().filter(|v| drawable(**v)) {
-        counts[(((v - lo) / w) as usize).min(bins - 1)] += 1;
-    }
-    let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.1 + 1.0;
+    let (bars, top, n) = histogram_bars(vals, (lo, hi));
     let frame = Frame {
         title: format!("Histogram — {}", metric_name(m)),
         x: Axis::values(metric_label(m), (lo, hi)),
         y: Axis::counts("samples [–]", top),
     };
-    let n = vals.iter().filter(|v| drawable(**v)).count();
     draw(&frame, |c| {
-        let bars: Vec<_> = counts
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| **n > 0)
-            .map(|(i, &n)| ((lo + i as f64 * w, 0.0), (lo + (i + 1) as f64 * w, n as f64)))
-            .collect();
         let color = Palette::BLUE.mix(0.7);
         c.boxes(&bars, color)?;
         c.entry(format!("{n} samples"), Glyph::Fill(color));
