@@ -66,9 +66,9 @@ enum Command {
         /// The study file (TOML).
         file: PathBuf,
     },
-    /// Write a commented starting study of a kind (characteristic, launch or robustness).
+    /// Write a commented starting study of a kind (characteristic, launch, robustness or function).
     Init {
-        /// The kind: characteristic, launch or robustness.
+        /// The kind: characteristic, launch, robustness or function.
         kind: String,
         /// The file to write (never overwritten). Default: my-<kind>.toml.
         #[arg(long)]
@@ -163,11 +163,14 @@ fn load(file: &std::path::Path) -> anyhow::Result<Study> {
     Ok(s)
 }
 
-/// The study of a file, refused unless it is a robustness study (for `bench` and `replay`).
+/// The study of a file, refused unless it is a robustness study (or, for `bench`, a function
+/// study).
 fn robustness_study(file: &std::path::Path, command: &str) -> anyhow::Result<Study> {
     let s = load(file)?;
-    if s.kind != Kind::Robustness {
-        anyhow::bail!("{}: {command} needs a robustness study", file.display());
+    let ok = s.kind == Kind::Robustness || (command == "bench" && s.kind == Kind::Function);
+    if !ok {
+        let what = if command == "bench" { "a robustness or function study" } else { "a robustness study" };
+        anyhow::bail!("{}: {command} needs {what}", file.display());
     }
     Ok(s)
 }

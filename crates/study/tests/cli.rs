@@ -357,8 +357,8 @@ fn error_unknown_top_level_key() {
         "err_top_key",
         &format!("{HEAD}bogus = 1\n{ONE_UNCERTAIN}"),
         "5:1: `bogus`: unknown field `bogus`, expected one of `name`, `description`, `kind`, `preset`, \
-         `clutch`, `driveline`, `controller`, `manoeuvre`, `solver`, `characteristic`, `launch`, `samples`, \
-         `seed`, `design`, `nominal_follows_plant`, `uncertain`, `gate`",
+         `clutch`, `driveline`, `controller`, `manoeuvre`, `solver`, `characteristic`, `launch`, `function`, \
+         `samples`, `seed`, `design`, `replicates`, `sobol_indices`, `nominal_follows_plant`, `uncertain`, `gate`",
     );
 }
 
@@ -484,7 +484,7 @@ fn error_unknown_kind() {
     assert_check_error(
         "err_kind",
         &format!("name = \"tiny\"\nkind = \"robust\"\n{ONE_UNCERTAIN}"),
-        "2:1: `kind`: unknown variant `robust`, expected one of `characteristic`, `launch`, `robustness`",
+        "2:1: `kind`: unknown variant `robust`, expected one of `characteristic`, `launch`, `robustness`, `function`",
     );
 }
 
@@ -493,7 +493,7 @@ fn error_robustness_without_uncertain() {
     assert_check_error(
         "err_no_uncertain",
         HEAD,
-        "1:1: `uncertain`: a robustness study needs at least one [[uncertain]] parameter",
+        "1:1: `uncertain`: a robustness study needs at least one [[uncertain]] parameter (a function study: one per input)",
     );
 }
 

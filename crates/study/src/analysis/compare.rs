@@ -375,7 +375,7 @@ pub fn compare(
         seed: c.seed,
         newly_failed,
         fixed,
-        metrics: PerMetric(metrics),
+        metrics: PerMetric(metrics, &Metrics::TABLE),
         probabilities,
         regressions,
     }

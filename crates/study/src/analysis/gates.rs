@@ -1,12 +1,15 @@
 //! Gate verdicts. A failed sample counts against every gate: as +∞ (at_most) or −∞ (at_least)
 //! for a statistic (so a mean or std with one failure is ±∞ and fails), as an exceedance for an
 //! exceedance gate, as a failure for the failure gate. A sample whose metric is undefined (NaN)
-//! without failing counts the same way. Probability gates are decided on the one-sided
-//! Clopper–Pearson upper bound of k events in n samples at the gate's confidence.
+//! without failing counts the same way. Probability gates are decided on the one-sided upper
+//! bound of the probability at the gate's confidence: Clopper–Pearson of k events in n samples
+//! on a Monte Carlo design, and on a QMC design the replicates' bound when there are enough
+//! events ([`super::intervals`]). With Sobol' indices the gates read the distribution's samples
+//! (the A rows).
 
-use clutch::Metrics;
 use serde::Serialize;
 
+use super::intervals::Method;
 use super::stats;
 use crate::exec::SampleResult;
 use crate::spec::{Gate, Robust, Rule, Statistic};
@@ -29,10 +32,11 @@ pub struct Verdict {
     pub detail: String,
 }
 
-/// Evaluates the gates on results in index order.
-pub fn verdicts(robust: &Robust, results: &[SampleResult]) -> Vec<Verdict> {
-    let n = results.len() as u64;
-    robust.gates.iter().map(|g| verdict(g, results, n)).collect()
+/// Evaluates the gates on a run's results (every run, in index order).
+pub fn verdicts(robust: &Robust, all: &[SampleResult]) -> Vec<Verdict> {
+    let results = crate::exec::results::samples(robust, all);
+    let method = Method::of(robust);
+    robust.gates.iter().map(|g| verdict(g, &results, robust.metrics, &method)).collect()
 }
 
 /// The statistic of `vals` (failed samples already ±∞).
@@ -58,7 +62,7 @@ pub fn statistics(vals: &mut [f64], worst: f64) -> [f64; 8] {
     [mean, std, vals[0], vals[vals.len() - 1], q(0.05), q(0.50), q(0.95), q(0.99)]
 }
 
-fn verdict(g: &Gate, results: &[SampleResult], n: u64) -> Verdict {
+fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], method: &Method) -> Verdict {
     match &g.rule {
         Rule::Statistic { metric, statistic: stat, limit, upper } => {
             let worst = if *upper { f64::INFINITY } else { f64::NEG_INFINITY };
@@ -81,44 +85,56 @@ fn verdict(g: &Gate, results: &[SampleResult], n: u64) -> Verdict {
                 detail: format!(
                     "{} of {} = {} {} ({} {limit}; {failed} failed samples counted as {})",
                     stat.name(),
-                    Metrics::NAMES[*metric],
+                    metrics[*metric].name,
                     clutch::sig(value),
-                    Metrics::TABLE[*metric].unit,
+                    metrics[*metric].unit,
                     if *upper { "limit at most" } else { "limit at least" },
                     if *upper { "+inf" } else { "-inf" }
                 ),
             }
         }
         Rule::Exceedance { metric, threshold, limit, confidence } => {
-            let k = results
+            let events: Vec<(u64, bool)> = results
                 .iter()
-                .filter(|r| r.failed() || !r.metrics[*metric].is_finite() || r.metrics[*metric] > *threshold)
-                .count() as u64;
+                .enumerate()
+                .map(|(s, r)| {
+                    (s as u64, r.failed() || !r.metrics[*metric].is_finite() || r.metrics[*metric] > *threshold)
+                })
+                .collect();
             probability_verdict(
                 g,
-                k,
-                n,
+                &events,
                 *limit,
                 *confidence,
+                method,
                 &format!("exceed {threshold} (failed samples included)"),
             )
         }
         Rule::Failure { limit, confidence } => {
-            let k = results.iter().filter(|r| r.failed()).count() as u64;
-            probability_verdict(g, k, n, *limit, *confidence, "failed")
+            let events: Vec<(u64, bool)> = results.iter().enumerate().map(|(s, r)| (s as u64, r.failed())).collect();
+            probability_verdict(g, &events, *limit, *confidence, method, "failed")
         }
     }
 }
 
-/// A probability gate decided on the one-sided Clopper–Pearson upper bound of k events in n.
-fn probability_verdict(g: &Gate, k: u64, n: u64, limit: f64, confidence: f64, what: &str) -> Verdict {
-    let upper = stats::clopper_pearson_upper(k, n, confidence);
+/// A probability gate decided on the one-sided upper bound of the probability of `events`.
+fn probability_verdict(
+    g: &Gate,
+    events: &[(u64, bool)],
+    limit: f64,
+    confidence: f64,
+    method: &Method,
+    what: &str,
+) -> Verdict {
+    let n = events.len() as u64;
+    let k = events.iter().filter(|e| e.1).count() as u64;
+    let upper = method.probability_upper(events, confidence);
     Verdict {
         name: g.name.clone(),
         passed: upper <= limit,
         value: upper,
         limit,
-        estimate: Some(k as f64 / n as f64),
+        estimate: Some(k as f64 / n.max(1) as f64),
         detail: format!(
             "{k} of {n} samples {what}; upper {} % bound {upper:.5} against {limit}",
             confidence * 100.0
@@ -131,7 +147,7 @@ mod tests {
     use super::*;
     use crate::spec::Design;
     use crate::spec::robust::QuantileName;
-    use clutch::Status;
+    use clutch::{Metrics, Status};
 
     /// Results whose metric 0 is 1, 2, …, n, and `failed` failed samples after them.
     fn results(n: usize, failed: usize) -> Vec<SampleResult> {
@@ -157,6 +173,9 @@ mod tests {
             samples: 0,
             seed: 0,
             design: Design::MonteCarlo,
+            replicates: 1,
+            sobol_indices: false,
+            metrics: &Metrics::TABLE,
             nominal_follows_plant: false,
             uncertain: Vec::new(),
             gates: rules.into_iter().map(|rule| Gate { name: "g".into(), rule }).collect(),

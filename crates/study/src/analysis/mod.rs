@@ -12,11 +12,14 @@
 
 use std::collections::BTreeMap;
 
-use clutch::{Metrics, Status};
+use clutch::Status;
 use serde::{Serialize, Serializer};
 
 pub mod compare;
+pub mod convergence;
 pub mod gates;
+pub mod intervals;
+pub mod sobol;
 pub mod stats;
 
 pub use gates::{Verdict, verdicts};
@@ -36,18 +39,20 @@ pub struct MetricSummary {
     pub stats: Option<MetricStats>,
 }
 
-/// Moments, extremes and quantiles of one metric, with the quantiles' confidence intervals.
+/// Moments, extremes and quantiles of one metric, with the confidence intervals of the mean and
+/// the quantiles.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MetricStats {
     /// Mean, std, min, max and the type-7 quantiles p05, p50, p95, p99.
     #[serde(flatten)]
     pub summary: stats::Summary,
-    /// Distribution-free 95 % confidence intervals of the quantiles, by name (`p95`); null where
-    /// the sample is too small for that coverage.
+    /// 95 % confidence intervals of the mean and the quantiles, by name (`mean`, `p95`), valid
+    /// for the design ([`intervals`]); null where the samples are too few.
     pub ci95: BTreeMap<&'static str, Option<[f64; 2]>>,
 }
 
-/// A probability estimated from k events in n samples, with its 95 % Clopper–Pearson interval.
+/// A probability estimated from k events in n samples, with its 95 % interval ([`intervals`]:
+/// Clopper–Pearson, or the replicates' on a QMC design with enough events).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Probability {
     /// k / n.
@@ -56,13 +61,14 @@ pub struct Probability {
     pub ci95: [f64; 2],
 }
 
-/// Per metric, in [`Metrics::TABLE`] order; written as a JSON object keyed by metric name.
+/// Per metric, in the order of a metric table (the second field: the launch's
+/// [`Metrics::TABLE`] or a function's); written as a JSON object keyed by metric name.
 #[derive(Clone, Debug, PartialEq)]
-pub struct PerMetric<T>(pub Vec<T>);
+pub struct PerMetric<T>(pub Vec<T>, pub &'static [clutch::MetricInfo]);
 
 impl<T: Serialize> Serialize for PerMetric<T> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.collect_map(Metrics::NAMES.iter().zip(&self.0))
+        s.collect_map(self.1.iter().map(|m| m.name).zip(&self.0))
     }
 }
 
@@ -72,8 +78,14 @@ impl<T: Serialize> Serialize for PerMetric<T> {
 pub struct Summary {
     /// Study name.
     pub study: String,
-    /// Samples in the run.
+    /// Samples in the run (with Sobol' indices: the A rows, the distribution's samples).
     pub samples: usize,
+    /// Simulations run (samples, or samples × (d + 2) with Sobol' indices).
+    pub runs: usize,
+    /// Replicates of the design.
+    pub replicates: u64,
+    /// How the intervals are computed.
+    pub intervals: String,
     /// Samples that did not lock up cleanly.
     pub failed: usize,
     /// P(failure).
@@ -95,25 +107,42 @@ pub struct Summary {
     /// Standardized regression coefficients of every metric on the parameters, and `r2`
     /// (empty where the regression is undefined).
     pub regression: PerMetric<BTreeMap<String, f64>>,
+    /// Sobol' indices of every metric (studies with `sobol_indices`; null where undefined).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sobol: Option<PerMetric<Option<sobol::Indices>>>,
+    /// Estimates and intervals of every gated statistic and every index over the prefixes of
+    /// R · 2^k samples.
+    pub convergence: Vec<convergence::Series>,
 }
+
+pub use crate::exec::results::samples;
 
 impl Summary {
     /// The statistics of a study's results (in index order) with its gate verdicts.
-    pub fn new(study: &str, robust: &Robust, results: &[SampleResult], gates: Vec<Verdict>) -> Summary {
+    pub fn new(study: &str, robust: &Robust, all: &[SampleResult], gates: Vec<Verdict>) -> Summary {
+        let results = samples(robust, all);
+        let method = intervals::Method::of(robust);
         let n = results.len();
         let failed = results.iter().filter(|r| r.failed()).count();
         let mut status_counts = BTreeMap::new();
-        for r in results {
+        for r in &results {
             *status_counts.entry(r.status.name()).or_default() += 1;
         }
-        let (lo, hi) = stats::clopper_pearson(failed as u64, n as u64, 0.95);
+        let events: Vec<(u64, bool)> = results.iter().enumerate().map(|(s, r)| (s as u64, r.failed())).collect();
+        let [lo, hi] = method.probability(&events, 0.95);
         let names = robust.parameter_names();
         let (mut metrics, mut sensitivity, mut regression) = (Vec::new(), Vec::new(), Vec::new());
-        for m in 0..Metrics::COUNT {
+        for m in 0..robust.metrics.len() {
             // The samples where the metric is defined: its values and the parameters'.
             let defined = || results.iter().filter(|r| r.metrics[m].is_finite());
             let vals: Vec<f64> = defined().map(|r| r.metrics[m]).collect();
-            metrics.push(metric_summary(&vals));
+            let indexed: Vec<(u64, f64)> = results
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| r.metrics[m].is_finite())
+                .map(|(s, r)| (s as u64, r.metrics[m]))
+                .collect();
+            metrics.push(metric_summary(&indexed, &method));
             let xs: Vec<Vec<f64>> =
                 (0..names.len()).map(|j| defined().map(|r| r.values[j]).collect()).collect();
             sensitivity
@@ -125,19 +154,34 @@ impl Summary {
             }
             regression.push(src);
         }
+        let sobol = robust.sobol_indices.then(|| {
+            let d = robust.uncertain.len();
+            let ix = (0..robust.metrics.len())
+                .map(|m| {
+                    let b = sobol::blocks(all, d, m);
+                    sobol::indices(&b, b.len(), &names, robust.replicates)
+                })
+                .collect();
+            PerMetric(ix, robust.metrics)
+        });
         Summary {
             study: study.to_string(),
             samples: n,
+            runs: all.len(),
+            replicates: robust.replicates,
+            intervals: method.describe(),
+            convergence: convergence::series(robust, all, &gates),
+            sobol,
             failed,
             failure_probability: Probability { estimate: failed as f64 / n.max(1) as f64, ci95: [lo, hi] },
             status_counts,
             seed: robust.seed,
             design: robust.design.name(),
             parameters: names,
-            metrics: PerMetric(metrics),
+            metrics: PerMetric(metrics, robust.metrics),
             gates,
-            sensitivity: PerMetric(sensitivity),
-            regression: PerMetric(regression),
+            sensitivity: PerMetric(sensitivity, robust.metrics),
+            regression: PerMetric(regression, robust.metrics),
         }
     }
 
@@ -157,14 +201,17 @@ impl Summary {
     }
 }
 
-fn metric_summary(vals: &[f64]) -> MetricSummary {
-    let Some(s) = stats::summarize(vals) else { return MetricSummary { n: 0, stats: None } };
-    let mut sorted = vals.to_vec();
+/// A metric's statistics from its defined values (sample index, value), in sample order.
+fn metric_summary(indexed: &[(u64, f64)], method: &intervals::Method) -> MetricSummary {
+    let vals: Vec<f64> = indexed.iter().map(|p| p.1).collect();
+    let Some(s) = stats::summarize(&vals) else { return MetricSummary { n: 0, stats: None } };
+    let mut sorted = vals;
     sorted.sort_by(f64::total_cmp);
-    let ci95 = QuantileName::ALL
+    let mut ci95: BTreeMap<&'static str, Option<[f64; 2]>> = QuantileName::ALL
         .iter()
-        .map(|q| (q.name(), stats::quantile_ci(&sorted, q.p(), 0.95).map(|(a, b)| [a, b])))
+        .map(|q| (q.name(), method.quantile(indexed, &sorted, q.p())))
         .collect();
+    ci95.insert("mean", method.mean(indexed));
     MetricSummary { n: s.n, stats: Some(MetricStats { summary: s, ci95 }) }
 }
 
@@ -327,6 +374,7 @@ pub fn outside(b: &Bands, nominal: &[clutch::Sample]) -> Option<Outside> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use clutch::Metrics;
 
     #[test]
     fn summary_json_is_sorted_and_nan_is_null() {
@@ -334,6 +382,9 @@ mod tests {
             samples: 2,
             seed: 3,
             design: crate::spec::Design::Sobol,
+            replicates: 1,
+            sobol_indices: false,
+            metrics: &Metrics::TABLE,
             nominal_follows_plant: false,
             uncertain: Vec::new(),
             gates: Vec::new(),

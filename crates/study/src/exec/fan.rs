@@ -173,6 +173,10 @@ impl Fan {
 impl Fan {
     /// An empty fan over a study's grid: from 0 to the nominal horizon plus settling window.
     pub fn of(study: &crate::spec::Study) -> Fan {
+        if study.function.is_some() {
+            // A function has no signals over time: an empty grid.
+            return Fan { points: 0, counts: vec![Vec::new(); FAN_SIGNALS.len()], simulated: Vec::new() };
+        }
         let m = &study.model.nominal.manoeuvre;
         Fan::new(m.horizon + m.settle)
     }

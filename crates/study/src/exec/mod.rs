@@ -36,7 +36,7 @@ use sha2::{Digest, Sha256};
 use crate::plan::Plan;
 use crate::{Error, Result, refuse};
 use fan::Signals;
-use results::{header, parse_rows, record, to_csv, write_csv};
+use results::{MAX_METRICS, header, parse_rows, record, to_csv, write_csv};
 use shard::hex;
 
 /// Time spent per phase \[ns\] and right-hand-side evaluations, summed over a process (for
@@ -125,11 +125,12 @@ pub struct RunOptions {
 }
 
 impl RunOptions {
-    /// The block of sample indices this run computes: all, or shard k's `[k·n/m, (k+1)·n/m)`.
-    pub fn block(&self) -> (u64, u64) {
+    /// The run indices this run computes out of `runs` (the plan's: `samples`, or samples × (d + 2)
+    /// with Sobol' indices): all, or shard k's `[k·runs/m, (k+1)·runs/m)`.
+    pub fn block(&self, runs: u64) -> (u64, u64) {
         match self.shard {
-            None => (0, self.samples),
-            Some((k, m)) => (block_start(self.samples, k, m), block_start(self.samples, k + 1, m)),
+            None => (0, runs),
+            Some((k, m)) => (block_start(runs, k, m), block_start(runs, k + 1, m)),
         }
     }
 }
@@ -199,6 +200,17 @@ pub fn caught(sim: impl FnOnce() -> clutch::Outcome) -> clutch::Outcome {
 /// the reason; it never aborts the run.
 pub fn run_sample(plan: &Plan, i: u64, points: usize) -> (SampleResult, Vec<Signals>) {
     let values: Box<[f64]> = plan.values(i).into();
+    if let Some(f) = &plan.study.function {
+        let y = f.eval(&values);
+        let mut metrics = [f64::NAN; results::MAX_METRICS];
+        metrics[0] = y;
+        let res = if y.is_finite() {
+            SampleResult { index: i, values, status: clutch::Status::Locked, reason: "".into(), metrics }
+        } else {
+            SampleResult { metrics, ..SampleResult::failure(i, values, format!("the function's value is {y}")) }
+        };
+        return (res, Vec::new());
+    }
     // Only the fan-chart values of the grid points are kept (32 bytes a point, not a Sample).
     let mut grid = Vec::with_capacity(points);
     let res = match plan.launch(&values) {
@@ -232,7 +244,7 @@ pub fn verify_rows(plan: &Plan, results: &[SampleResult], indices: &[u64], what:
     for &i in indices {
         let Some(stored) = results.iter().find(|r| r.index == i) else { continue };
         let (fresh, _) = run_sample(plan, i, 0);
-        if record(&fresh) != record(stored) {
+        if record(&fresh, MAX_METRICS) != record(stored, MAX_METRICS) {
             refuse!(
                 "{what}: sample {i} does not match its recomputation: the rows are not of this study, seed and sample count (or were edited)"
             );
@@ -282,7 +294,7 @@ impl<'a> Journal<'a> {
         let bytes = std::fs::read(&self.rows).map_err(Error::io(&self.rows, "cannot read"))?;
         let trusted = self.verified_length(&bytes)?;
         let text = String::from_utf8_lossy(&bytes[..trusted]);
-        let (h, rows) = parse_rows(&text, plan.study.robust.uncertain.len());
+        let (h, rows) = parse_rows(&text, plan.study.robust.uncertain.len(), plan.study.robust.metrics.len());
         if h != header {
             refuse!("{}: unexpected header: run without --resume", self.rows.display());
         }
@@ -437,8 +449,8 @@ fn progress(quiet: bool, len: u64, at: u64) -> ProgressBar {
 /// until the outputs are in place ([`OutDir::finish`] removes it).
 pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> Result<Run> {
     let study = plan.study;
-    let (lo, hi) = opts.block();
-    let header = header(&study.robust.parameter_names());
+    let (lo, hi) = opts.block(plan.runs());
+    let header = header(&study.robust.parameter_names(), study.robust.metrics);
     let meta = RunMeta::new(study, study_path, opts.samples, opts.seed, opts.shard);
     let journal = Journal::of(out);
     let mut fan = Fan::of(study);
@@ -482,7 +494,7 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
                 let t0 = std::time::Instant::now();
                 let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
                 for (r, grid) in &rows {
-                    w.write_record(record(r))?;
+                    w.write_record(record(r, study.robust.metrics.len()))?;
                     fan.add_values(grid);
                 }
                 let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;

@@ -1,11 +1,16 @@
 //! What one sample leaves, and its row of `samples.csv` (the journal has the same rows): the
-//! index, the uncertain parameters' values, every metric of [`Metrics::TABLE`], the status and
-//! its reason. NaN is written as an empty cell.
+//! index, the uncertain parameters' values, every metric of the study's table (`Robust::metrics`:
+//! the launch's [`Metrics::TABLE`], or a function's `y`), the status and its reason. NaN is
+//! written as an empty cell.
 
 use clutch::{Metrics, Status};
 
 /// Most results one process holds (a run's block, a merge's whole run): 10^7, about 2 GB.
 pub const MAX_IN_MEMORY: u64 = 10_000_000;
+
+/// Room for a sample's metrics: the launch's [`Metrics::COUNT`]; a study's metric table
+/// (`Robust::metrics`) says how many are used (a function study: one) and what they are.
+pub const MAX_METRICS: usize = Metrics::COUNT;
 
 /// One sample's result.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,8 +23,9 @@ pub struct SampleResult {
     pub status: Status,
     /// Reason for anything but `locked`.
     pub reason: Box<str>,
-    /// Metrics in [`Metrics::TABLE`] order (NaN when undefined).
-    pub metrics: [f64; Metrics::COUNT],
+    /// Metrics in the order of the study's table (NaN when undefined; the slots past the table's
+    /// length NaN).
+    pub metrics: [f64; MAX_METRICS],
 }
 
 impl SampleResult {
@@ -35,16 +41,23 @@ impl SampleResult {
             values,
             status: Status::Failed,
             reason: reason.into(),
-            metrics: [f64::NAN; Metrics::COUNT],
+            metrics: [f64::NAN; MAX_METRICS],
         }
     }
 }
 
-/// The samples.csv header for these parameter names.
-pub fn header(params: &[String]) -> Vec<String> {
+/// The distribution's samples of a run's results (every run, in index order): all of them, or
+/// with Sobol' indices each block's A row. Sample s is the s-th; its replicate is s mod R.
+pub fn samples<'r>(robust: &crate::spec::Robust, results: &'r [SampleResult]) -> Vec<&'r SampleResult> {
+    let k = robust.block_runs();
+    results.iter().filter(|r| r.index % k == 0).collect()
+}
+
+/// The samples.csv header for these parameter names and metrics.
+pub fn header(params: &[String], metrics: &[clutch::MetricInfo]) -> Vec<String> {
     let mut h = vec!["index".to_string()];
     h.extend(params.iter().cloned());
-    h.extend(Metrics::NAMES.iter().map(|s| s.to_string()));
+    h.extend(metrics.iter().map(|m| m.name.to_string()));
     h.push("status".into());
     h.push("reason".into());
     h
@@ -62,11 +75,11 @@ fn fmt(v: f64) -> String {
     if v.is_nan() { String::new() } else { cell(v) }
 }
 
-/// One CSV record of a result.
-pub fn record(r: &SampleResult) -> Vec<String> {
+/// One CSV record of a result with `metrics` metrics.
+pub fn record(r: &SampleResult, metrics: usize) -> Vec<String> {
     let mut rec = vec![r.index.to_string()];
     rec.extend(r.values.iter().map(|v| fmt(*v)));
-    rec.extend(r.metrics.iter().map(|v| fmt(*v)));
+    rec.extend(r.metrics[..metrics].iter().map(|v| fmt(*v)));
     rec.push(r.status.name().to_string());
     rec.push(r.reason.to_string());
     rec
@@ -83,19 +96,20 @@ pub fn to_csv(header: &[String], results: &[SampleResult]) -> crate::Result<Vec<
 pub fn write_csv(w: impl std::io::Write, header: &[String], results: &[SampleResult]) -> crate::Result<()> {
     let mut w = csv::Writer::from_writer(w);
     w.write_record(header)?;
+    let metrics = header.len() - 3 - results.first().map_or(0, |r| r.values.len());
     for r in results {
-        w.write_record(record(r))?;
+        w.write_record(record(r, metrics))?;
     }
     w.flush().map_err(csv::Error::from)?;
     Ok(())
 }
 
-/// Parses result rows (after the header); rows that do not parse are dropped (a torn last row).
-pub fn parse_rows(text: &str, params: usize) -> (Vec<String>, Vec<SampleResult>) {
+/// Parses result rows of `params` parameters and `m` metrics (after the header); rows that do
+/// not parse are dropped (a torn last row).
+pub fn parse_rows(text: &str, params: usize, m: usize) -> (Vec<String>, Vec<SampleResult>) {
     let mut rdr = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
     let header: Vec<String> = rdr.headers().map(|h| h.iter().map(String::from).collect()).unwrap_or_default();
     let mut out = Vec::new();
-    let m = Metrics::COUNT;
     let want = 1 + params + m + 2;
     for rec in rdr.records() {
         let Ok(rec) = rec else { break };
@@ -106,10 +120,11 @@ pub fn parse_rows(text: &str, params: usize) -> (Vec<String>, Vec<SampleResult>)
         let Ok(index) = rec[0].parse::<u64>() else { continue };
         let values: Option<Vec<f64>> = (1..1 + params).map(|i| f(&rec[i])).collect();
         let metrics: Option<Vec<f64>> = (1 + params..1 + params + m).map(|i| f(&rec[i])).collect();
-        let (Some(values), Some(Ok(metrics))) = (values, metrics.map(<[f64; Metrics::COUNT]>::try_from))
-        else {
+        let (Some(values), Some(read)) = (values, metrics) else {
             continue;
         };
+        let mut metrics = [f64::NAN; MAX_METRICS];
+        metrics[..m].copy_from_slice(&read);
         let Some(status) = Status::from_name(&rec[want - 2]) else { continue };
         out.push(SampleResult {
             index,
@@ -152,10 +167,10 @@ mod tests {
             },
             SampleResult::failure(1, Box::new([0.25]), "invalid parameters: `clutch.mu`: x, \"quoted\""),
         ];
-        let bytes = to_csv(&header(&params), &rows).unwrap();
+        let bytes = to_csv(&header(&params, &Metrics::TABLE), &rows).unwrap();
         let mut text = String::from_utf8(bytes).unwrap();
-        let (h, back) = parse_rows(&text, 1);
-        assert_eq!(h, header(&params));
+        let (h, back) = parse_rows(&text, 1, Metrics::COUNT);
+        assert_eq!(h, header(&params, &Metrics::TABLE));
         assert_eq!(back.len(), 2);
         let (a, b) = (&back[1], &rows[1]);
         assert_eq!((a.index, &a.values, a.status, &a.reason), (b.index, &b.values, b.status, &b.reason));
@@ -163,6 +178,6 @@ mod tests {
         assert!(back[0].metrics[0].is_nan() && back[0].metrics[1] == 1.5);
         // A row torn by a kill (no newline, too few cells) is dropped, the others kept.
         text.push_str("2,0.26,1.0");
-        assert_eq!(parse_rows(&text, 1).1.len(), 2);
+        assert_eq!(parse_rows(&text, 1, Metrics::COUNT).1.len(), 2);
     }
 }

@@ -143,13 +143,6 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
             meta.samples
         );
     }
-    if meta.samples > super::results::MAX_IN_MEMORY {
-        refuse!(
-            "the shards hold {} samples: a merge holds every result in memory, at most {}",
-            meta.samples,
-            super::results::MAX_IN_MEMORY
-        );
-    }
     let file = &meta.file;
     let mut study = Study::load(file).map_err(|e| Error::Context {
         what: format!("{}: the shards' study file", file.display()),
@@ -157,11 +150,18 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
     })?;
     study.robust.samples = meta.samples;
     study.robust.seed = meta.seed;
+    if study.robust.runs(meta.samples) > super::results::MAX_IN_MEMORY {
+        refuse!(
+            "the shards hold {} runs: a merge holds every result in memory, at most {}",
+            study.robust.runs(meta.samples),
+            super::results::MAX_IN_MEMORY
+        );
+    }
     if study.fingerprint != meta.fingerprint {
         refuse!("{}: the study file or its input table changed since the shards ran", file.display());
     }
     let params = study.robust.parameter_names();
-    let header = header(&params);
+    let header = header(&params, study.robust.metrics);
     let mut results = Vec::new();
     let mut fan = Fan::of(&study);
     for (d, m) in dirs.iter().zip(&metas) {
@@ -176,17 +176,17 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
         let raw = std::fs::read(&p).map_err(Error::io(&p, "cannot read"))?;
         check_sum(d, m, "samples.csv", &raw)?;
         let text = String::from_utf8_lossy(&raw);
-        let (h, rows) = parse_rows(&text, params.len());
+        let (h, rows) = parse_rows(&text, params.len(), study.robust.metrics.len());
         if h != header {
             refuse!("{}: unexpected header", p.display());
         }
         results.extend(rows);
     }
     results.sort_by_key(|r| r.index);
-    let n = meta.samples;
+    let n = study.robust.runs(meta.samples);
     if results.len() as u64 != n || results.iter().enumerate().any(|(i, r)| r.index != i as u64) {
         refuse!(
-            "the shards hold {} rows for {n} samples: some samples are missing or repeated",
+            "the shards hold {} rows for {n} runs: some runs are missing or repeated",
             results.len()
         );
     }

@@ -107,8 +107,8 @@ fn read_side(role: &'static str, file: PathBuf, study: Study, dir: PathBuf) -> R
             );
         }
     }
-    let (header, results) = crate::exec::results::parse_rows(&read("samples.csv")?, r.uncertain.len());
-    if header != crate::exec::results::header(&r.parameter_names()) {
+    let (header, results) = crate::exec::results::parse_rows(&read("samples.csv")?, r.uncertain.len(), r.metrics.len());
+    if header != crate::exec::results::header(&r.parameter_names(), r.metrics) {
         refuse!("{shown}/samples.csv: its header is not that of {}'s samples", file.display());
     }
     if results.len() as u64 != r.samples || results.iter().enumerate().any(|(i, x)| x.index != i as u64) {

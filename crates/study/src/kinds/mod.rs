@@ -27,7 +27,7 @@ pub fn run(
 ) -> Result<bool> {
     let pool = pool(threads)?;
     check_out(study, out)?;
-    if study.kind == Kind::Robustness {
+    if study.kind.sampled() {
         robustness::check_run(study, opts)?;
     }
     let out = OutDir::create(out)?;
@@ -35,7 +35,7 @@ pub fn run(
         pool.install(|| match study.kind {
             Kind::Characteristic => characteristic::run(study, &out).map(|()| true),
             Kind::Launch => launch::run(study, &out).map(|()| true),
-            Kind::Robustness => robustness::run(study, file, &out, opts),
+            Kind::Robustness | Kind::Function => robustness::run(study, file, &out, opts),
         })
     })
 }

@@ -27,12 +27,27 @@ pub fn check_samples(samples: u64) -> Result<()> {
 /// it, before anything is written.
 pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
     check_samples(opts.samples)?;
-    if let Some((k, n)) = opts.shard
-        && n > opts.samples
-    {
-        refuse!("--shard {k}/{n}: N must be at most the sample count, {}", opts.samples);
+    let r = &study.robust;
+    let runs = r.runs(opts.samples);
+    if runs > MAX_SAMPLES {
+        refuse!(
+            "--samples {}: with sobol_indices that is {runs} simulations (samples × (parameters + 2)), more than {MAX_SAMPLES}",
+            opts.samples
+        );
     }
-    let (lo, hi) = opts.block();
+    if r.replicates > opts.samples {
+        refuse!(
+            "--samples {}: the study has replicates = {}, and each replicate needs a sample",
+            opts.samples,
+            r.replicates
+        );
+    }
+    if let Some((k, n)) = opts.shard
+        && n > runs
+    {
+        refuse!("--shard {k}/{n}: N must be at most the number of runs, {runs}");
+    }
+    let (lo, hi) = opts.block(runs);
     if hi - lo > exec::MAX_IN_MEMORY {
         refuse!(
             "--samples {}: a run holds the results of its samples in memory (about 200 bytes each), at most {} of them; split it with --shard K/N (N ≥ {})",
@@ -41,8 +56,9 @@ pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
             opts.samples.div_ceil(exec::MAX_IN_MEMORY)
         );
     }
-    let r = &study.robust;
-    r.design.check(r.dims(), opts.samples).map_err(|e| crate::Error::Refused(e.to_string()))
+    r.design
+        .check_replicated(r.design_dims(), opts.samples, r.replicates)
+        .map_err(|e| crate::Error::Refused(e.to_string()))
 }
 
 /// Runs a robustness study (or one shard of it) into `out`. Returns whether every gate passed
@@ -72,23 +88,34 @@ pub fn finish(
     let t0 = std::time::Instant::now();
     out.write("summary.json", summary.to_json()?)?;
     out.write("junit.xml", junit_xml(&study.name, &summary.gates))?;
-    let mut nominal = Vec::new();
-    // Recorded as the samples are, so the nominal line and the bands read the same jerk.
-    let o = exec::caught(|| study.model.nominal.simulate_signals(exec::fan::FAN_DT, |s| nominal.push(*s)));
-    if o.status == clutch::Status::Failed {
-        eprintln!(
-            "warning: the nominal launch failed ({}); the fan charts show it up to there",
-            crate::write::visible(&o.reason, &[])
-        );
-    }
     let path = study_path.display().to_string();
-    report::write(study, &path, results, &summary, Some((fan, &nominal)), out)?;
+    // The charts show the distribution's samples (with Sobol' indices, the A rows).
+    let samples: std::borrow::Cow<[SampleResult]> = if study.robust.sobol_indices {
+        crate::analysis::samples(&study.robust, results).into_iter().cloned().collect::<Vec<_>>().into()
+    } else {
+        results.into()
+    };
+    if study.function.is_some() {
+        report::write(study, &path, &samples, &summary, None, out)?;
+    } else {
+        let mut nominal = Vec::new();
+        // Recorded as the samples are, so the nominal line and the bands read the same jerk.
+        let o =
+            exec::caught(|| study.model.nominal.simulate_signals(exec::fan::FAN_DT, |s| nominal.push(*s)));
+        if o.status == clutch::Status::Failed {
+            eprintln!(
+                "warning: the nominal launch failed ({}); the fan charts show it up to there",
+                crate::write::visible(&o.reason, &[])
+            );
+        }
+        report::write(study, &path, &samples, &summary, Some((fan, &nominal)), out)?;
+    }
     phase::add(&phase::REPORT, t0);
     for v in &summary.gates {
         let (name, detail) = (crate::write::visible(&v.name, &[]), crate::write::visible(&v.detail, &[]));
         eprintln!("{} gate: {name} — {detail}", if v.passed { "PASS" } else { "FAIL" });
     }
-    eprintln!("{} samples, {} failed", results.len(), summary.failed);
+    eprintln!("{} samples, {} failed", summary.samples, summary.failed);
     Ok(summary.passed())
 }
 
@@ -110,12 +137,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
     let n = s.meta.samples;
     let shards = s.meta.shard.map_or(1, |(_, m)| m);
     let plan = Plan::new(&s.study, n, s.meta.seed)?;
-    let firsts: Vec<u64> = (0..shards).map(|k| exec::block_start(n, k, shards)).collect();
+    let firsts: Vec<u64> = (0..shards).map(|k| exec::block_start(plan.runs(), k, shards)).collect();
     exec::verify_rows(&plan, &s.results, &firsts, &dirs[0].display().to_string())?;
     // The output folder is made only once the shards are known to be complete and consistent.
     let out = OutDir::create(out)?;
     out.transaction(|| {
-        let header = exec::results::header(&s.study.robust.parameter_names());
+        let header = exec::results::header(&s.study.robust.parameter_names(), s.study.robust.metrics);
         out.write_with("samples.csv", |w| exec::results::write_csv(w, &header, &s.results))?;
         finish(&s.study, &s.meta.file, &s.results, &s.fan, &out)
     })
@@ -125,8 +152,10 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
 /// trajectory and charts beside the nominal launch.
 pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -> Result<()> {
     check_samples(samples)?;
-    if sample >= samples {
-        refuse!("--sample {sample}: the study has {samples} samples (0..{})", samples - 1);
+    let runs = study.robust.runs(samples);
+    if sample >= runs {
+        let what = if study.robust.sobol_indices { "runs (samples × (parameters + 2))" } else { "samples" };
+        refuse!("--sample {sample}: the study has {runs} {what} (0..{})", runs - 1);
     }
     exec::check_out(study, out)?;
     let plan = Plan::new(study, samples, seed)?;

@@ -27,6 +27,17 @@
 //!   full Owen scramble does with them; so the point is `(x + u) / 2^32`.
 //!   Sobol supports `n <= 2^32`; for the balance properties use `n = 2^m`.
 //!
+//! Replicates: a design of `n` points with `R` replicates is `R` independent randomisations of
+//! the design, interleaved: point `i` is point `j = i / R` of replicate `r = i mod R`, which has
+//! `n_r = ⌈(n − r) / R⌉` points. Each replicate has its own scramble keys (Sobol') or its own
+//! permutations of `0..n_r` (Latin hypercube); Monte Carlo points do not depend on `R` (they are
+//! independent anyway). So every prefix of `R · 2^k` points holds `2^k` points of each replicate
+//! (a balanced Sobol' net for each), and estimates from the replicates are independent and
+//! identically distributed: their spread gives honest intervals on a QMC design (the randomised
+//! QMC method: P. L'Ecuyer, *Randomized quasi-Monte Carlo: an introduction for practitioners*,
+//! MCQMC 2016; A. B. Owen, *Practical Quasi-Monte Carlo Integration*, 2023, ch. 17). With
+//! `R = 1` the design is the one randomisation of all `n` points.
+//!
 //! Randomness that the design itself consumes for sample `i` is read from
 //! sample `i`'s stream at word position `2^64` onwards, so a caller starting
 //! [`sample_rng`]`(seed, i)` from its beginning gets numbers independent of the
@@ -208,15 +219,21 @@ fn owen_scramble(x: u32, shift: u32, seed: u32) -> u32 {
 #[derive(Debug, Clone)]
 enum Tables {
     MonteCarlo,
-    /// `perms[d * n + i]` = stratum of sample `i` in dimension `d`.
+    /// `perms[d * n + i]` = stratum of sample `i` in dimension `d` within its replicate.
     Lhs {
         perms: Vec<u32>,
     },
-    /// Direction numbers and `(shift, seed)` scramble keys per dimension.
+    /// Direction numbers per dimension and `(shift, seed)` scramble keys per replicate and
+    /// dimension (`keys[r * dims + d]`).
     Sobol {
         v: Vec<[u32; 32]>,
         keys: Vec<(u32, u32)>,
     },
+}
+
+/// The points of replicate `r` of `n` points in `replicates` replicates: ⌈(n − r) / R⌉.
+pub fn replicate_len(n: u64, replicates: u64, r: u64) -> u64 {
+    (n - r.min(n)).div_ceil(replicates)
 }
 
 /// A seeded sampling design of `n` points in `dims` dimensions, evaluated per
@@ -226,47 +243,68 @@ pub struct Sampler {
     dims: usize,
     n: u64,
     seed: u64,
+    replicates: u64,
     tables: Tables,
 }
 
 impl Sampler {
-    /// Builds the design. LHS precomputes `dims × n` permutation entries
-    /// (4 bytes each); Sobol precomputes direction numbers and scramble keys.
+    /// Builds the design of `n` points in `replicates` interleaved replicates (at least 1, at
+    /// most `n`). LHS precomputes `dims × n` permutation entries (4 bytes each); Sobol
+    /// precomputes direction numbers and scramble keys.
     ///
-    /// Errors: `n == 0`, `dims == 0`, Sobol with `dims > SOBOL_MAX_DIMS` or
-    /// `n > 2^32`, LHS with `dims × n > 2^30` (a 4 GiB table).
-    pub fn new(design: Design, dims: usize, n: u64, seed: u64) -> Result<Sampler, DesignError> {
-        design.check(dims, n)?;
+    /// Errors: `n == 0`, `dims == 0`, Sobol with `dims > SOBOL_MAX_DIMS` or a replicate of
+    /// more than `2^32` points, LHS with `dims × n > 2^28`.
+    pub fn new(
+        design: Design,
+        dims: usize,
+        n: u64,
+        seed: u64,
+        replicates: u64,
+    ) -> Result<Sampler, DesignError> {
+        let replicates = replicates.clamp(1, n.max(1));
+        design.check_replicated(dims, n, replicates)?;
         let tables = match design {
             Design::MonteCarlo => Tables::MonteCarlo,
             Design::LatinHypercube => {
                 let len = n as usize;
-                let mut perms = Vec::with_capacity(dims * len);
-                for d in 0..dims {
-                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                    rng.set_stream(u64::MAX - d as u64);
-                    let start = perms.len();
-                    perms.extend((0..n).map(|k| k as u32));
-                    let p = &mut perms[start..];
-                    for j in (1..len).rev() {
-                        let k = rng.random_range(0..=j as u64) as usize;
-                        p.swap(j, k);
+                let mut perms = vec![0u32; dims * len];
+                for r in 0..replicates {
+                    let m = replicate_len(n, replicates, r);
+                    for d in 0..dims {
+                        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+                        rng.set_stream(u64::MAX - (r * dims as u64 + d as u64));
+                        let mut p: Vec<u32> = (0..m as u32).collect();
+                        for j in (1..m as usize).rev() {
+                            let k = rng.random_range(0..=j as u64) as usize;
+                            p.swap(j, k);
+                        }
+                        for (j, k) in p.into_iter().enumerate() {
+                            perms[d * len + (r + replicates * j as u64) as usize] = k;
+                        }
                     }
                 }
                 Tables::Lhs { perms }
             }
             Design::Sobol => {
                 let v = (0..dims).map(direction_numbers).collect();
-                let keys = (0..dims as u64)
-                    .map(|d| {
-                        let h = mix64(seed ^ mix64(d.wrapping_add(0x50b0_1000)));
-                        (h as u32, (h >> 32) as u32)
+                let keys = (0..replicates)
+                    .flat_map(|r| {
+                        (0..dims as u64).map(move |d| {
+                            let rep = if r == 0 { 0 } else { mix64(r.wrapping_add(0x7e91_ca7e)) };
+                            let h = mix64(seed ^ mix64(d.wrapping_add(0x50b0_1000)) ^ rep);
+                            (h as u32, (h >> 32) as u32)
+                        })
                     })
                     .collect();
                 Tables::Sobol { v, keys }
             }
         };
-        Ok(Sampler { dims, n, seed, tables })
+        Ok(Sampler { dims, n, seed, replicates, tables })
+    }
+
+    /// The replicate of point `i`.
+    pub fn replicate(&self, i: u64) -> u64 {
+        i % self.replicates
     }
 
     /// Number of dimensions.
@@ -292,7 +330,7 @@ impl Sampler {
             Tables::MonteCarlo => out.iter_mut().for_each(|x| *x = open01(&mut rng)),
             Tables::Lhs { perms } => {
                 let n = self.n as usize;
-                let nf = self.n as f64;
+                let nf = replicate_len(self.n, self.replicates, i % self.replicates) as f64;
                 for (d, x) in out.iter_mut().enumerate() {
                     let k = perms[d * n + i as usize] as f64;
                     *x = ((k + open01(&mut rng)) / nf).min(ONE_MINUS);
@@ -300,8 +338,10 @@ impl Sampler {
             }
             Tables::Sobol { v, keys } => {
                 let scale = 1.0 / (1u64 << 32) as f64;
+                let (r, j) = (i % self.replicates, i / self.replicates);
+                let keys = &keys[r as usize * self.dims..(r as usize + 1) * self.dims];
                 for ((x, v), &(shift, seed)) in out.iter_mut().zip(v).zip(keys) {
-                    let s = owen_scramble(sobol_raw(v, i as u32), shift, seed);
+                    let s = owen_scramble(sobol_raw(v, j as u32), shift, seed);
                     *x = ((s as f64 + open01(&mut rng)) * scale).min(ONE_MINUS);
                 }
             }
@@ -327,19 +367,19 @@ mod tests {
 
     #[test]
     fn errors() {
-        assert_eq!(Sampler::new(Design::MonteCarlo, 3, 0, 1).unwrap_err(), DesignError::NoSamples);
-        assert_eq!(Sampler::new(Design::Sobol, 0, 8, 1).unwrap_err(), DesignError::NoDimensions);
+        assert_eq!(Sampler::new(Design::MonteCarlo, 3, 0, 1, 1).unwrap_err(), DesignError::NoSamples);
+        assert_eq!(Sampler::new(Design::Sobol, 0, 8, 1, 1).unwrap_err(), DesignError::NoDimensions);
         assert!(matches!(
-            Sampler::new(Design::Sobol, SOBOL_MAX_DIMS + 1, 8, 1),
+            Sampler::new(Design::Sobol, SOBOL_MAX_DIMS + 1, 8, 1, 1),
             Err(DesignError::TooManyDims { .. })
         ));
-        assert!(Sampler::new(Design::Sobol, SOBOL_MAX_DIMS, 8, 1).is_ok());
+        assert!(Sampler::new(Design::Sobol, SOBOL_MAX_DIMS, 8, 1, 1).is_ok());
         assert!(matches!(
-            Sampler::new(Design::Sobol, 2, (1 << 32) + 1, 1),
+            Sampler::new(Design::Sobol, 2, (1 << 32) + 1, 1, 1),
             Err(DesignError::TooManySamples { .. })
         ));
         assert_eq!(
-            Sampler::new(Design::LatinHypercube, 64, 1 << 23, 1).unwrap_err(),
+            Sampler::new(Design::LatinHypercube, 64, 1 << 23, 1, 1).unwrap_err(),
             DesignError::TooManySamples { n: 1 << 23, max: 1 << 22 }
         );
         assert!(!DesignError::NoSamples.to_string().is_empty());
@@ -349,7 +389,7 @@ mod tests {
     fn coordinates_in_open_unit_interval() {
         for design in ALL {
             for n in [1, 2, 7, 1000] {
-                let s = Sampler::new(design, 8, n, 42).unwrap();
+                let s = Sampler::new(design, 8, n, 42, 1).unwrap();
                 for p in points(&s) {
                     assert!(p.iter().all(|&x| x > 0.0 && x < 1.0), "{design:?} {p:?}");
                 }
@@ -365,7 +405,7 @@ mod tests {
     #[test]
     fn lhs_stratification() {
         let n = 997;
-        let s = Sampler::new(Design::LatinHypercube, 6, n, 7).unwrap();
+        let s = Sampler::new(Design::LatinHypercube, 6, n, 7, 1).unwrap();
         let pts = points(&s);
         for d in 0..6 {
             let mut hit = vec![0u32; n as usize];
@@ -434,7 +474,7 @@ mod tests {
     #[test]
     fn scrambled_sobol_is_balanced() {
         // Owen scrambling keeps the net property: 2^m points, m digits stratified.
-        let s = Sampler::new(Design::Sobol, SOBOL_MAX_DIMS, 256, 11).unwrap();
+        let s = Sampler::new(Design::Sobol, SOBOL_MAX_DIMS, 256, 11, 1).unwrap();
         let pts = points(&s);
         for d in 0..SOBOL_MAX_DIMS {
             let mut hit = vec![0u32; 256];
@@ -452,7 +492,7 @@ mod tests {
         let (dims, n) = (5, 4096u64);
         let exact = 0.5f64.powi(dims as i32);
         let mean = |design, seed| {
-            let s = Sampler::new(design, dims, n, seed).unwrap();
+            let s = Sampler::new(design, dims, n, seed, 1).unwrap();
             points(&s).iter().map(|p| p.iter().product::<f64>()).sum::<f64>() / n as f64
         };
         // MC standard error: sqrt((1/3)^5 - (1/4)^5) / sqrt(n) = 8.75e-4.
@@ -475,7 +515,7 @@ mod tests {
     #[test]
     fn point_is_pure_function_of_index() {
         for design in ALL {
-            let s = Sampler::new(design, 5, 64, 99).unwrap();
+            let s = Sampler::new(design, 5, 64, 99, 1).unwrap();
             let forward = points(&s);
             let mut p = vec![0.0; 5];
             for i in (0..64).rev().chain([17, 17, 3]) {
@@ -483,7 +523,7 @@ mod tests {
                 assert_eq!(p, forward[i as usize]);
             }
             // A separately built sampler (e.g. on another thread/shard) agrees.
-            let t = Sampler::new(design, 5, 64, 99).unwrap();
+            let t = Sampler::new(design, 5, 64, 99, 1).unwrap();
             t.point(40, &mut p);
             assert_eq!(p, forward[40]);
             let handle = std::thread::spawn(move || points(&t));
@@ -494,8 +534,8 @@ mod tests {
     #[test]
     fn seeds_differ() {
         for design in ALL {
-            let a = points(&Sampler::new(design, 4, 32, 1).unwrap());
-            let b = points(&Sampler::new(design, 4, 32, 2).unwrap());
+            let a = points(&Sampler::new(design, 4, 32, 1, 1).unwrap());
+            let b = points(&Sampler::new(design, 4, 32, 2, 1).unwrap());
             let same = a.iter().zip(&b).filter(|(x, y)| x == y).count();
             assert_eq!(same, 0, "{design:?}");
         }
@@ -503,7 +543,7 @@ mod tests {
 
     #[test]
     fn sample_rng_is_independent_of_design_draws() {
-        let s = Sampler::new(Design::MonteCarlo, 2, 4, 5).unwrap();
+        let s = Sampler::new(Design::MonteCarlo, 2, 4, 5, 1).unwrap();
         let mut p = [0.0; 2];
         s.point(1, &mut p);
         let mut rng = sample_rng(5, 1);

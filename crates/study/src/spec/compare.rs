@@ -199,7 +199,7 @@ fn check_regression(
     if !(confidence > 0.0 && confidence < 1.0) {
         return Err(src.error(&format!("{key}.confidence"), "must lie in (0, 1)"));
     }
-    let metric = metric_at(src, &key, r.metric.as_deref())?;
+    let metric = metric_at(src, &key, r.metric.as_deref(), &Metrics::TABLE)?;
     for (k, v) in [("change_at_most", r.change_at_most), ("change_at_least", r.change_at_least)] {
         if v.is_some_and(|v| !v.is_finite()) {
             return Err(src.error(&format!("{key}.{k}"), "must be finite"));

@@ -10,6 +10,7 @@ use serde::Deserialize;
 
 pub mod compare;
 pub mod dist;
+pub mod function;
 pub mod model;
 pub mod params;
 pub mod robust;
@@ -42,11 +43,13 @@ pub enum Kind {
     Launch,
     /// Thousands of launches over sampled uncertain parameters, statistics and gates.
     Robustness,
+    /// The robustness pipeline on an analytic test function ([`function`]) with exact answers.
+    Function,
 }
 
 impl Kind {
     /// Every kind, in the order the documentation lists them.
-    pub const ALL: [Kind; 3] = [Kind::Characteristic, Kind::Launch, Kind::Robustness];
+    pub const ALL: [Kind; 4] = [Kind::Characteristic, Kind::Launch, Kind::Robustness, Kind::Function];
 
     /// Name in the file.
     pub fn name(self) -> &'static str {
@@ -54,7 +57,13 @@ impl Kind {
             Kind::Characteristic => "characteristic",
             Kind::Launch => "launch",
             Kind::Robustness => "robustness",
+            Kind::Function => "function",
         }
+    }
+
+    /// Whether the kind samples its uncertain parameters (robustness and function studies).
+    pub fn sampled(self) -> bool {
+        matches!(self, Kind::Robustness | Kind::Function)
     }
 
     /// The kind of a name.
@@ -142,10 +151,15 @@ struct StudyFile {
     characteristic: CharacteristicSettings,
     #[serde(default)]
     launch: LaunchSettings,
+    #[serde(default)]
+    function: Option<function::Function>,
     samples: Option<u64>,
     seed: Option<u64>,
     #[serde(default)]
     design: Design,
+    replicates: Option<u64>,
+    #[serde(default)]
+    sobol_indices: bool,
     #[serde(default)]
     nominal_follows_plant: bool,
     #[serde(default)]
@@ -177,8 +191,10 @@ pub struct Study {
     /// SHA-256 (hex) of the study file's text and of its input table's bytes: identifies what
     /// a journal or a shard was computed from.
     pub fingerprint: String,
-    /// Settings of a robustness study (defaults for the other kinds).
+    /// Settings of a robustness or function study (defaults for the other kinds).
     pub robust: Robust,
+    /// The analytic model of a function study.
+    pub function: Option<function::Function>,
     /// What looks like a mistake but breaks no rule (a length in millimetres where the key takes
     /// metres, a kiss point beyond the actuator's range): `check` and `run` print these.
     pub warnings: Vec<FileError>,
@@ -255,6 +271,7 @@ impl Study {
         if !(l.output_dt > 0.0 && l.output_dt.is_finite()) {
             return Err(source.error("launch.output_dt", "must be finite and > 0 (seconds)"));
         }
+        check_function(&source, file.kind, file.function.as_ref())?;
         if file.kind == Kind::Robustness {
             let m = &model.nominal.manoeuvre;
             let points = (m.horizon + m.settle) / FAN_DT;
@@ -306,11 +323,13 @@ impl Study {
             samples: file.samples,
             seed: file.seed,
             design: file.design,
+            replicates: file.replicates,
+            sobol_indices: file.sobol_indices,
             nominal_follows_plant: file.nominal_follows_plant,
             uncertain: file.uncertain,
             gate: file.gate,
         }
-        .check(&source, &model, file.kind == Kind::Robustness)?;
+        .check(&source, &model, file.kind.sampled(), file.function.as_ref())?;
         let mut inputs = vec![source.path.clone()];
         inputs.extend(csv_table.map(|rel| source.dir().join(rel)));
         let mut digest = Sha256::new_with_prefix(source.text.as_bytes());
@@ -330,6 +349,7 @@ impl Study {
             launch: file.launch,
             model,
             robust,
+            function: file.function,
             source,
         };
         study.warnings = study.plausibility();
@@ -628,6 +648,31 @@ fn plain_text(source: &Source, key: &str, text: &str, lines: bool) -> Result<(),
                 ),
             ))
         }
+    }
+}
+
+/// A function study has a `[function]` section (its coefficients checked) and no model
+/// sections; the other kinds have no `[function]` section.
+fn check_function(source: &Source, kind: Kind, f: Option<&function::Function>) -> Result<(), FileError> {
+    match (kind, f) {
+        (Kind::Function, None) => Err(source.error(
+            "function",
+            "a function study needs a [function] section: name = \"ishigami\", \"sobol-g\" or \"linear\"",
+        )),
+        (Kind::Function, Some(f)) => {
+            if let Some(s) = MODEL_SECTIONS.iter().chain(&["launch", "characteristic"]).find(|s| source.has(s)) {
+                return Err(source.error(
+                    s,
+                    format!("a function study has no clutch model: remove the [{s}] section"),
+                ));
+            }
+            if source.has("nominal_follows_plant") {
+                return Err(source.error("nominal_follows_plant", "belongs to robustness studies"));
+            }
+            f.check().map_err(|(key, rule)| source.error(&format!("function.{key}"), rule))
+        }
+        (_, Some(_)) => Err(source.error("function", "the [function] section belongs to kind = \"function\"")),
+        (_, None) => Ok(()),
     }
 }
 

@@ -6,7 +6,6 @@
 //! Metrics carry their own name and unit in [`clutch::Metrics::TABLE`]; [`metric_label`] shows them
 //! the same way.
 
-use clutch::Metrics;
 
 /// One parameter: path, name, units and plausible magnitudes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -205,10 +204,9 @@ pub fn shown(path: &str, v: f64) -> f64 {
     param(path).map_or(v, |p| p.show(v))
 }
 
-/// Axis title of metric `m`: "engine dip [rpm]".
-pub fn metric_label(m: usize) -> String {
-    let info = &Metrics::TABLE[m];
-    format!("{} [{}]", info.label, info.unit)
+/// Axis title of a metric: "engine dip [rpm]" ("y [–]" without a unit).
+pub fn metric_label(info: &clutch::MetricInfo) -> String {
+    format!("{} [{}]", info.label, if info.unit.is_empty() { "–" } else { info.unit })
 }
 
 /// Where a resolved parameter's value comes from.

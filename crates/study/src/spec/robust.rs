@@ -4,6 +4,7 @@
 use serde::Deserialize;
 
 use super::dist::Dist;
+use super::function::Function;
 use super::model::Model;
 use super::source::{FileError, Source};
 use clutch::Metrics;
@@ -83,6 +84,16 @@ impl Design {
         }
         if self == Design::Sobol && dims > SOBOL_MAX_DIMS {
             return Err(DesignError::TooManyDims { dims, max: SOBOL_MAX_DIMS });
+        }
+        Ok(())
+    }
+
+    /// Whether the design supports `n` points in `replicates` replicates: each replicate's
+    /// points ([`Design::check`]), and the Latin hypercube's table of all `n`.
+    pub fn check_replicated(self, dims: usize, n: u64, replicates: u64) -> Result<(), DesignError> {
+        self.check(dims, n.div_ceil(replicates.max(1)))?;
+        if self == Design::LatinHypercube {
+            self.check(dims, n)?;
         }
         Ok(())
     }
@@ -255,12 +266,20 @@ pub struct Gate {
 /// Settings of a robustness study, checked.
 #[derive(Clone, Debug)]
 pub struct Robust {
-    /// Number of samples.
+    /// Number of samples: design points of the distribution (with Sobol' indices, the Saltelli
+    /// design's base rows N; the study runs N(d + 2) simulations, [`Robust::runs`]).
     pub samples: u64,
     /// Study seed.
     pub seed: u64,
     /// Design.
     pub design: Design,
+    /// Independent randomisations of the design (sample s belongs to replicate s mod R); the
+    /// intervals on a QMC design come from the spread of the replicates' estimates.
+    pub replicates: u64,
+    /// Whether the study estimates Sobol' indices (the Saltelli design).
+    pub sobol_indices: bool,
+    /// What each sample measures: the launch's metrics, or a function's `y`.
+    pub metrics: &'static [clutch::MetricInfo],
     /// Whether the controller's nominal characteristic follows the sampled plant.
     pub nominal_follows_plant: bool,
     /// Uncertain parameters.
@@ -269,8 +288,18 @@ pub struct Robust {
     pub gates: Vec<Gate>,
 }
 
-/// Largest sample count accepted.
+/// Largest sample count accepted (runs of the model: with Sobol' indices N(d + 2)).
 pub const MAX_SAMPLES: u64 = 100_000_000;
+
+/// Replicates of a design when the file gives none: 8 independent randomisations (or the sample
+/// count, if smaller). The Student-t
+/// interval across them has 7 degrees of freedom (t = 2.36 against 1.96 for a known spread: the
+/// interval is about 20 % wider than an exact one would be), and a sample count of 8 · 2^k gives
+/// each replicate a power of two of Sobol' points, where the design is balanced.
+pub const DEFAULT_REPLICATES: u64 = 8;
+
+/// Most replicates.
+pub const MAX_REPLICATES: u64 = 1024;
 
 /// The raw top-level keys of a robustness study.
 #[derive(Clone, Debug, Default, Deserialize)]
@@ -282,6 +311,11 @@ pub struct RobustFile {
     /// Design.
     #[serde(default)]
     pub design: Design,
+    /// Replicates (default [`DEFAULT_REPLICATES`]).
+    pub replicates: Option<u64>,
+    /// Sobol' indices.
+    #[serde(default)]
+    pub sobol_indices: bool,
     /// Controller nominal follows the plant.
     #[serde(default)]
     pub nominal_follows_plant: bool,
@@ -305,42 +339,89 @@ impl RobustFile {
         self,
         src: &Source,
         model: &Model,
-        robustness: bool,
+        sampled: bool,
+        function: Option<&Function>,
     ) -> Result<(Robust, Vec<FileError>), FileError> {
         let samples = self.samples.unwrap_or(1000);
-        if robustness {
-            if samples == 0 {
-                return Err(src.error("samples", "must be at least 1"));
-            }
-            if samples > MAX_SAMPLES {
-                return Err(src.error("samples", format!("must be at most {MAX_SAMPLES}")));
-            }
-            if self.uncertain.is_empty() {
-                return Err(
-                    src.error("uncertain", "a robustness study needs at least one [[uncertain]] parameter")
-                );
+        let metrics: &'static [clutch::MetricInfo] =
+            if function.is_some() { &super::function::METRICS } else { &Metrics::TABLE };
+        if sampled && self.uncertain.is_empty() {
+            return Err(src.error("uncertain", "a robustness study needs at least one [[uncertain]] parameter (a function study: one per input)"));
+        }
+        match function {
+            Some(f) => check_inputs(src, f, &self.uncertain)?,
+            None => {
+                for (i, u) in self.uncertain.iter().enumerate() {
+                    check_uncertain(src, model, i, u, &self.uncertain[..i])?;
+                }
             }
         }
-        for (i, u) in self.uncertain.iter().enumerate() {
-            check_uncertain(src, model, i, u, &self.uncertain[..i])?;
-        }
-        let warnings = check_corners(src, model, &self.uncertain)?;
+        let warnings =
+            if function.is_some() { Vec::new() } else { check_corners(src, model, &self.uncertain)? };
         let gates = self
             .gate
             .iter()
             .enumerate()
-            .map(|(i, g)| check_gate(src, i, g))
+            .map(|(i, g)| check_gate(src, i, g, metrics))
             .collect::<Result<Vec<_>, _>>()?;
+        let qmc = self.design != Design::MonteCarlo;
+        let replicates = self.replicates.unwrap_or(DEFAULT_REPLICATES.min(samples.max(1)));
         let robust = Robust {
             samples,
             seed: self.seed.unwrap_or(0),
             design: self.design,
+            replicates,
+            sobol_indices: self.sobol_indices,
+            metrics,
             nominal_follows_plant: self.nominal_follows_plant,
             uncertain: self.uncertain,
             gates,
         };
-        if robustness {
-            robust.design.check(robust.dims(), samples).map_err(|e| src.error("design", e.to_string()))?;
+        if sampled {
+            if samples == 0 {
+                return Err(src.error("samples", "must be at least 1"));
+            }
+            if robust.runs(samples) > MAX_SAMPLES {
+                return Err(src.error(
+                    "samples",
+                    if robust.sobol_indices {
+                        format!(
+                            "with sobol_indices the study runs samples × (parameters + 2) simulations, at most {MAX_SAMPLES}: samples at most {}",
+                            MAX_SAMPLES / (robust.dims() as u64 + 2)
+                        )
+                    } else {
+                        format!("must be at most {MAX_SAMPLES}")
+                    },
+                ));
+            }
+            let least = if qmc || robust.sobol_indices { 2 } else { 1 };
+            if !(least..=MAX_REPLICATES).contains(&replicates) {
+                let why = if least == 2 {
+                    "; a Sobol' or Latin hypercube design, and Sobol' indices, take their intervals from the spread of at least 2 independent replicates"
+                } else {
+                    ""
+                };
+                return Err(src.error("replicates", format!("must lie in [{least}, {MAX_REPLICATES}]{why}")));
+            }
+            if replicates > samples {
+                return Err(src.error(
+                    "replicates",
+                    format!("must be at most samples = {samples} (each replicate needs a sample)"),
+                ));
+            }
+            if robust.sobol_indices && 2 * robust.dims() > SOBOL_MAX_DIMS {
+                return Err(src.error(
+                    "sobol_indices",
+                    format!(
+                        "the Saltelli design takes 2 design dimensions a parameter: at most {} uncertain parameters",
+                        SOBOL_MAX_DIMS / 2
+                    ),
+                ));
+            }
+            robust
+                .design
+                .check_replicated(robust.design_dims(), samples, replicates)
+                .map_err(|e| src.error("design", e.to_string()))?;
         }
         Ok((robust, warnings))
     }
@@ -573,14 +654,54 @@ fn check_uncertain(
 /// evenly spaced between its ends, the other parameters at their nominal values.
 pub const INTERIOR_POINTS: usize = 32;
 
-/// The metric named at `<key>.metric`, if any (gates and regression gates).
-pub(super) fn metric_at(src: &Source, key: &str, name: Option<&str>) -> Result<Option<usize>, FileError> {
+/// A function study's inputs: the `[[uncertain]]` entries are the function's inputs `x1`, `x2`,
+/// … in that order, each once, with no `also`, and a valid distribution.
+fn check_inputs(src: &Source, f: &Function, uncertain: &[Uncertain]) -> Result<(), FileError> {
+    let names = f.input_names();
+    for (i, u) in uncertain.iter().enumerate() {
+        let key = format!("uncertain[{i}]");
+        u.dist.validate().map_err(|e| src.error(&format!("{key}.dist.{}", e.key), e.rule))?;
+        if names.get(i) != Some(&u.path) {
+            return Err(src.error(
+                &format!("{key}.path"),
+                format!(
+                    "`{}`: the {} function's inputs are {} (one [[uncertain]] entry each, in that order)",
+                    u.path,
+                    f.name(),
+                    names.join(", ")
+                ),
+            ));
+        }
+        if !u.also.is_empty() {
+            return Err(src.error(&format!("{key}.also"), "a function's input takes no `also`"));
+        }
+    }
+    if uncertain.len() != names.len() {
+        return Err(src.error(
+            "uncertain",
+            format!(
+                "the {} function takes {} inputs ({}); the file gives {}",
+                f.name(),
+                names.len(),
+                names.join(", "),
+                uncertain.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The metric named at `<key>.metric`, if any, among `metrics` (gates and regression gates).
+pub(super) fn metric_at(
+    src: &Source,
+    key: &str,
+    name: Option<&str>,
+    metrics: &[clutch::MetricInfo],
+) -> Result<Option<usize>, FileError> {
     name.map(|m| {
-        Metrics::index(m).ok_or_else(|| {
-            src.error(
-                &format!("{key}.metric"),
-                format!("unknown metric `{m}`; metrics are {}", Metrics::NAMES.join(", ")),
-            )
+        metrics.iter().position(|i| i.name == m).ok_or_else(|| {
+            let names: Vec<&str> = metrics.iter().map(|i| i.name).collect();
+            src.error(&format!("{key}.metric"), format!("unknown metric `{m}`; metrics are {}", names.join(", ")))
         })
     })
     .transpose()
@@ -596,9 +717,9 @@ pub(super) fn statistic_at(src: &Source, key: &str, name: &str) -> Result<Statis
 
 /// Checks gate i: exactly one of the three forms, its metric, statistic, limits and confidence;
 /// its name (given, or made from the rule).
-fn check_gate(src: &Source, i: usize, g: &GateFile) -> Result<Gate, FileError> {
+fn check_gate(src: &Source, i: usize, g: &GateFile, metrics: &[clutch::MetricInfo]) -> Result<Gate, FileError> {
     let key = format!("gate[{i}]");
-    let metric = metric_at(src, &key, g.metric.as_deref())?;
+    let metric = metric_at(src, &key, g.metric.as_deref(), metrics)?;
     let confidence = g.confidence.unwrap_or(0.95);
     if !prob_ok(confidence) {
         return Err(src.error(&format!("{key}.confidence"), "must lie in (0, 1)"));
@@ -666,13 +787,13 @@ fn check_gate(src: &Source, i: usize, g: &GateFile) -> Result<Gate, FileError> {
             format!(
                 "{} of {} {} {limit}",
                 statistic.name(),
-                Metrics::NAMES[*metric],
+                metrics[*metric].name,
                 if *upper { "at most" } else { "at least" }
             )
         }
         Rule::Exceedance { metric, threshold, limit, confidence } => format!(
             "P({} > {threshold}) at most {} % at {} % confidence",
-            Metrics::NAMES[*metric],
+            metrics[*metric].name,
             limit * 100.0,
             confidence * 100.0
         ),
@@ -689,9 +810,29 @@ impl Robust {
         self.uncertain.iter().map(|u| u.path.clone()).collect()
     }
 
-    /// Number of design dimensions (at least one, so a study without uncertain parameters still
-    /// has a design).
+    /// Number of uncertain parameters d (at least one, so a study without uncertain parameters
+    /// still has a design).
     pub fn dims(&self) -> usize {
         self.uncertain.len().max(1)
+    }
+
+    /// Dimensions of the design's points: d, or 2d for the Saltelli design (A and B side by side).
+    pub fn design_dims(&self) -> usize {
+        if self.sobol_indices { 2 * self.dims() } else { self.dims() }
+    }
+
+    /// Runs of a block: 1, or d + 2 for the Saltelli design (rows A, B and A_B^(i), i = 1..d).
+    pub fn block_runs(&self) -> u64 {
+        if self.sobol_indices { self.dims() as u64 + 2 } else { 1 }
+    }
+
+    /// Simulations of a run of `samples` samples: `samples`, or samples × (d + 2).
+    pub fn runs(&self, samples: u64) -> u64 {
+        samples.saturating_mul(self.block_runs())
+    }
+
+    /// The metric index of a name.
+    pub fn metric(&self, name: &str) -> Option<usize> {
+        self.metrics.iter().position(|m| m.name == name)
     }
 }

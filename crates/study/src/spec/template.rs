@@ -11,6 +11,7 @@ const CHARACTERISTIC: &str = include_str!("../../templates/characteristic.toml")
 const LAUNCH: &str = include_str!("../../templates/launch.toml");
 const ROBUSTNESS_HEAD: &str = include_str!("../../templates/robustness.toml");
 const ROBUSTNESS_TAIL: &str = include_str!("../../templates/robustness-tail.toml");
+const FUNCTION: &str = include_str!("../../templates/function.toml");
 
 /// A study name made from a file name: letters, digits, `-` and `_` kept, anything else `-`
 /// (a name must be non-empty: `study` when nothing is left).
@@ -34,6 +35,10 @@ pub fn template(kind: Kind, name: &str) -> String {
         Kind::Robustness => (
             "start-ups over sampled uncertain plant parameters, with statistics, charts and gates",
             &[ROBUSTNESS_HEAD, CLUTCH, MODEL, ROBUSTNESS_TAIL],
+        ),
+        Kind::Function => (
+            "the robustness pipeline (designs, statistics, Sobol' indices, gates) on an analytic test function with exact answers",
+            &[FUNCTION],
         ),
     };
     let kind = kind.name();

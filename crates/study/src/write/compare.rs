@@ -32,7 +32,7 @@ fn ecdf(m: usize, base: &Side, cand: &Side) -> Result<String> {
     let (lo, hi) = extremes(b.iter().chain(&c).copied());
     let frame = Frame {
         title: format!("ECDF — {}", Metrics::TABLE[m].label),
-        x: Axis::values(metric_label(m), axis(lo, hi, 0.05)),
+        x: Axis::values(metric_label(&clutch::Metrics::TABLE[m]), axis(lo, hi, 0.05)),
         y: Axis::values("fraction of samples [–]", (0.0, 1.0)),
     };
     draw(&frame, |canvas| {
@@ -188,7 +188,7 @@ pub fn write(c: &Comparison, base: &Side, cand: &Side, cmp: &Compared, out: &Out
         };
         body.push_str(&format!(
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{} → {}</td><td>{} {}</td><td>{}</td><td>{} {}</td><td>{}</td><td>{}</td></tr>\n",
-            escape(&metric_label(m)),
+            escape(&metric_label(&clutch::Metrics::TABLE[m])),
             mc.pairs,
             d.map_or("—".into(), |d| number(d.mean)),
             d.map_or("—".into(), |d| format!("{} / {} / {}", number(d.p05), number(d.p50), number(d.p95))),
@@ -282,7 +282,7 @@ pub fn write(c: &Comparison, base: &Side, cand: &Side, cmp: &Compared, out: &Out
         out.write(&format!("scatter_{slug}.svg"), scatter(m, &xy)?)?;
         body.push_str(&format!(
             "<h2>{}</h2>\n<img src=\"ecdf_{slug}.svg\" class=\"small\"><img src=\"diff_{slug}.svg\" class=\"small\"><img src=\"scatter_{slug}.svg\" class=\"small\">\n",
-            escape(&metric_label(m))
+            escape(&metric_label(&clutch::Metrics::TABLE[m]))
         ));
         // Worse is larger where lower is better.
         let sign = if info.lower_is_better { 1.0 } else { -1.0 };

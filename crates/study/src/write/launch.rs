@@ -57,7 +57,7 @@ impl<'a> CaseJson<'a> {
             set: c.set.iter().map(|(k, v)| (k.as_str(), *v)).collect(),
             status: o.status.name(),
             reason: &o.reason,
-            metrics: PerMetric(o.metrics.values().to_vec()),
+            metrics: PerMetric(o.metrics.values().to_vec(), &clutch::Metrics::TABLE),
             counters: Counters {
                 steps: o.counters.steps,
                 rejected: o.counters.rejected,
@@ -136,7 +136,7 @@ pub fn summary_lines(cases: &[Case]) -> Vec<String> {
     let width = cases.iter().map(|c| c.name.chars().count()).max().unwrap_or(0).max(4);
     let mut head = format!("{:<width$}  {:<10}", "case", "status");
     for &m in &ms {
-        head.push_str(&format!("  {:>18}", metric_label(m)));
+        head.push_str(&format!("  {:>18}", metric_label(&clutch::Metrics::TABLE[m])));
     }
     let mut lines = vec![head];
     for c in cases {
@@ -169,7 +169,7 @@ fn index_html(study: &Study, title: &str, cases: &[Case], files: &[(&str, &str)]
     let mut body = super::heading(title, study, &study.source.path.display().to_string());
     body.push_str("<h2>Cases</h2>\n<table><tr><th>case</th><th>plant changes</th><th>status</th>");
     for m in 0..clutch::Metrics::COUNT {
-        body.push_str(&format!("<th>{}</th>", escape(&metric_label(m))));
+        body.push_str(&format!("<th>{}</th>", escape(&metric_label(&clutch::Metrics::TABLE[m]))));
     }
     body.push_str("<th>reason</th></tr>\n");
     for c in cases {

@@ -16,7 +16,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::HPos;
 use rayon::prelude::*;
 
-use clutch::{Metrics, Sample, Status};
+use clutch::{MetricInfo, Sample, Status};
 
 use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, drawable, extremes, histogram_bars};
 use super::{escape as esc, number};
@@ -36,7 +36,7 @@ fn range(vals: &[f64], extra: &[f64]) -> (f64, f64) {
 /// Gate limits drawn on a metric's axis: (value, legend label in the metric's unit, e.g.
 /// "gate: p95 at most 400 rpm", "gate: P(above 10 m/s³) at most 1 %").
 pub fn gate_lines(robust: &Robust, m: usize) -> Vec<(f64, String)> {
-    let unit = Metrics::TABLE[m].unit;
+    let unit = robust.metrics[m].unit;
     robust
         .gates
         .iter()
@@ -59,10 +59,6 @@ pub fn gate_lines(robust: &Robust, m: usize) -> Vec<(f64, String)> {
         .collect()
 }
 
-/// A metric's name as titles show it ("engine dip").
-fn metric_name(m: usize) -> &'static str {
-    Metrics::TABLE[m].label
-}
 
 /// A parameter's name as titles and tornado rows show it ("facing wear w"; the path if the
 /// table does not know it).
@@ -80,12 +76,12 @@ fn draw_gates(c: &mut super::plot::Canvas, gates: &[(f64, String)], y: (f64, f64
 }
 
 /// Histogram of metric m with gate lines.
-pub fn histogram(m: usize, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
+pub fn histogram(m: &MetricInfo, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
     let lines: Vec<f64> = gates.iter().map(|g| g.0).collect();
     let (lo, hi) = range(vals, &lines);
     let (bars, top, n) = histogram_bars(vals, (lo, hi));
     let frame = Frame {
-        title: format!("Histogram — {}", metric_name(m)),
+        title: format!("Histogram — {}", m.label),
         x: Axis::values(metric_label(m), (lo, hi)),
         y: Axis::counts("samples [–]", top),
     };
@@ -98,7 +94,7 @@ pub fn histogram(m: usize, vals: &[f64], gates: &[(f64, String)]) -> Result<Stri
 }
 
 /// Empirical CDF of metric m with p05/p50/p95 markers, the 95 % DKW band and the gate limits.
-pub fn ecdf(m: usize, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
+pub fn ecdf(m: &MetricInfo, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
     let mut sorted: Vec<f64> = vals.iter().copied().filter(|v| drawable(*v)).collect();
     sorted.sort_by(f64::total_cmp);
     let n = sorted.len().max(1) as f64;
@@ -106,11 +102,11 @@ pub fn ecdf(m: usize, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
     let lines: Vec<f64> = gates.iter().map(|g| g.0).collect();
     let (lo, hi) = range(&sorted, &lines);
     let frame = Frame {
-        title: format!("Empirical CDF — {}", metric_name(m)),
+        title: format!("Empirical CDF — {}", m.label),
         x: Axis::values(metric_label(m), (lo, hi)),
         y: Axis::values("fraction of samples ≤ x [–]", (0.0, 1.0)),
     };
-    let unit = Metrics::TABLE[m].unit;
+    let unit = m.unit;
     draw(&frame, |c| {
         // At most MAX_POINTS vertices: every k-th order statistic (and the last), so the file
         // stays small at a million samples; the step between two drawn vertices is below 1/MAX_POINTS.
@@ -155,7 +151,7 @@ pub const MAX_POINTS: usize = 4000;
 /// Scatter of metric m against the parameter at `path` (values in the file's unit, drawn in the
 /// shown one); ρ is computed on every sample, the chart draws the first [`MAX_POINTS`] samples by
 /// index (a design's leading points cover the ranges evenly).
-pub fn scatter(m: usize, path: &str, xs: &[f64], ys: &[f64]) -> Result<String> {
+pub fn scatter(m: &MetricInfo, path: &str, xs: &[f64], ys: &[f64]) -> Result<String> {
     let all: Vec<(f64, f64)> = xs
         .iter()
         .zip(ys)
@@ -169,7 +165,7 @@ pub fn scatter(m: usize, path: &str, xs: &[f64], ys: &[f64]) -> Result<String> {
     let frame = Frame {
         title: format!(
             "{} against {} — Spearman ρ = {}",
-            metric_name(m),
+            m.label,
             param_name(path),
             rho.map_or("n/a".into(), |r| format!("{r:.3}"))
         ),
@@ -180,7 +176,7 @@ pub fn scatter(m: usize, path: &str, xs: &[f64], ys: &[f64]) -> Result<String> {
 }
 
 /// Tornado chart: Spearman correlation of each parameter with metric m, largest first.
-pub fn tornado(m: usize, params: &[String], rho: &[Option<f64>]) -> Result<String> {
+pub fn tornado(m: &MetricInfo, params: &[String], rho: &[Option<f64>]) -> Result<String> {
     let mut rows: Vec<(String, f64)> =
         params.iter().zip(rho).map(|(p, r)| (param_name(p).to_string(), r.unwrap_or(0.0))).collect();
     rows.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
@@ -188,7 +184,7 @@ pub fn tornado(m: usize, params: &[String], rho: &[Option<f64>]) -> Result<Strin
     // Row i (largest |ρ| first) at the top: y = n − 1 − i.
     let names: Vec<String> = rows.iter().rev().map(|r| r.0.clone()).collect();
     let frame = Frame {
-        title: format!("Sensitivity of {} (Spearman rank correlation)", metric_name(m)),
+        title: format!("Sensitivity of {} (Spearman rank correlation)", m.label),
         x: Axis::values("rank correlation ρ [–]", (-1.0, 1.0)),
         y: Axis::names("uncertain parameter [–]", names),
     };
@@ -328,7 +324,7 @@ pub fn write(
     body.push_str("<h2>Metrics</h2>\n");
     // One metric at a time: at 10^6 samples each metric's column is 8 MB, and the memory target
     // leaves no room to hold two metrics' at once.
-    for m in 0..Metrics::COUNT {
+    for m in 0..study.robust.metrics.len() {
         body.push_str(&metric_charts(study, results, summary, m, parallel, out)?);
     }
     out.write("index.html", super::page(&format!("{} — robustness study", study.name), &body))
@@ -393,9 +389,9 @@ fn replay_command(study: &Study, study_path: &str, index: u64) -> String {
 }
 
 /// The unit of a gate's value and limit.
-fn gate_unit(rule: &Rule) -> &'static str {
+fn gate_unit(robust: &Robust, rule: &Rule) -> &'static str {
     match rule {
-        Rule::Statistic { metric, .. } => Metrics::TABLE[*metric].unit,
+        Rule::Statistic { metric, .. } => robust.metrics[*metric].unit,
         Rule::Exceedance { .. } | Rule::Failure { .. } => "– (probability)",
     }
 }
@@ -426,7 +422,7 @@ fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summar
             if v.passed { "PASS" } else { "FAIL" },
             num(v.value),
             num(v.limit),
-            gate_unit(&g.rule),
+            gate_unit(&study.robust, &g.rule),
             esc(&v.detail)
         ));
     }
@@ -467,7 +463,8 @@ fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> Stri
     gated.dedup();
     let mut rows: Vec<(String, &SampleResult)> = Vec::new();
     for m in gated {
-        let lower_is_better = Metrics::TABLE[m].lower_is_better;
+        let info = &study.robust.metrics[m];
+        let lower_is_better = info.lower_is_better;
         let worst = results.iter().filter(|r| r.metrics[m].is_finite()).max_by(|a, b| {
             let (x, y) = (a.metrics[m], b.metrics[m]);
             if lower_is_better { x.total_cmp(&y) } else { y.total_cmp(&x) }
@@ -475,7 +472,7 @@ fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> Stri
         if let Some(w) = worst {
             let what = if lower_is_better { "highest" } else { "lowest" };
             rows.push((
-                format!("{what} {} = {} {}", metric_name(m), number(w.metrics[m]), Metrics::TABLE[m].unit),
+                format!("{what} {} = {} {}", info.label, number(w.metrics[m]), info.unit),
                 w,
             ));
         }
@@ -510,6 +507,7 @@ fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> Stri
 
 /// The statistics table: one row per metric of the table.
 fn statistics_html(summary: &Summary) -> String {
+    let table = summary.metrics.1;
     let mut t = String::from(
         "<h2>Statistics</h2>\n<table><tr><th>metric</th><th>key</th><th>n</th><th>mean</th><th>std</th><th>min</th><th>p05</th><th>p50</th><th>p95</th><th>p99</th><th>max</th><th>p95 95 % CI</th></tr>\n",
     );
@@ -531,8 +529,8 @@ fn statistics_html(summary: &Summary) -> String {
             .map_or_else(|| "—".to_string(), |[a, b]| format!("[{}, {}]", number(a), number(b)));
         t.push_str(&format!(
             "<tr><td>{}</td><td><code>{}</code></td><td class=\"num\">{}</td>",
-            esc(&metric_label(m)),
-            Metrics::NAMES[m],
+            esc(&metric_label(&table[m])),
+            table[m].name,
             s.n
         ));
         for c in cells {
@@ -553,7 +551,8 @@ fn metric_charts(
     parallel: bool,
     out: &OutDir,
 ) -> Result<String> {
-    let name = Metrics::NAMES[m];
+    let info = &study.robust.metrics[m];
+    let name = info.name;
     let params = &summary.parameters;
     let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
     let (h, e, t) = (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
@@ -561,19 +560,19 @@ fn metric_charts(
     let scatters: Vec<String> = params.iter().map(|p| format!("scatter_{name}_{}.svg", slug(p))).collect();
     let gates = gate_lines(&study.robust, m);
     let charts = jobs(3 + params.len(), parallel, |job| match job {
-        0 => histogram(m, &col, &gates),
-        1 => ecdf(m, &col, &gates),
-        2 => tornado(m, params, &rho),
+        0 => histogram(info, &col, &gates),
+        1 => ecdf(info, &col, &gates),
+        2 => tornado(info, params, &rho),
         _ => {
             let j = job - 3;
             let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
-            scatter(m, &params[j], &xs, &col)
+            scatter(info, &params[j], &xs, &col)
         }
     });
     for (file, svg) in [&h, &e, &t].into_iter().chain(&scatters).zip(charts) {
         out.write(file, svg?)?;
     }
-    let label = esc(&metric_label(m));
+    let label = esc(&metric_label(info));
     let mut section = format!(
         "<h3>{label} <code>{name}</code></h3>\n<img src=\"{h}\" alt=\"histogram of {label}\"><img src=\"{e}\" alt=\"ECDF of {label}\"><img src=\"{t}\" alt=\"sensitivity of {label}\">\n"
     );
@@ -596,7 +595,7 @@ mod tests {
     #[test]
     fn histogram_shows_gate_lines_and_labels() {
         let vals: Vec<f64> = (0..100).map(|i| i as f64 / 10.0).collect();
-        let s = histogram(0, &vals, &[(8.5, "gate: p95 at most 8.5 s".into())]).unwrap();
+        let s = histogram(&clutch::Metrics::TABLE[0], &vals, &[(8.5, "gate: p95 at most 8.5 s".into())]).unwrap();
         assert!(
             s.contains("Histogram — slip time") && s.contains("slip time [s]") && s.contains("samples [–]")
         );
@@ -608,7 +607,7 @@ mod tests {
     #[test]
     fn ecdf_has_markers_and_band() {
         let vals: Vec<f64> = (0..200).map(|i| i as f64).collect();
-        let s = ecdf(2, &vals, &[(150.0, "gate: P(above 150 m/s³) at most 1 %".into())]).unwrap();
+        let s = ecdf(&clutch::Metrics::TABLE[2], &vals, &[(150.0, "gate: P(above 150 m/s³) at most 1 %".into())]).unwrap();
         assert!(s.contains("p50 = 99.5 m/s³"), "type-7 median of 0..199");
         assert!(s.contains("95 % confidence band (DKW)"));
         // The gate's threshold: a red line from 0 to 1 at x = 150, in the legend.
@@ -664,7 +663,7 @@ mod tests {
         let text = "name = \"g\"\nkind = \"robustness\"\nsamples = 4\n\n[[uncertain]]\npath = \"clutch.mu\"\ndist = { kind = \"uniform\", low = 0.26, high = 0.3 }\n\n[[gate]]\nmetric = \"engine_dip_rpm\"\nstatistic = \"p95\"\nat_most = 400.0\n\n[[gate]]\nmetric = \"engine_dip_rpm\"\nexceeds = 350.0\nprobability_at_most = 0.01\n\n[[gate]]\nmetric = \"min_engine_speed_rpm\"\nstatistic = \"min\"\nat_least = 800.0\n";
         let source = crate::spec::source::Source { path: "g.toml".into(), text: text.into() };
         let study = Study::check(source).unwrap();
-        let dip = Metrics::index("engine_dip_rpm").unwrap();
+        let dip = clutch::Metrics::index("engine_dip_rpm").unwrap();
         let lines = gate_lines(&study.robust, dip);
         assert_eq!(
             lines,
@@ -673,7 +672,7 @@ mod tests {
                 (350.0, "gate: P(above 350 rpm) at most 1 %".to_string())
             ]
         );
-        let min = Metrics::index("min_engine_speed_rpm").unwrap();
+        let min = clutch::Metrics::index("min_engine_speed_rpm").unwrap();
         assert_eq!(gate_lines(&study.robust, min), vec![(800.0, "gate: min at least 800 rpm".to_string())]);
         assert!(gate_lines(&study.robust, 0).is_empty());
     }
@@ -706,7 +705,7 @@ mod tests {
 
     #[test]
     fn tornado_and_status_render_labels() {
-        let s = tornado(0, &["clutch.mu".into(), "clutch.pad.r0".into()], &[Some(-0.8), Some(0.1)]).unwrap();
+        let s = tornado(&clutch::Metrics::TABLE[0], &["clutch.mu".into(), "clutch.pad.r0".into()], &[Some(-0.8), Some(0.1)]).unwrap();
         assert!(s.contains("friction coefficient µ") && s.contains("first-contact radius R0"), "{s}");
         let mut r = SampleResult::failure(0, Box::new([]), "");
         r.status = Status::Stalled;

@@ -1,0 +1,188 @@
+//! Confidence intervals of the statistics a study reports, valid for its design.
+//!
+//! * **Monte Carlo** (independent samples): the mean's Student-t interval, mean ± t_{n−1} s/√n;
+//!   a quantile's distribution-free interval from order statistics ([`stats::quantile_ci`]); a
+//!   probability's Clopper–Pearson interval.
+//! * **Sobol' and Latin hypercube** (randomised QMC): the points of one design are not
+//!   independent, so none of the above holds. The design is made of R independent
+//!   randomisations (replicates, `plan::design`); a statistic is estimated on all samples
+//!   (pooled) and on each replicate alone, and its interval is the Student-t interval of the R
+//!   replicate estimates around the pooled one: pooled ± t_{R−1} s_R/√R, s_R the replicates'
+//!   standard deviation (P. L'Ecuyer, *Randomized quasi-Monte Carlo: an introduction for
+//!   practitioners*, MCQMC 2016, §3; A. B. Owen, *Practical Quasi-Monte Carlo Integration*,
+//!   2023, ch. 17). The replicate estimates are independent and identically distributed whatever
+//!   the design does inside a replicate; the t interval assumes they are roughly normal. For
+//!   the mean (equal replicate sizes) the pooled estimate is the replicates' average. For a
+//!   quantile the pooled estimate and the replicates' average differ by O(1/m) (m points a
+//!   replicate), far below the spread at the sizes a study uses.
+//!
+//!   Two cases fall back to the independent-sample interval, because the replicates' spread is
+//!   then dominated by the discreteness of a few points: a quantile p whose replicates hold fewer
+//!   than [`PER_REPLICATE_TAIL`] points beyond it (m · min(p, 1 − p) < 5), and a probability
+//!   whose events (or non-events) number fewer than [`PER_REPLICATE_TAIL`] a replicate on
+//!   average (a replicate may see none, and R zeros have no spread). Scrambled nets stratify, so
+//!   an interval computed as if the points were independent is wider than their real spread
+//!   (the issue measured 2.1–3.8× on the launch) and covers at least as often; it is not proven
+//!   for every integrand, and the coverage tests (`tests/coverage.rs`) measure it.
+
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+use super::stats;
+
+/// Points a replicate needs beyond a quantile (and events a replicate, for a probability) for
+/// the replicates' interval; below it the independent-sample one.
+pub const PER_REPLICATE_TAIL: f64 = 5.0;
+
+/// The two-sided Student-t quantile t_{df}(1 − (1 − conf)/2).
+pub fn t_quantile(df: f64, conf: f64) -> f64 {
+    StudentsT::new(0.0, 1.0, df).map_or(f64::NAN, |t| t.inverse_cdf(1.0 - (1.0 - conf) / 2.0))
+}
+
+/// The interval pooled ± t_{R−1} s_R/√R of the finite replicate estimates `reps` (at least two
+/// of them, and a finite pooled estimate); None otherwise.
+pub fn replicate_interval(pooled: f64, reps: &[f64], conf: f64) -> Option<[f64; 2]> {
+    let r: Vec<f64> = reps.iter().copied().filter(|v| v.is_finite()).collect();
+    if r.len() < 2 || r.len() < reps.len() || !pooled.is_finite() {
+        return None;
+    }
+    let n = r.len() as f64;
+    let mean = r.iter().sum::<f64>() / n;
+    let sd = (r.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let h = t_quantile(n - 1.0, conf) * sd / n.sqrt();
+    Some([pooled - h, pooled + h])
+}
+
+/// How a study's intervals are computed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Method {
+    /// Replicates R (samples s belongs to replicate s mod R).
+    pub replicates: u64,
+    /// Whether the design is randomised QMC (Sobol', Latin hypercube): intervals from the
+    /// replicates; else (Monte Carlo) from independent samples.
+    pub qmc: bool,
+}
+
+impl Method {
+    /// The method of a study: from replicates on a QMC design.
+    pub fn of(r: &crate::spec::Robust) -> Method {
+        Method { replicates: r.replicates.max(1), qmc: r.design != crate::spec::Design::MonteCarlo }
+    }
+
+    /// A sentence for reports.
+    pub fn describe(&self) -> String {
+        if self.qmc {
+            format!(
+                "95 % intervals from the spread of {} independent replicates of the design (Student t with {} degrees of freedom around the pooled estimate); quantiles with fewer than 5 points a replicate beyond them, and probabilities with fewer than 5 events a replicate, use the independent-sample interval (order statistics, Clopper–Pearson)",
+                self.replicates,
+                self.replicates.saturating_sub(1)
+            )
+        } else {
+            "95 % intervals for independent samples: Student t for the mean, order statistics for the quantiles, Clopper–Pearson for probabilities".to_string()
+        }
+    }
+
+    /// The values of `vals` (in sample order) of each replicate.
+    fn split<'v>(&self, vals: &'v [(u64, f64)]) -> Vec<Vec<f64>> {
+        let mut out = vec![Vec::new(); self.replicates as usize];
+        for &(s, v) in vals {
+            out[(s % self.replicates) as usize].push(v);
+        }
+        out
+    }
+
+    /// The 95 % interval of the mean of `vals`: (sample index, finite value) pairs.
+    pub fn mean(&self, vals: &[(u64, f64)]) -> Option<[f64; 2]> {
+        let n = vals.len();
+        if n < 2 {
+            return None;
+        }
+        let mean = vals.iter().map(|p| p.1).sum::<f64>() / n as f64;
+        if self.qmc {
+            let reps: Vec<f64> = self
+                .split(vals)
+                .iter()
+                .map(|v| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 })
+                .collect();
+            return replicate_interval(mean, &reps, 0.95);
+        }
+        let sd = (vals.iter().map(|p| (p.1 - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+        let h = t_quantile(n as f64 - 1.0, 0.95) * sd / (n as f64).sqrt();
+        Some([mean - h, mean + h])
+    }
+
+    /// The 95 % interval of the type-7 p-quantile of `vals` ((sample index, value) pairs; a
+    /// value may be ±∞, a failed sample counted against a gate); `sorted` is the values sorted.
+    pub fn quantile(&self, vals: &[(u64, f64)], sorted: &[f64], p: f64) -> Option<[f64; 2]> {
+        let m = vals.len() as f64 / self.replicates as f64;
+        if self.qmc && m * p.min(1.0 - p) >= PER_REPLICATE_TAIL {
+            let pooled = stats::quantile_sorted(sorted, p);
+            let reps: Vec<f64> = self
+                .split(vals)
+                .into_iter()
+                .map(|mut v| {
+                    v.sort_by(f64::total_cmp);
+                    stats::quantile_sorted(&v, p)
+                })
+                .collect();
+            return replicate_interval(pooled, &reps, 0.95);
+        }
+        stats::quantile_ci(sorted, p, 0.95).map(|(a, b)| [a, b])
+    }
+
+    /// The interval of a probability at confidence `conf` (two-sided) from the events of each
+    /// sample (sample index, whether the event happened): replicates' t interval, or
+    /// Clopper–Pearson (module docs), clipped to [0, 1].
+    pub fn probability(&self, events: &[(u64, bool)], conf: f64) -> [f64; 2] {
+        let n = events.len() as u64;
+        let k = events.iter().filter(|e| e.1).count() as u64;
+        let per = k.min(n - k) as f64 / self.replicates as f64;
+        if self.qmc && per >= PER_REPLICATE_TAIL {
+            let mut hits = vec![(0u64, 0u64); self.replicates as usize];
+            for &(s, e) in events {
+                let h = &mut hits[(s % self.replicates) as usize];
+                h.0 += u64::from(e);
+                h.1 += 1;
+            }
+            let reps: Vec<f64> = hits.iter().map(|&(k, n)| k as f64 / n as f64).collect();
+            if let Some([lo, hi]) = replicate_interval(k as f64 / n as f64, &reps, conf) {
+                return [lo.max(0.0), hi.min(1.0)];
+            }
+        }
+        let (lo, hi) = stats::clopper_pearson(k, n, conf);
+        [lo, hi]
+    }
+
+    /// The one-sided upper bound of a probability at confidence `conf`: the upper end of the
+    /// two-sided interval at confidence 2·conf − 1.
+    pub fn probability_upper(&self, events: &[(u64, bool)], conf: f64) -> f64 {
+        let n = events.len() as u64;
+        let k = events.iter().filter(|e| e.1).count() as u64;
+        let per = k.min(n - k) as f64 / self.replicates as f64;
+        if self.qmc && per >= PER_REPLICATE_TAIL {
+            return self.probability(events, 2.0 * conf - 1.0)[1];
+        }
+        stats::clopper_pearson_upper(k, n, conf)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn t_quantiles_match_tables() {
+        // t_{7}(0.975) = 2.364624, t_{1}(0.975) = 12.7062, t_{1000}(0.975) = 1.962339.
+        assert!((t_quantile(7.0, 0.95) - 2.364_624).abs() < 1e-5);
+        assert!((t_quantile(1.0, 0.95) - 12.706_2).abs() < 1e-3);
+        assert!((t_quantile(1000.0, 0.95) - 1.962_339).abs() < 1e-5);
+    }
+
+    #[test]
+    fn replicate_interval_by_hand() {
+        // Replicates 1, 2, 3: mean 2, sd 1, t_2 = 4.302653: half-width 4.302653 / √3 = 2.484138.
+        let [lo, hi] = replicate_interval(2.0, &[1.0, 2.0, 3.0], 0.95).unwrap();
+        assert!((lo - (2.0 - 2.484_138)).abs() < 1e-5 && (hi - (2.0 + 2.484_138)).abs() < 1e-5);
+        assert!(replicate_interval(2.0, &[1.0], 0.95).is_none());
+        assert!(replicate_interval(2.0, &[1.0, f64::NAN, 3.0], 0.95).is_none());
+    }
+}
