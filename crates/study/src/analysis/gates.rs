@@ -83,11 +83,11 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
                 limit: *limit,
                 estimate: None,
                 detail: format!(
-                    "{} of {} = {} {} ({} {limit}; {failed} failed samples counted as {})",
+                    "{} of {} = {}{} ({} {limit}; {failed} failed samples counted as {})",
                     stat.name(),
                     metrics[*metric].name,
                     clutch::sig(value),
-                    metrics[*metric].unit,
+                    if metrics[*metric].unit.is_empty() { String::new() } else { format!(" {}", metrics[*metric].unit) },
                     if *upper { "limit at most" } else { "limit at least" },
                     if *upper { "+inf" } else { "-inf" }
                 ),

@@ -6,6 +6,7 @@ use crate::analysis::Verdict;
 
 pub mod characteristic;
 pub mod compare;
+pub mod indices;
 pub mod launch;
 pub mod plot;
 pub mod report;

@@ -321,6 +321,8 @@ pub fn write(
         }
         body.push_str(&imgs);
     }
+    body.push_str(&super::indices::convergence_html(study, summary, out)?);
+    body.push_str(&super::indices::sobol_html(study, summary, out)?);
     body.push_str("<h2>Metrics</h2>\n");
     // One metric at a time: at 10^6 samples each metric's column is 8 MB, and the memory target
     // leaves no room to hold two metrics' at once.
@@ -404,14 +406,29 @@ fn num(v: f64) -> String {
 /// The page down to the statistics table: title, run, gates, worst samples, parameters, the
 /// study file, the statistics.
 fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summary: &Summary) -> String {
-    let mut body = super::heading("Robustness study", study, study_path);
+    let function = study.function.as_ref();
+    let mut body =
+        super::heading(if function.is_some() { "Function study" } else { "Robustness study" }, study, study_path);
+    let runs = if summary.runs != summary.samples {
+        format!(", {} runs in all (Saltelli design for the Sobol' indices)", summary.runs)
+    } else {
+        String::new()
+    };
+    let what = match function {
+        Some(f) => format!("The model is the test function `{}` (y, no launch).", f.name()),
+        None => format!(
+            "Controller nominal characteristic: {}.",
+            if study.robust.nominal_follows_plant { "follows the sampled plant" } else { "stays nominal" }
+        ),
+    };
     body.push_str(&format!(
-        "<p>{} samples ({} design, seed {}), {} failed. Controller nominal characteristic: {}.</p>\n",
+        "<p>{} samples ({} design in {} replicates, seed {}){runs}, {} failed. {what}</p>\n<p>Intervals: {}.</p>\n",
         summary.samples,
         summary.design,
+        summary.replicates,
         summary.seed,
         summary.failed,
-        if study.robust.nominal_follows_plant { "follows the sampled plant" } else { "stays nominal" }
+        esc(&summary.intervals)
     ));
     body.push_str("<h2>Gates</h2>\n<table><tr><th>gate</th><th>verdict</th><th>value</th><th>limit</th><th>unit</th><th>detail</th></tr>\n");
     for (v, g) in summary.gates.iter().zip(&study.robust.gates) {
@@ -484,22 +501,28 @@ fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> Stri
         return String::new();
     }
     let params = study.robust.parameter_names();
-    let mut t = String::from(
-        "<h2>Worst samples of the gated metrics</h2>\n<p>Each replays alone, with its trajectory and charts, by the command beside it, run from the folder the study was run from.</p>\n<table><tr><th>sample</th><th>why</th>",
-    );
+    let mut t = String::from(if study.function.is_some() {
+        "<h2>Worst samples of the gated metrics</h2>\n<table><tr><th>sample</th><th>why</th>"
+    } else {
+        "<h2>Worst samples of the gated metrics</h2>\n<p>Each replays alone, with its trajectory and charts, by the command beside it, run from the folder the study was run from.</p>\n<table><tr><th>sample</th><th>why</th>"
+    });
     for p in &params {
         t.push_str(&format!("<th>{}</th>", esc(&param_label(p))));
     }
-    t.push_str("<th>replay</th></tr>\n");
+    let replay = study.function.is_none();
+    if replay {
+        t.push_str("<th>replay</th>");
+    }
+    t.push_str("</tr>\n");
     for (why, r) in rows {
         t.push_str(&format!("<tr><td class=\"num\">{}</td><td>{}</td>", r.index, esc(&why)));
         for (p, v) in params.iter().zip(&r.values) {
             t.push_str(&num(shown(p, *v)));
         }
-        t.push_str(&format!(
-            "<td><code>{}</code></td></tr>\n",
-            esc(&replay_command(study, study_path, r.index))
-        ));
+        if replay {
+            t.push_str(&format!("<td><code>{}</code></td>", esc(&replay_command(study, study_path, r.index))));
+        }
+        t.push_str("</tr>\n");
     }
     t.push_str("</table>\n<p>Every sample's values: <a href=\"samples.csv\">samples.csv</a> (row = sample + 1, in the file's units).</p>\n");
     t
