@@ -24,6 +24,16 @@
 //!   change in 84 % of 200 seeds at a nominal 95 % (the coverage test below).
 //! - Newly failed samples: counted exactly.
 //!
+//! - On a QMC design (Sobol', Latin hypercube) the samples are not independent and the bootstrap
+//!   has no stated validity. There the design's R independent replicates
+//!   ([`super::intervals`]) give the intervals: each change computed on each replicate's samples
+//!   alone (paired: the same replicate on both sides; unpaired: the candidate's replicate r + 1
+//!   against the baseline's r, independent randomisations), and the Student-t interval of the R
+//!   replicate changes around the change on all samples (one-sided bounds at a gate's
+//!   confidence c: the two-sided interval at 2c − 1). A replicate change that is infinite (a
+//!   failure counted as the worst value) makes the interval (−∞, ∞) unless every replicate
+//!   agrees.
+//!
 //! Resample r draws from ChaCha8 seeded with the comparison's seed, its paired indices on stream
 //! 2r and the unpaired candidate's on stream 2r + 1, and the resamples are reduced in index order: the same inputs give the same bits whatever the
 //! thread count.
@@ -136,7 +146,10 @@ pub struct Compared {
     pub candidate: String,
     /// Samples on each side.
     pub samples: usize,
-    /// Bootstrap resamples.
+    /// How the intervals are computed: the paired bootstrap (Monte Carlo designs) or the
+    /// design's replicates (QMC designs).
+    pub intervals: String,
+    /// Bootstrap resamples (unused on a QMC design).
     pub resamples: usize,
     /// Bootstrap seed.
     pub seed: u64,
@@ -221,13 +234,53 @@ fn resample(
     out
 }
 
+/// What replicate r gives, in the layout of [`resample`]: the changes on replicate r's samples
+/// (paired), and of the candidate's replicate r + 1 against the baseline's r (unpaired).
+fn replicate(base: &[Vec<f64>], cand: &[Vec<f64>], thresholds: &[(usize, f64)], reps: u64, r: u64) -> Vec<f64> {
+    let of = |v: &[f64], q: u64| -> Vec<f64> {
+        v.iter().enumerate().filter(|(s, _)| *s as u64 % reps == q).map(|(_, x)| *x).collect()
+    };
+    let next = (r + 1) % reps;
+    let mut out = Vec::new();
+    for m in 0..Metrics::COUNT {
+        let w = worst(m);
+        let b = statistics(&mut of(&base[m], r), w);
+        let c = statistics(&mut of(&cand[m], r), w);
+        let c2 = statistics(&mut of(&cand[m], next), w);
+        for s in 0..8 {
+            out.push(change(b[s], c[s]));
+            out.push(change(b[s], c2[s]));
+        }
+    }
+    for &(m, t) in thresholds {
+        let p = |v: Vec<f64>| v.iter().filter(|&&x| exceeds(x, t)).count() as f64 / v.len().max(1) as f64;
+        out.push(p(of(&cand[m], r)) - p(of(&base[m], r)));
+        out.push(p(of(&cand[m], next)) - p(of(&base[m], r)));
+    }
+    out
+}
+
+/// The two-sided interval at `conf` of a change from its replicate values `col`, around `pooled`.
+fn replicate_bounds(pooled: f64, col: &[f64], conf: f64) -> [f64; 2] {
+    if col.iter().all(|v| v.is_finite()) && pooled.is_finite() {
+        let n = col.len() as f64;
+        let mean = col.iter().sum::<f64>() / n;
+        let sd = (col.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let h = super::intervals::t_quantile(n - 1.0, conf) * sd / n.sqrt();
+        return [pooled - h, pooled + h];
+    }
+    if col.iter().all(|v| *v == pooled) { [pooled, pooled] } else { [f64::NEG_INFINITY, f64::INFINITY] }
+}
+
 /// Compares the candidate's results with the baseline's, sample for sample (both in index
-/// order, the same indices and parameter values: the caller checks).
+/// order, the same indices and parameter values: the caller checks; sample s in replicate
+/// s mod R of `method`).
 pub fn compare(
     c: &Comparison,
     names: (&str, &str),
     base: &[SampleResult],
     cand: &[SampleResult],
+    method: &super::intervals::Method,
 ) -> Compared {
     let n = base.len();
     let bv: Vec<Vec<f64>> = (0..Metrics::COUNT).map(|m| worst_values(base, m)).collect();
@@ -240,13 +293,22 @@ pub fn compare(
             _ => None,
         })
         .collect();
-    let reps: Vec<Vec<f64>> =
-        (0..c.resamples as u64).into_par_iter().map(|r| resample(&bv, &cv, &thresholds, c.seed, r)).collect();
-    // The k-th quantity of every resample.
+    let qmc = method.qmc && method.replicates >= 2;
+    let reps: Vec<Vec<f64>> = if qmc {
+        (0..method.replicates).map(|r| replicate(&bv, &cv, &thresholds, method.replicates, r)).collect()
+    } else {
+        (0..c.resamples as u64).into_par_iter().map(|r| resample(&bv, &cv, &thresholds, c.seed, r)).collect()
+    };
+    // The k-th quantity of every resample (or replicate).
     let column = |k: usize| -> Vec<f64> { reps.iter().map(|r| r[k]).collect() };
-    let ci95 = |k: usize| {
+    // Bounds of quantity k (whose value on all samples is `pooled`) at two-sided confidence.
+    let bounds = |k: usize, pooled: f64, conf: f64| -> [f64; 2] {
         let mut col = column(k);
-        [quantile(&mut col, 0.025), quantile(&mut col, 0.975)]
+        if qmc {
+            replicate_bounds(pooled, &col, conf)
+        } else {
+            [quantile(&mut col, (1.0 - conf) / 2.0), quantile(&mut col, 1.0 - (1.0 - conf) / 2.0)]
+        }
     };
     let metrics: Vec<MetricComparison> = (0..Metrics::COUNT)
         .map(|m| {
@@ -257,12 +319,13 @@ pub fn compare(
                 .enumerate()
                 .map(|(s, stat)| {
                     let k = (m * 8 + s) * 2;
+                    let ch = change(b[s], cc[s]);
                     let ch = Change {
                         baseline: b[s],
                         candidate: cc[s],
-                        change: change(b[s], cc[s]),
-                        paired_ci95: ci95(k),
-                        unpaired_ci95: ci95(k + 1),
+                        change: ch,
+                        paired_ci95: bounds(k, ch, 0.95),
+                        unpaired_ci95: bounds(k + 1, ch, 0.95),
                     };
                     (stat.name(), ch)
                 })
@@ -290,21 +353,23 @@ pub fn compare(
             let k = |v: &[f64]| v.iter().filter(|&&x| exceeds(x, t)).count();
             let (only_c, only_b) = discordant(&bv[m], &cv[m], t);
             let (pb, pc) = (k(&bv[m]) as f64 / n as f64, k(&cv[m]) as f64 / n as f64);
+            let ch = (only_c as f64 - only_b as f64) / n as f64;
             ProbabilityChange {
                 metric: Metrics::NAMES[m],
                 threshold: t,
                 change: Change {
                     baseline: pb,
                     candidate: pc,
-                    change: (only_c as f64 - only_b as f64) / n as f64,
-                    paired_ci95: ci95(Metrics::COUNT * 16 + 2 * j),
-                    unpaired_ci95: ci95(Metrics::COUNT * 16 + 2 * j + 1),
+                    change: ch,
+                    paired_ci95: bounds(Metrics::COUNT * 16 + 2 * j, ch, 0.95),
+                    unpaired_ci95: bounds(Metrics::COUNT * 16 + 2 * j + 1, ch, 0.95),
                 },
             }
         })
         .collect();
     let newly_failed = base.iter().zip(cand).filter(|(x, y)| !x.failed() && y.failed()).count();
     let fixed = base.iter().zip(cand).filter(|(x, y)| x.failed() && !y.failed()).count();
+    let how = if qmc { "replicate" } else { "bootstrap" };
     let regressions = c
         .regressions
         .iter()
@@ -315,16 +380,14 @@ pub fn compare(
                     let Change { baseline: b, candidate: cc, .. } =
                         &metrics[metric].statistics[statistic.name()];
                     let (b, cc) = (*b, *cc);
-                    let mut col = column((metric * 8 + s) * 2);
-                    let lower = quantile(&mut col, 1.0 - g.confidence);
-                    let upper = quantile(&mut col, g.confidence);
+                    let [lower, upper] = bounds((metric * 8 + s) * 2, change(b, cc), 2.0 * g.confidence - 1.0);
                     let unit = Metrics::TABLE[metric].unit;
                     (
                         change(b, cc),
                         lower,
                         upper,
                         format!(
-                            "{} of {}: baseline {}, candidate {} {unit}; change {} {unit}, paired bootstrap bounds at {} %: [{}, {}]",
+                            "{} of {}: baseline {}, candidate {} {unit}; change {} {unit}, paired {how} bounds at {} %: [{}, {}]",
                             statistic.name(),
                             Metrics::NAMES[metric],
                             sig(b),
@@ -339,9 +402,11 @@ pub fn compare(
                 Measure::Exceedance { metric, threshold } => {
                     let (only_c, only_b) = discordant(&bv[metric], &cv[metric], threshold);
                     let j = thresholds.iter().position(|&x| x == (metric, threshold)).unwrap_or(0);
-                    let mut col = column(Metrics::COUNT * 16 + 2 * j);
-                    let lower = quantile(&mut col, 1.0 - g.confidence);
-                    let upper = quantile(&mut col, g.confidence);
+                    let [lower, upper] = bounds(
+                        Metrics::COUNT * 16 + 2 * j,
+                        (only_c as f64 - only_b as f64) / n as f64,
+                        2.0 * g.confidence - 1.0,
+                    );
                     let kb = bv[metric].iter().filter(|&&v| exceeds(v, threshold)).count();
                     let kc = cv[metric].iter().filter(|&&v| exceeds(v, threshold)).count();
                     (
@@ -349,7 +414,7 @@ pub fn compare(
                         lower,
                         upper,
                         format!(
-                            "P({} > {threshold}): baseline {kb}/{n}, candidate {kc}/{n}; {only_c} samples exceed only in the candidate, {only_b} only in the baseline; change {}, paired bootstrap bounds at {} %: [{}, {}]",
+                            "P({} > {threshold}): baseline {kb}/{n}, candidate {kc}/{n}; {only_c} samples exceed only in the candidate, {only_b} only in the baseline; change {}, paired {how} bounds at {} %: [{}, {}]",
                             Metrics::NAMES[metric],
                             sig((only_c as f64 - only_b as f64) / n as f64),
                             g.confidence * 100.0,
@@ -367,6 +432,14 @@ pub fn compare(
         })
         .collect();
     Compared {
+        intervals: if qmc {
+            format!(
+                "paired changes on each of the design's {} independent replicates: Student t around the change on all samples",
+                method.replicates
+            )
+        } else {
+            format!("paired percentile bootstrap, {} resamples (independent samples)", c.resamples)
+        },
         comparison: c.name.clone(),
         baseline: names.0.to_string(),
         candidate: names.1.to_string(),
@@ -408,6 +481,7 @@ fn verdict(g: &Regression, value: f64, lower: f64, upper: f64, detail: String) -
 #[cfg(test)]
 mod tests {
     use super::*;
+    const MC: crate::analysis::intervals::Method = crate::analysis::intervals::Method { replicates: 1, qmc: false };
     use crate::spec::Source;
     use clutch::Status;
     use rand_distr::{Distribution, Normal};
@@ -444,7 +518,7 @@ mod tests {
             "[[regression]]\nmetric = \"slip_time_s\"\nstatistic = \"p95\"\nchange_at_most = 0.0\n[[regression]]\nmetric = \"slip_time_s\"\nexceeds = 0.5\nchange_at_most = 0.0\n[[regression]]\nnew_failures_at_most = 0\n",
         );
         let r = results(&(0..100).map(|i| (i as f64 * 0.37).sin()).collect::<Vec<_>>());
-        let out = compare(&c, ("a", "a"), &r, &r);
+        let out = compare(&c, ("a", "a"), &r, &r, &MC);
         assert!(out.passed(), "{:?}", out.regressions);
         for mc in &out.metrics.0 {
             for ch in mc.statistics.values() {
@@ -461,8 +535,8 @@ mod tests {
             results(&(0..200).map(|i| (i as f64 * 0.37).sin() + 0.01 * (i as f64).cos()).collect::<Vec<_>>());
         let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-        let x = one.install(|| compare(&c, ("a", "b"), &b, &d)).to_json().unwrap();
-        let y = two.install(|| compare(&c, ("a", "b"), &b, &d)).to_json().unwrap();
+        let x = one.install(|| compare(&c, ("a", "b"), &b, &d, &MC)).to_json().unwrap();
+        let y = two.install(|| compare(&c, ("a", "b"), &b, &d, &MC)).to_json().unwrap();
         assert_eq!(x, y);
     }
 
@@ -480,7 +554,7 @@ mod tests {
         }
         r[3] = SampleResult::failure(3, Box::new([]), "stalled");
         r[40] = SampleResult::failure(40, Box::new([]), "stalled");
-        let out = compare(&c, ("a", "a"), &r, &r);
+        let out = compare(&c, ("a", "a"), &r, &r, &MC);
         assert!(out.passed(), "{:?}", out.regressions);
         for mc in &out.metrics.0 {
             for (name, ch) in &mc.statistics {
@@ -498,7 +572,7 @@ mod tests {
         let b = results(&[1.0, 2.0, 3.0, 4.0]);
         let mut d = b.clone();
         d[2] = SampleResult::failure(2, Box::new([]), "stalled");
-        let out = compare(&c, ("a", "b"), &b, &d);
+        let out = compare(&c, ("a", "b"), &b, &d, &MC);
         assert_eq!((out.newly_failed, out.fixed), (1, 0));
         assert!(!out.passed());
         let max = &out.metrics.0[0].statistics["max"];
@@ -527,7 +601,7 @@ mod tests {
             let (s, e) = (Normal::new(0.0, 1.0).unwrap(), Normal::new(0.0, 0.2).unwrap());
             let bv: Vec<f64> = (0..n).map(|_| s.sample(&mut rng)).collect();
             let cv: Vec<f64> = bv.iter().map(|b| b + delta + e.sample(&mut rng)).collect();
-            let out = compare(&c, ("a", "b"), &results(&bv), &results(&cv));
+            let out = compare(&c, ("a", "b"), &results(&bv), &results(&cv), &MC);
             let ci = out.metrics.0[0].statistics["mean"].paired_ci95;
             covered_mean += usize::from(ci[0] <= delta && delta <= ci[1]);
             let [lo, hi] = out.probabilities[0].change.paired_ci95;

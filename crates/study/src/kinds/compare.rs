@@ -52,6 +52,7 @@ fn check_same_samples(b: &Study, c: &Study) -> Result<()> {
     differ("designs", rb.design.name().into(), rc.design.name().into())?;
     differ("seeds", rb.seed.to_string(), rc.seed.to_string())?;
     differ("sample counts", rb.samples.to_string(), rc.samples.to_string())?;
+    differ("replicates", rb.replicates.to_string(), rc.replicates.to_string())?;
     let describe = |s: &Study| -> String {
         let u: Vec<String> = s
             .robust
@@ -111,13 +112,16 @@ fn read_side(role: &'static str, file: PathBuf, study: Study, dir: PathBuf) -> R
     if header != crate::exec::results::header(&r.parameter_names(), r.metrics) {
         refuse!("{shown}/samples.csv: its header is not that of {}'s samples", file.display());
     }
-    if results.len() as u64 != r.samples || results.iter().enumerate().any(|(i, x)| x.index != i as u64) {
-        refuse!(
-            "{shown}/samples.csv: holds {} rows, not the samples 0..{} in order",
-            results.len(),
-            r.samples
-        );
+    let runs = r.runs(r.samples);
+    if results.len() as u64 != runs || results.iter().enumerate().any(|(i, x)| x.index != i as u64) {
+        refuse!("{shown}/samples.csv: holds {} rows, not the runs 0..{runs} in order", results.len());
     }
+    // With Sobol' indices the comparison pairs the distribution's samples (the A rows).
+    let results: Vec<crate::exec::SampleResult> = if r.sobol_indices {
+        crate::exec::results::samples(r, &results).into_iter().cloned().collect()
+    } else {
+        results
+    };
     let bands =
         std::fs::read_to_string(dir.join("fan.csv")).ok().and_then(|t| crate::analysis::Bands::from_csv(&t));
     Ok(Side { role, file, study, dir, results, bands })
@@ -210,7 +214,10 @@ pub fn run(
     check_same_values(&base, &cand)?;
     let t = crate::exec::pool(threads)?;
     let compared: Compared =
-        t.install(|| compare(c, (&base.study.name, &cand.study.name), &base.results, &cand.results));
+        t.install(|| {
+            let method = crate::analysis::intervals::Method::of(&base.study.robust);
+            compare(c, (&base.study.name, &cand.study.name), &base.results, &cand.results, &method)
+        });
     let dir = OutDir::create(out)?;
     dir.transaction(|| {
         dir.write("summary.json", compared.to_json()?)?;

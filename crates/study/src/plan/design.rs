@@ -38,6 +38,11 @@
 //! MCQMC 2016; A. B. Owen, *Practical Quasi-Monte Carlo Integration*, 2023, ch. 17). With
 //! `R = 1` the design is the one randomisation of all `n` points.
 //!
+//! Every design's first k coordinates do not depend on how many more it has: a point of a
+//! 2d-dimensional design, cut to its first d coordinates, is the point of the d-dimensional
+//! design with the same seed and replicates (so the A rows of the Saltelli design are the plain
+//! design's samples, and a study with Sobol' indices can be compared with one without).
+//!
 //! Randomness that the design itself consumes for sample `i` is read from
 //! sample `i`'s stream at word position `2^64` onwards, so a caller starting
 //! [`sample_rng`]`(seed, i)` from its beginning gets numbers independent of the
@@ -272,7 +277,10 @@ impl Sampler {
                     let m = replicate_len(n, replicates, r);
                     for d in 0..dims {
                         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                        rng.set_stream(u64::MAX - (r * dims as u64 + d as u64));
+                        // Dimension d of replicate r has its own stream, whatever the other
+                        // dimensions: the first d dimensions of a wider design are those of a
+                        // narrower one (the Saltelli design's A rows are the plain design).
+                        rng.set_stream(u64::MAX - ((r << 32) | d as u64));
                         let mut p: Vec<u32> = (0..m as u32).collect();
                         for j in (1..m as usize).rev() {
                             let k = rng.random_range(0..=j as u64) as usize;
@@ -485,6 +493,57 @@ mod tests {
         let mut hit = vec![0u32; 256];
         pts.iter().for_each(|p| hit[(p[0] * 16.0) as usize * 16 + (p[1] * 16.0) as usize] += 1);
         assert!(hit.iter().all(|&h| h == 1));
+    }
+
+    #[test]
+    fn the_first_coordinates_do_not_depend_on_the_others() {
+        for design in ALL {
+            let narrow = points(&Sampler::new(design, 3, 40, 5, 4).unwrap());
+            let wide = points(&Sampler::new(design, 6, 40, 5, 4).unwrap());
+            for (a, b) in narrow.iter().zip(&wide) {
+                assert_eq!(a[..], b[..3], "{design:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn every_replicate_is_a_balanced_design_of_its_own() {
+        // 8 replicates of 256 points: replicate r is points r, r + 8, …; each is a scrambled
+        // Sobol' net (every 1/256 stratum of each dimension once) and a Latin hypercube of 256.
+        let (reps, m) = (8u64, 256usize);
+        for design in [Design::Sobol, Design::LatinHypercube] {
+            let s = Sampler::new(design, 5, reps * m as u64, 3, reps).unwrap();
+            let pts = points(&s);
+            for r in 0..reps as usize {
+                for d in 0..5 {
+                    let mut hit = vec![0u32; m];
+                    pts.iter().skip(r).step_by(reps as usize).for_each(|p| hit[(p[d] * m as f64) as usize] += 1);
+                    assert!(hit.iter().all(|&h| h == 1), "{design:?} replicate {r} dimension {d}");
+                }
+            }
+            // The replicates are different randomisations.
+            assert_ne!(pts[0], pts[1]);
+            assert_eq!(s.replicate(13), 5);
+        }
+        // A prefix of R · 2^k points holds 2^k points of each replicate, a net for each.
+        let s = Sampler::new(Design::Sobol, 2, 1 << 12, 9, 8).unwrap();
+        let pts = points(&s);
+        for r in 0..8 {
+            let mut hit = vec![0u32; 16];
+            pts[..128].iter().skip(r).step_by(8).for_each(|p| hit[(p[0] * 16.0) as usize] += 1);
+            assert!(hit.iter().all(|&h| h == 1), "replicate {r}");
+        }
+        // Monte Carlo points do not depend on the replicates.
+        let a = points(&Sampler::new(Design::MonteCarlo, 3, 64, 4, 1).unwrap());
+        let b = points(&Sampler::new(Design::MonteCarlo, 3, 64, 4, 8).unwrap());
+        assert_eq!(a, b);
+        // Unequal replicates: 10 points in 4 replicates of 3, 3, 2, 2.
+        assert_eq!((0..4).map(|r| replicate_len(10, 4, r)).collect::<Vec<_>>(), [3, 3, 2, 2]);
+        let s = Sampler::new(Design::LatinHypercube, 1, 10, 4, 4).unwrap();
+        let pts = points(&s);
+        let mut strata: Vec<u32> = pts.iter().skip(3).step_by(4).map(|p| (p[0] * 2.0) as u32).collect();
+        strata.sort();
+        assert_eq!(strata, [0, 1]);
     }
 
     #[test]
