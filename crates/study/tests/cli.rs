@@ -833,6 +833,24 @@ fn killed_run_resumes_to_identical_outputs() {
 }
 
 #[test]
+fn killed_sobol_run_resumes_to_identical_outputs() {
+    let t = TempDir::new("resume_sobol");
+    // 120 blocks of 5 launches (3 parameters + 2), slow: the kill lands mid-run, inside a block.
+    let text = slow(tiny_study("tiny", "sobol", 120, 23, 100.0)).replace("design = \"sobol\"", "design = \"sobol\"\nsobol_indices = true");
+    let f = t.write("tiny.toml", &text);
+    let full = t.join("full");
+    expect_code(&study(t.path(), [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&full)]), 0);
+    let out = t.join("killed");
+    let rows = run_and_kill(t.path(), &f, &out, &[]);
+    assert!(rows > 0 && rows < 600, "journal rows after the kill: {rows}");
+    let o = study(t.path(), [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&out), OsStr::new("--resume")]);
+    expect_code(&o, 0);
+    for file in ["summary.json", "samples.csv", "junit.xml", "index.html", "sobol_slip_time_s.svg"] {
+        assert_same_file(&out.join(file), &full.join(file));
+    }
+}
+
+#[test]
 fn resume_refuses_a_changed_study_file_and_other_sample_count() {
     let t = TempDir::new("resume_changed");
     let text = slow(tiny_study("tiny", "sobol", 600, 21, 100.0));

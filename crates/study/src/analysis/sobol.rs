@@ -12,7 +12,11 @@
 //!
 //! Intervals: the same estimators on each replicate's blocks alone (block b belongs to replicate
 //! b mod R), and the Student-t interval of the R replicate estimates around the pooled one
-//! ([`super::intervals::replicate_interval`]).
+//! ([`super::intervals::replicate_interval`]). A metric's 2d indices are read together (which
+//! parameter matters, which does not), so their intervals hold jointly: each at confidence
+//! 1 − 0.05/(2d) (Bonferroni), so that all 2d cover at once with probability at least 95 %
+//! (a single index's interval covers with 1 − 0.05/(2d)). The interaction share's interval is
+//! a plain 95 % one.
 //!
 //! Failed runs: a block is used for a metric only if all its d + 2 runs defined the metric (did
 //! not fail, and gave a finite value). The estimators need the same block in every row, so a
@@ -33,7 +37,8 @@ use crate::exec::SampleResult;
 pub struct Estimate {
     /// The estimate on all blocks.
     pub estimate: f64,
-    /// 95 % interval from the replicates.
+    /// Interval from the replicates: 95 %, or for an index the joint 95 % of its metric's
+    /// indices ([`Indices::confidence`] each).
     pub ci95: Option<[f64; 2]>,
 }
 
@@ -42,6 +47,8 @@ pub struct Estimate {
 pub struct Indices {
     /// Blocks used (every run defined the metric).
     pub blocks: usize,
+    /// Confidence of each index's interval: 1 − 0.05/(2d), so that the 2d hold jointly at 95 %.
+    pub confidence: f64,
     /// Blocks dropped because a run failed or left the metric undefined.
     pub dropped: usize,
     /// The metric's variance V over the A and B rows.
@@ -108,9 +115,10 @@ pub fn indices(blocks: &[Option<Vec<f64>>], n: usize, names: &[String], replicat
             point(&rows, d)
         })
         .collect();
-    let interval = |pooled: f64, pick: &dyn Fn(&Point) -> f64| {
+    let joint = 1.0 - 0.05 / (2 * d) as f64;
+    let interval = |pooled: f64, conf: f64, pick: &dyn Fn(&Point) -> f64| {
         let est: Vec<f64> = reps.iter().map(|p| p.as_ref().map_or(f64::NAN, pick)).collect();
-        Estimate { estimate: pooled, ci95: replicate_interval(pooled, &est, 0.95) }
+        Estimate { estimate: pooled, ci95: replicate_interval(pooled, &est, conf) }
     };
     let v = {
         let f0 = all.iter().map(|r| r[0] + r[1]).sum::<f64>() / (2.0 * all.len() as f64);
@@ -118,11 +126,12 @@ pub fn indices(blocks: &[Option<Vec<f64>>], n: usize, names: &[String], replicat
     };
     Some(Indices {
         blocks: used.len(),
+        confidence: joint,
         dropped: n - used.len(),
         variance: v,
-        first: names.iter().enumerate().map(|(i, p)| (p.clone(), interval(first[i], &|q| q.0[i]))).collect(),
-        total: names.iter().enumerate().map(|(i, p)| (p.clone(), interval(total[i], &|q| q.1[i]))).collect(),
-        interaction: interval(inter, &|q| q.2),
+        first: names.iter().enumerate().map(|(i, p)| (p.clone(), interval(first[i], joint, &|q| q.0[i]))).collect(),
+        total: names.iter().enumerate().map(|(i, p)| (p.clone(), interval(total[i], joint, &|q| q.1[i]))).collect(),
+        interaction: interval(inter, 0.95, &|q| q.2),
     })
 }
 

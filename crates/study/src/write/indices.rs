@@ -159,7 +159,7 @@ pub fn sobol_chart(label: &str, ix: &Indices, params: &[String], exact: Option<&
         }
         c.entry("first order S_i", Glyph::Fill(Palette::BLUE.mix(0.8)));
         c.entry("total S_Ti", Glyph::Fill(Palette::ORANGE.mix(0.8)));
-        c.entry("95 % interval (replicates)", Glyph::Line(Palette::BLACK.to_rgba(), 1.5, false));
+        c.entry("joint 95 % intervals (replicates)", Glyph::Line(Palette::BLACK.to_rgba(), 1.5, false));
         if exact.is_some() {
             c.entry("exact value", Glyph::Fill(Palette::RED.to_rgba()));
         }
@@ -203,7 +203,7 @@ pub fn sobol_html(study: &Study, summary: &Summary, out: &OutDir) -> Result<Stri
         .as_ref()
         .and_then(|f| f.exact(&r.uncertain.iter().map(|u| &u.dist).collect::<Vec<_>>()));
     let mut body = format!(
-        "<h2>Which uncertainty drives the spread: Sobol' indices</h2>\n<p>First-order S_i: the share of the metric's variance that parameter i explains alone; total S_Ti: its share with every interaction it takes part in; 1 − ΣS_i: the share of interactions. Saltelli design: {} blocks of d + 2 = {} runs ({} runs); S_i by Saltelli et al. (2010), S_Ti by Jansen (1999); 95 % intervals from {} replicates. A block in which a run failed or left the metric undefined is dropped for that metric (counted below).{}</p>\n",
+        "<h2>Which uncertainty drives the spread: Sobol' indices</h2>\n<p>First-order S_i: the share of the metric's variance that parameter i explains alone; total S_Ti: its share with every interaction it takes part in; 1 − ΣS_i: the share of interactions. Saltelli design: {} blocks of d + 2 = {} runs ({} runs); S_i by Saltelli et al. (2010), S_Ti by Jansen (1999); intervals from {} replicates, holding jointly at 95 % for a metric's 2d indices (each at 1 − 0.05/2d, Bonferroni). A block in which a run failed or left the metric undefined is dropped for that metric (counted below).{}</p>\n",
         summary.samples,
         r.block_runs(),
         summary.runs,
