@@ -9,6 +9,7 @@ seeds whose interval holds the reference) and the ratio of the mean interval wid
 spread of the estimates (2 × 1.96 × their standard deviation across seeds).
 
 Usage: scripts/coverage-launch.py [SEEDS=120] [N=256] [REF=400000]   (needs target/release/study)
+DESIGNS=sobol,latin-hypercube limits the designs; the reference run is cached in the temp folder.
 Writes only under a temporary folder.
 """
 import json, os, re, statistics, subprocess, sys, tempfile
@@ -35,11 +36,18 @@ def run(design, seed, samples):
     subprocess.run(["rm", "-rf", out])
     return s
 
-ref = run("sobol", 999_999, ref_n)
+# The reference is cached between runs of the script (same build, same reference size).
+cache = os.path.join(tempfile.gettempdir(), f"coverage-launch-reference-{ref_n}.json")
+if os.path.exists(cache):
+    ref = json.load(open(cache))
+else:
+    ref = run("sobol", 999_999, ref_n)
+    json.dump(ref, open(cache, "w"))
 truth = {(m, st): ref["metrics"][m][st] for m in metrics for st in stats}
 print(f"reference: {ref_n} Sobol' samples; N = {n}, {seeds} seeds; 95 % intervals")
 print(f"{'design':16s} {'metric':16s} {'stat':5s} {'coverage':>9s} {'width/spread':>13s}")
-for design in ["monte-carlo", "latin-hypercube", "sobol"]:
+designs = os.environ.get("DESIGNS", "monte-carlo,latin-hypercube,sobol").split(",")
+for design in designs:
     runs = [run(design, 1000 + k, n) for k in range(seeds)]
     for m in metrics:
         for st in stats:

@@ -6,19 +6,25 @@
 //! interval holds the exact value) and how wide the intervals are against the real spread of the
 //! estimates across seeds:
 //!
-//! - two-sided interval: ratio = mean width / (2 · 1.96 · sd of the estimates across seeds);
-//! - one-sided upper bound: ratio = mean (bound − estimate) / (1.645 · sd of the estimates).
+//! - two-sided interval at confidence c: ratio = mean width / (2 z_{(1+c)/2} · sd of the
+//!   estimates across seeds), z the standard normal quantile (c = 0.95: 2 · 1.96 · sd);
+//! - one-sided upper bound at 95 %: ratio = mean (bound − estimate) / (1.645 · sd).
 //!
-//! An honest interval has coverage ≈ 0.95 and ratio ≈ 1 (≈ 1.16 for a Student-t interval on
-//! R = 8 replicates: t₇ = 2.365 against 1.96, times E[s]/σ = 0.965). Nothing here is compared
-//! with a number copied from the engine's own output. Run with `-- --nocapture` for the tables.
+//! An honest interval has coverage ≈ c and ratio ≈ 1 for an interval from independent samples,
+//! and ratio ≈ t_{R−1} c₄(R) / z for the Student-t interval of R replicates (R = 8, c = 0.95:
+//! 2.365 · 0.965 / 1.96 = 1.16; the spread of 8 replicates is itself uncertain). The Sobol'
+//! indices' intervals hold jointly (Bonferroni: each of a metric's 2d indices at confidence
+//! 1 − 0.05/(2d), `sobol.rs`), so for them the tests measure both: each index's coverage against
+//! 1 − 0.05/(2d) and the joint coverage (all 2d intervals of a seed at once) against 0.95.
+//! Nothing here is compared with a number copied from the engine's own output. Run with
+//! `-- --nocapture` for the tables.
 
 use std::f64::consts::{FRAC_2_PI, PI};
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use statrs::distribution::{ContinuousCDF, Normal};
-use study::analysis::intervals::Method;
+use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
+use study::analysis::intervals::{Method, PROBABILITY_EVENTS, QUANTILE_TAIL};
 use study::analysis::sobol::Indices;
 use study::analysis::{Summary, verdicts};
 use study::exec::{SampleResult, run_sample};
@@ -36,7 +42,15 @@ const U01: &str = "{ kind = \"uniform\", low = 0.0, high = 1.0 }";
 
 /// A function study: design, sample count, replicates, Sobol' indices or not, the `[function]`
 /// body, one distribution per input and one exceedance gate per threshold.
-fn study(design: &str, samples: u64, replicates: u64, indices: bool, function: &str, inputs: &[String], exceeds: &[f64]) -> Study {
+fn study(
+    design: &str,
+    samples: u64,
+    replicates: u64,
+    indices: bool,
+    function: &str,
+    inputs: &[String],
+    exceeds: &[f64],
+) -> Study {
     let mut text = format!(
         "name = \"coverage\"\nkind = \"function\"\nsamples = {samples}\nseed = 1\ndesign = \"{design}\"\n\
          replicates = {replicates}\nsobol_indices = {indices}\n\n[function]\n{function}\n"
@@ -47,11 +61,20 @@ fn study(design: &str, samples: u64, replicates: u64, indices: bool, function: &
     for t in exceeds {
         text += &format!("\n[[gate]]\nmetric = \"y\"\nexceeds = {t:?}\nprobability_at_most = 0.5\n");
     }
-    Study::check(Source { path: "coverage.toml".into(), text: text.clone() }).unwrap_or_else(|e| panic!("{e}\n{text}"))
+    Study::check(Source { path: "coverage.toml".into(), text: text.clone() })
+        .unwrap_or_else(|e| panic!("{e}\n{text}"))
 }
 
 fn ishigami(design: &str, samples: u64, indices: bool, exceeds: &[f64]) -> Study {
-    study(design, samples, 8, indices, "name = \"ishigami\"\na = 7.0\nb = 0.1", &vec![U_PI.to_string(); 3], exceeds)
+    study(
+        design,
+        samples,
+        8,
+        indices,
+        "name = \"ishigami\"\na = 7.0\nb = 0.1",
+        &vec![U_PI.to_string(); 3],
+        exceeds,
+    )
 }
 
 fn sobol_g(samples: u64, a: &[f64]) -> Study {
@@ -66,8 +89,11 @@ const LIN_SD: [f64; 4] = [2.0, 0.5, 1.0, 0.3];
 const LIN_INTERCEPT: f64 = 1.0;
 
 fn linear(design: &str, samples: u64, indices: bool, exceeds: &[f64]) -> Study {
-    let inputs: Vec<String> =
-        LIN_MEAN.iter().zip(LIN_SD).map(|(m, s)| format!("{{ kind = \"normal\", mean = {m:?}, sd = {s:?} }}")).collect();
+    let inputs: Vec<String> = LIN_MEAN
+        .iter()
+        .zip(LIN_SD)
+        .map(|(m, s)| format!("{{ kind = \"normal\", mean = {m:?}, sd = {s:?} }}"))
+        .collect();
     let body = format!("name = \"linear\"\na = {LIN_A:?}\nintercept = {LIN_INTERCEPT:?}");
     study(design, samples, 8, indices, &body, &inputs, exceeds)
 }
@@ -109,6 +135,14 @@ fn z(p: f64) -> f64 {
     Normal::standard().inverse_cdf(p)
 }
 
+/// The ratio an honest Student-t interval of R = 8 replicates has at two-sided confidence c:
+/// t₇((1 + c)/2) · c₄(8) / z((1 + c)/2), c₄(8) = E[s]/σ = √(2/7) Γ(4)/Γ(7/2) = 0.96503.
+fn t8_ratio(c: f64) -> f64 {
+    let q = (1.0 + c) / 2.0;
+    let c4 = (2.0f64 / 7.0).sqrt() * 6.0 / (15.0 / 8.0 * PI.sqrt());
+    StudentsT::new(0.0, 1.0, 7.0).unwrap().inverse_cdf(q) * c4 / z(q)
+}
+
 // ---------------------------------------------------------------------------------------------
 // Coverage bookkeeping.
 
@@ -116,8 +150,10 @@ fn z(p: f64) -> f64 {
 struct Tally {
     label: String,
     exact: f64,
-    /// Upper bound (one-sided) rather than two-sided interval.
+    /// Upper bound (one-sided, 95 %) rather than two-sided interval.
     upper: bool,
+    /// Nominal confidence of a two-sided interval.
+    conf: f64,
     estimates: Vec<f64>,
     widths: Vec<f64>,
     covered: usize,
@@ -127,24 +163,47 @@ struct Tally {
 
 impl Tally {
     fn new(label: impl Into<String>, exact: f64) -> Tally {
-        Tally { label: label.into(), exact, upper: false, estimates: Vec::new(), widths: Vec::new(), covered: 0, missing: 0 }
+        Tally {
+            label: label.into(),
+            exact,
+            upper: false,
+            conf: 0.95,
+            estimates: Vec::new(),
+            widths: Vec::new(),
+            covered: 0,
+            missing: 0,
+        }
+    }
+
+    fn at(label: impl Into<String>, exact: f64, conf: f64) -> Tally {
+        Tally { conf, ..Tally::new(label, exact) }
     }
 
     fn upper(label: impl Into<String>, exact: f64) -> Tally {
         Tally { upper: true, ..Tally::new(label, exact) }
     }
 
-    fn add(&mut self, estimate: f64, ci: Option<[f64; 2]>) {
+    /// Adds a seed's estimate and interval; returns whether the interval holds the exact value.
+    fn add(&mut self, estimate: f64, ci: Option<[f64; 2]>) -> bool {
         assert!(!self.upper);
         self.estimates.push(estimate);
         match ci {
             Some([lo, hi]) if lo.is_finite() && hi.is_finite() => {
-                assert!(lo <= estimate + 1e-12 * estimate.abs().max(1.0) && estimate <= hi + 1e-12 * estimate.abs().max(1.0),
-                    "{}: the interval [{lo}, {hi}] does not hold its estimate {estimate}", self.label);
+                assert!(
+                    lo <= estimate + 1e-12 * estimate.abs().max(1.0)
+                        && estimate <= hi + 1e-12 * estimate.abs().max(1.0),
+                    "{}: the interval [{lo}, {hi}] does not hold its estimate {estimate}",
+                    self.label
+                );
                 self.widths.push(hi - lo);
-                self.covered += usize::from(lo <= self.exact && self.exact <= hi);
+                let hit = lo <= self.exact && self.exact <= hi;
+                self.covered += usize::from(hit);
+                hit
             }
-            _ => self.missing += 1,
+            _ => {
+                self.missing += 1;
+                false
+            }
         }
     }
 
@@ -177,15 +236,16 @@ impl Tally {
     /// Mean width against the spread the estimates really have across seeds.
     fn ratio(&self) -> f64 {
         let w = self.widths.iter().sum::<f64>() / self.widths.len().max(1) as f64;
-        w / (if self.upper { z(0.95) } else { 2.0 * z(0.975) } * self.sd())
+        w / (if self.upper { z(0.95) } else { 2.0 * z((1.0 + self.conf) / 2.0) } * self.sd())
     }
 
     fn row(&self) -> String {
         format!(
-            "{:<44} n {:>4}  coverage {:.3}  ratio {:>5.2}  bias/sd {:>+6.2}  exact {:<10.6} sd {:.3e}{}",
+            "{:<50} n {:>4}  coverage {:.3} (nominal {:.4})  ratio {:>5.2}  bias/sd {:>+6.2}  exact {:<10.6} sd {:.3e}{}",
             self.label,
             self.n(),
             self.coverage(),
+            if self.upper { 0.95 } else { self.conf },
             self.ratio(),
             self.bias() / self.sd(),
             self.exact,
@@ -236,7 +296,9 @@ fn saltelli_layout() {
     assert_eq!(plan.runs(), n * (d as u64 + 2));
     assert_eq!(s.robust.block_runs(), d as u64 + 2);
     assert_eq!(plan.sampler.dims(), 2 * d);
-    let q = |u: &[f64]| -> Vec<f64> { u.iter().zip(&s.robust.uncertain).map(|(u, p)| p.dist.quantile(*u)).collect() };
+    let q = |u: &[f64]| -> Vec<f64> {
+        u.iter().zip(&s.robust.uncertain).map(|(u, p)| p.dist.quantile(*u)).collect()
+    };
     // The Ishigami function by hand.
     let f = |x: &[f64]| x[0].sin() + 7.0 * x[1].sin().powi(2) + 0.1 * x[2].powi(4) * x[0].sin();
     let all = results(&s, n, 7);
@@ -267,7 +329,10 @@ fn saltelli_layout() {
         }
     }
     // Each replicate: n/R points, every one of the n/R strata of every dimension hit once.
-    assert!(strata.iter().flatten().flatten().all(|&c| c == 1), "replicates are not balanced nets: {strata:?}");
+    assert!(
+        strata.iter().flatten().flatten().all(|&c| c == 1),
+        "replicates are not balanced nets: {strata:?}"
+    );
     // The distribution's samples are the A rows.
     let a_rows = study::analysis::samples(&s.robust, &all);
     assert_eq!(a_rows.len() as u64, n);
@@ -292,43 +357,80 @@ fn ishigami_by_hand(a: f64, b: f64) -> ([f64; 3], [f64; 3]) {
     ([v1 / v, v2 / v, 0.0], [(v1 + v13) / v, v2 / v, v13 / v])
 }
 
-/// The first-order and total indices of every input over seeds, pooled into one tally each.
-fn index_coverage(s: &Study, n: u64, n_seeds: u64, e: &Exact, title: &str) -> Vec<Tally> {
+/// The Sobol' indices of a study over seeds: one tally per index (first orders, then totals, at
+/// the engine's per-index confidence), the interaction share's (plain 95 %), and the seeds at
+/// which every index's interval held its exact value at once.
+struct IndexCoverage {
+    indices: Vec<Tally>,
+    interaction: Tally,
+    joint: usize,
+    seeds: usize,
+}
+
+fn index_coverage(s: &Study, n: u64, n_seeds: u64, e: &Exact, title: &str) -> IndexCoverage {
     let names = s.robust.parameter_names();
     let d = names.len();
+    // Documented: each of the 2d intervals at 1 − 0.05/(2d), jointly 95 %.
+    let conf = 1.0 - 0.05 / (2 * d) as f64;
     let mut t: Vec<Tally> = (0..d)
-        .map(|i| Tally::new(format!("S({})", names[i]), e.first[i]))
-        .chain((0..d).map(|i| Tally::new(format!("S_T({})", names[i]), e.total[i])))
+        .map(|i| Tally::at(format!("S({})", names[i]), e.first[i], conf))
+        .chain((0..d).map(|i| Tally::at(format!("S_T({})", names[i]), e.total[i], conf)))
         .collect();
+    let mut inter = Tally::new("1 - sum S_i", 1.0 - e.first.iter().sum::<f64>());
+    let mut joint = 0;
     for seed in seeds(n_seeds) {
         let sum = summary(s, n, seed);
         let ix = indices(&sum);
         assert_eq!((ix.blocks, ix.dropped), (n as usize, 0));
+        assert!(
+            (ix.confidence - conf).abs() < 1e-15,
+            "per-index confidence {} (documented {conf})",
+            ix.confidence
+        );
+        let mut all = true;
         for (i, p) in names.iter().enumerate() {
-            t[i].add(ix.first[p].estimate, ix.first[p].ci95);
-            t[d + i].add(ix.total[p].estimate, ix.total[p].ci95);
+            all &= t[i].add(ix.first[p].estimate, ix.first[p].ci95);
+            all &= t[d + i].add(ix.total[p].estimate, ix.total[p].ci95);
         }
+        joint += usize::from(all);
+        inter.add(ix.interaction.estimate, ix.interaction.ci95);
     }
     report(title, &t);
-    let (hit, all) = t.iter().fold((0, 0), |(h, a), t| (h + t.covered, a + t.n()));
-    println!("pooled coverage {:.3} ({hit}/{all})", hit as f64 / all as f64);
-    t
+    println!("{}", inter.row());
+    let c = IndexCoverage { indices: t, interaction: inter, joint, seeds: n_seeds as usize };
+    println!(
+        "joint coverage of the {} indices {:.3} ({}/{}, nominal >= 0.95); ideal ratio of a t interval of 8 replicates: {:.2} per index, {:.2} at 95 %",
+        2 * d,
+        c.joint as f64 / c.seeds as f64,
+        c.joint,
+        c.seeds,
+        t8_ratio(conf),
+        t8_ratio(0.95)
+    );
+    c
 }
 
-/// Checks every index (coverage ≥ 0.85, ratio within `ratio`) and the pooled coverage ≥ 0.90.
-fn check_indices(t: &[Tally], ratio: (f64, f64), fails: &mut Vec<String>) {
-    for x in t {
-        x.check(0.85, ratio, fails);
+/// Checks the joint coverage (≥ 0.90, nominal ≥ 0.95), each index's (≥ 0.95, nominal
+/// 1 − 0.05/(2d) ≥ 0.99) and the interaction share's (≥ 0.90, nominal 0.95); the width ratios
+/// within [0.7, 1.4] × the ideal ratio of a t interval of 8 replicates at their confidence.
+fn check_indices(c: &IndexCoverage, fails: &mut Vec<String>) {
+    for x in &c.indices {
+        let ideal = t8_ratio(x.conf);
+        x.check(0.95, (0.7 * ideal, 1.4 * ideal), fails);
     }
-    let (hit, all) = t.iter().fold((0, 0), |(h, a), t| (h + t.covered, a + t.n()));
-    let pooled = hit as f64 / all as f64;
-    if pooled < 0.90 {
-        fails.push(format!("pooled coverage of the indices {pooled:.3} < 0.90"));
+    let ideal = t8_ratio(0.95);
+    c.interaction.check(0.90, (0.7 * ideal, 1.4 * ideal), fails);
+    let joint = c.joint as f64 / c.seeds as f64;
+    if joint < 0.90 {
+        fails.push(format!("joint coverage of the indices {joint:.3} < 0.90"));
     }
 }
 
-/// One large run: every index within `tol` of exact and inside its interval.
-fn check_large_run(s: &Study, n: u64, seed: u64, e: &Exact, tol: f64, fails: &mut Vec<String>) {
+/// One large run: every index within `tol` of exact, the variance within 5 %, and (when
+/// `inside`) every exact index inside its interval. The intervals hold jointly at 95 %, so for
+/// one seed "all inside" is itself a 95 % event, not a certainty: the coverage loops measure
+/// the rate; this checks one run end to end.
+fn check_large_run(s: &Study, n: u64, seed: u64, e: &Exact, tol: f64, inside: bool, fails: &mut Vec<String>) {
     let sum = summary(s, n, seed);
     let ix = indices(&sum);
     for (i, p) in s.robust.parameter_names().iter().enumerate() {
@@ -340,9 +442,16 @@ fn check_large_run(s: &Study, n: u64, seed: u64, e: &Exact, tol: f64, fails: &mu
                 est.estimate - want
             );
             if (est.estimate - want).abs() > tol {
-                fails.push(format!("N = {n}: {kind}({p}) = {} is {} from exact {want}", est.estimate, est.estimate - want));
+                fails.push(format!(
+                    "N = {n}: {kind}({p}) = {} is {} from exact {want}",
+                    est.estimate,
+                    est.estimate - want
+                ));
             }
             if !(lo <= want && want <= hi) {
+                println!("N = {n}: {kind}({p}): exact {want} outside [{lo}, {hi}]");
+            }
+            if inside && !(lo <= want && want <= hi) {
                 fails.push(format!("N = {n}: {kind}({p}): exact {want} outside [{lo}, {hi}]"));
             }
         }
@@ -368,10 +477,16 @@ fn ishigami_sobol_indices() {
         assert!((got - want).abs() < 5e-5, "{got} {want}");
     }
     let mut fails = Vec::new();
-    let t = index_coverage(&s, 1024, 200, &e, "Ishigami, Sobol' indices, design sobol, R = 8, N = 1024, 200 seeds");
-    check_indices(&t, (0.75, 1.6), &mut fails);
+    let c = index_coverage(
+        &s,
+        1024,
+        400,
+        &e,
+        "Ishigami, Sobol' indices, design sobol, R = 8, N = 1024, 400 seeds",
+    );
+    check_indices(&c, &mut fails);
     let big = ishigami("sobol", 8192, true, &[]);
-    check_large_run(&big, 8192, 1, &e, 0.02, &mut fails);
+    check_large_run(&big, 8192, 1, &e, 0.02, true, &mut fails);
     verdict(fails);
 }
 
@@ -383,7 +498,9 @@ fn g_by_hand(a: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let vi: Vec<f64> = a.iter().map(|ai| 1.0 / (3.0 * (1.0 + ai) * (1.0 + ai))).collect();
     let v = vi.iter().fold(1.0, |p, x| p * (1.0 + x)) - 1.0;
     let total = (0..a.len())
-        .map(|i| vi[i] * vi.iter().enumerate().filter(|(j, _)| *j != i).fold(1.0, |p, (_, x)| p * (1.0 + x)) / v)
+        .map(|i| {
+            vi[i] * vi.iter().enumerate().filter(|(j, _)| *j != i).fold(1.0, |p, (_, x)| p * (1.0 + x)) / v
+        })
         .collect();
     (vi.iter().map(|x| x / v).collect(), total)
 }
@@ -394,16 +511,24 @@ fn sobol_g_indices() {
     let a = [0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0];
     let s = sobol_g(1024, &a);
     let e = exact(&s);
-    for (got, want) in [(e.first[0], 0.7162), (e.first[1], 0.1790), (e.total[0], 0.7871), (e.total[1], 0.2422)] {
+    for (got, want) in
+        [(e.first[0], 0.7162), (e.first[1], 0.1790), (e.total[0], 0.7871), (e.total[1], 0.2422)]
+    {
         assert!((got - want).abs() < 5e-5, "{got} {want}");
     }
     let (first, total) = g_by_hand(&a);
     for i in 0..a.len() {
         assert!((e.first[i] - first[i]).abs() < 1e-12 && (e.total[i] - total[i]).abs() < 1e-12, "{i}: {e:?}");
     }
-    let t = index_coverage(&s, 1024, 150, &e, "Sobol' G a = (0, 1, 4.5, 9, 99 ×4), design sobol, R = 8, N = 1024, 150 seeds");
-    check_indices(&t, (0.75, 1.6), &mut fails);
-    check_large_run(&sobol_g(8192, &a), 8192, 1, &e, 0.02, &mut fails);
+    let c = index_coverage(
+        &s,
+        1024,
+        150,
+        &e,
+        "Sobol' G a = (0, 1, 4.5, 9, 99 ×4), design sobol, R = 8, N = 1024, 150 seeds",
+    );
+    check_indices(&c, &mut fails);
+    check_large_run(&sobol_g(8192, &a), 8192, 1, &e, 0.02, true, &mut fails);
 
     // Coefficients nobody tuned anything on.
     let a = [0.5, 2.0, 3.0, 20.0, 50.0];
@@ -413,9 +538,15 @@ fn sobol_g_indices() {
     for i in 0..a.len() {
         assert!((e.first[i] - first[i]).abs() < 1e-12 && (e.total[i] - total[i]).abs() < 1e-12, "{i}: {e:?}");
     }
-    let t = index_coverage(&s, 1024, 150, &e, "Sobol' G a = (0.5, 2, 3, 20, 50), design sobol, R = 8, N = 1024, 150 seeds");
-    check_indices(&t, (0.75, 1.6), &mut fails);
-    check_large_run(&sobol_g(8192, &a), 8192, 1, &e, 0.02, &mut fails);
+    let c = index_coverage(
+        &s,
+        1024,
+        300,
+        &e,
+        "Sobol' G a = (0.5, 2, 3, 20, 50), design sobol, R = 8, N = 1024, 300 seeds",
+    );
+    check_indices(&c, &mut fails);
+    check_large_run(&sobol_g(8192, &a), 8192, 1, &e, 0.02, true, &mut fails);
     verdict(fails);
 }
 
@@ -436,9 +567,12 @@ fn linear_src_and_indices() {
     }
     // SRC_i = a_i σ_i / σ_Y, on N = 4096 samples; R² = 1 (y is linear in the inputs).
     println!("\n== linear model: SRC at N = 4096 (exact {src:.4?})");
-    for (design, indices, tol) in
-        [("sobol", true, 0.01), ("sobol", false, 0.01), ("latin-hypercube", false, 0.01), ("monte-carlo", false, 0.03)]
-    {
+    for (design, indices, tol) in [
+        ("sobol", true, 0.01),
+        ("sobol", false, 0.01),
+        ("latin-hypercube", false, 0.01),
+        ("monte-carlo", false, 0.03),
+    ] {
         let sum = summary(&linear(design, 4096, indices, &[]), 4096, 3);
         let reg = &sum.regression.0[0];
         let got: Vec<f64> = (1..=4).map(|i| reg[&format!("x{i}")]).collect();
@@ -451,11 +585,24 @@ fn linear_src_and_indices() {
             fails.push(format!("{design}: R² {} of an exactly linear model", reg["r2"]));
         }
     }
-    // Sobol' S_i = S_Ti = a_i² σ_i² / V: coverage over seeds and one large run.
-    let s = linear("sobol", 1024, true, &[]);
-    let t = index_coverage(&s, 1024, 150, &e, "linear model, normal inputs, design sobol, R = 8, N = 1024, 150 seeds");
-    check_indices(&t, (0.75, 1.6), &mut fails);
-    check_large_run(&linear("sobol", 4096, true, &[]), 4096, 1, &e, 0.02, &mut fails);
+    // Sobol' S_i = S_Ti = a_i² σ_i² / V: coverage over seeds (the scrambled net integrates the
+    // smooth linear model far better than Monte Carlo, so the replicates' spread is small: the
+    // regime in which a too-short interval would show), and one large run. In that run (seed 1,
+    // N = 4096) S_T(x3) = 0.04097 lies 0.0003 (2.8 sd of the estimator) below the exact 0.04125,
+    // just outside its joint interval [0.04077, 0.04117]: the 1-in-20 seed the joint 95 %
+    // allows (over 400 seeds at N = 4096 the joint coverage measured 0.965, each index ≥ 0.988).
+    // The loop measures that rate, so the large run checks accuracy only.
+    let s = linear("sobol", 2048, true, &[]);
+    let c = index_coverage(
+        &s,
+        2048,
+        300,
+        &e,
+        "linear model, normal inputs, design sobol, R = 8, N = 2048, 300 seeds",
+    );
+    check_indices(&c, &mut fails);
+    let s = linear("sobol", 4096, true, &[]);
+    check_large_run(&s, 4096, 1, &e, 0.02, false, &mut fails);
     verdict(fails);
 }
 
@@ -474,36 +621,66 @@ struct Truth {
 
 const DESIGNS: [&str; 3] = ["monte-carlo", "latin-hypercube", "sobol"];
 
-/// Which interval the engine uses: `iid` (Student t, order statistics, Clopper–Pearson) on Monte
-/// Carlo and as the fallback on a QMC design, `rep` (Student t on the replicates) on a QMC design
-/// with at least 5 points (events) a replicate beyond the quantile (on average).
-fn path(design: &str, n: u64, p: f64) -> &'static str {
-    if design != "monte-carlo" && n as f64 / 8.0 * p.min(1.0 - p) >= 5.0 { "rep" } else { "iid" }
+/// Which interval the engine uses (by the expected count; `intervals.rs`): `iid` (Student t,
+/// order statistics, Clopper–Pearson) on Monte Carlo and as the fallback on a QMC design, `rep`
+/// (the 8 replicates: Student t, Woodruff for a quantile) on a QMC design with at least
+/// [`QUANTILE_TAIL`] points a replicate beyond a quantile, or [`PROBABILITY_EVENTS`] events a
+/// replicate for a probability (expected, on average).
+fn path(design: &str, n: u64, p: f64, probability: bool) -> &'static str {
+    let least = if probability { PROBABILITY_EVENTS } else { QUANTILE_TAIL };
+    if design != "monte-carlo" && n as f64 / 8.0 * p.min(1.0 - p) >= least {
+        "rep"
+    } else {
+        "iid"
+    }
 }
 
-/// The tallies of one design and sample count over seeds. `make(design, n, thresholds)` builds
-/// the study (8 replicates).
-fn statistic_coverage(make: &dyn Fn(&str, u64, &[f64]) -> Study, truth: &Truth, design: &str, n: u64, n_seeds: u64) -> Vec<Tally> {
+/// The width-ratio bounds of a statistic: an exact interval (Monte Carlo, or the replicates'
+/// Student t, ideal ratio 1 and 1.16) within [0.75, 1.6]; Clopper–Pearson on Monte Carlo at
+/// fewer than 10 expected events within [0.75, 2.5] (exact, but conservative by the discreteness
+/// of 2–3 events, where the normal yardstick z·sd does not describe a skewed binomial); a QMC
+/// design's fallback to the independent-sample interval within [0.75, 3] (conservative by
+/// design: the net stratifies, so its estimates spread less than independent samples'). Each
+/// upper end still catches an interval 3× too wide.
+fn bounds(design: &str, n: u64, p: f64, probability: bool) -> (f64, f64) {
+    match path(design, n, p, probability) {
+        "rep" => (0.75, 1.6),
+        _ if design != "monte-carlo" => (0.75, 3.0),
+        _ if probability && n as f64 * p.min(1.0 - p) < 10.0 => (0.75, 2.5),
+        _ => (0.75, 1.6),
+    }
+}
+
+/// The tallies of one design and sample count over seeds, each with its ratio bounds.
+/// `make(design, n, thresholds)` builds the study (8 replicates).
+fn statistic_coverage(
+    make: &dyn Fn(&str, u64, &[f64]) -> Study,
+    truth: &Truth,
+    design: &str,
+    n: u64,
+    n_seeds: u64,
+) -> Vec<(Tally, (f64, f64))> {
     let ts = [truth.exceed[0].0, truth.exceed[1].0];
     let s = make(design, n, &ts);
     let method = Method::of(&s.robust);
-    let label = |what: &str, p: f64| format!("{design} N={n} {what} [{}]", path(design, n, p));
+    let label =
+        |what: &str, p: f64, prob: bool| format!("{design} N={n} {what} [{}]", path(design, n, p, prob));
     let mut t = vec![
-        Tally::new(label("mean", 0.5), truth.mean),
-        Tally::new(label("p50", 0.5), truth.p50),
-        Tally::new(label("p95", 0.95), truth.p95),
+        (Tally::new(label("mean", 0.5, false), truth.mean), bounds(design, n, 0.5, false)),
+        (Tally::new(label("p50", 0.5, false), truth.p50), bounds(design, n, 0.5, false)),
+        (Tally::new(label("p95", 0.95, false), truth.p95), bounds(design, n, 0.95, false)),
     ];
     for (th, p) in truth.exceed {
-        t.push(Tally::new(label(&format!("P(y>{th}) two-sided"), p), p));
-        t.push(Tally::upper(label(&format!("P(y>{th}) upper bound"), p), p));
+        t.push((Tally::new(label(&format!("P(y>{th}) two-sided"), p, true), p), bounds(design, n, p, true)));
+        t.push((Tally::upper(label(&format!("P(y>{th}) upper bound"), p, true), p), bounds(design, n, p, true)));
     }
     for seed in seeds(n_seeds) {
         let all = results(&s, n, seed);
         let sum = Summary::new(&s.name, &s.robust, &all, verdicts(&s.robust, &all));
         let st = sum.metrics.0[0].stats.as_ref().expect("statistics of y");
-        t[0].add(st.summary.mean, st.ci95["mean"]);
-        t[1].add(st.summary.p50, st.ci95["p50"]);
-        t[2].add(st.summary.p95, st.ci95["p95"]);
+        t[0].0.add(st.summary.mean, st.ci95["mean"]);
+        t[1].0.add(st.summary.p50, st.ci95["p50"]);
+        t[2].0.add(st.summary.p95, st.ci95["p95"]);
         let ys: Vec<(u64, f64)> = study::analysis::samples(&s.robust, &all)
             .iter()
             .enumerate()
@@ -511,24 +688,31 @@ fn statistic_coverage(make: &dyn Fn(&str, u64, &[f64]) -> Study, truth: &Truth, 
             .collect();
         assert_eq!(ys.len() as u64, n);
         for (g, (th, _)) in truth.exceed.iter().enumerate() {
+            // P(y > t): the gate's estimate and one-sided 95 % bound (its `value`), and the
+            // two-sided 95 % interval the engine computes for a probability (that of
+            // `failure_probability`) on the same events.
             let events: Vec<(u64, bool)> = ys.iter().map(|&(i, y)| (i, y > *th)).collect();
             let k = events.iter().filter(|e| e.1).count();
             let v = &sum.gates[g];
             assert_eq!(v.estimate, Some(k as f64 / n as f64), "{}", v.detail);
-            t[3 + 2 * g].add(k as f64 / n as f64, Some(method.probability(&events, 0.95)));
-            t[4 + 2 * g].add_upper(k as f64 / n as f64, v.value);
+            t[3 + 2 * g].0.add(k as f64 / n as f64, Some(method.probability(&events, 0.95)));
+            t[4 + 2 * g].0.add_upper(k as f64 / n as f64, v.value);
         }
     }
     t
 }
 
-/// Coverage ≥ 0.90 everywhere; the width ratio within [0.75, 1.6] where the interval is meant
-/// to be exact (Monte Carlo, and the replicates' interval), at most 6 where a QMC design falls
-/// back to the independent-sample interval (conservative by design: the net stratifies).
-fn check_statistics(t: &[Tally], fails: &mut Vec<String>) {
-    for x in t {
-        let fallback = x.label.contains("[iid]") && !x.label.starts_with("monte-carlo");
-        x.check(0.90, if fallback { (0.75, 6.0) } else { (0.75, 1.6) }, fails);
+/// Coverage ≥ 0.90 everywhere (nominal 0.95), width ratios within their bounds.
+fn check_statistics(t: &[(Tally, (f64, f64))], fails: &mut Vec<String>) {
+    for (x, b) in t {
+        x.check(0.90, *b, fails);
+    }
+}
+
+fn report_statistics(title: &str, t: &[(Tally, (f64, f64))]) {
+    println!("\n== {title}");
+    for (x, b) in t {
+        println!("{}  bounds [{}, {}]", x.row(), b.0, b.1);
     }
 }
 
@@ -539,14 +723,25 @@ fn linear_gaussian_statistics_by_design() {
     let t1 = ((mu + sigma * z(0.90)) * 100.0).round() / 100.0;
     let t2 = ((mu + sigma * z(0.99)) * 100.0).round() / 100.0;
     let phi = |x: f64| Normal::standard().cdf(x);
-    let truth = Truth { mean: mu, p50: mu, p95: mu + sigma * z(0.95), exceed: [(t1, phi((mu - t1) / sigma)), (t2, phi((mu - t2) / sigma))] };
-    println!("\nlinear: y ~ N({mu}, {sigma}²); P(y > {t1}) = {:.5}, P(y > {t2}) = {:.5}", truth.exceed[0].1, truth.exceed[1].1);
+    let truth = Truth {
+        mean: mu,
+        p50: mu,
+        p95: mu + sigma * z(0.95),
+        exceed: [(t1, phi((mu - t1) / sigma)), (t2, phi((mu - t2) / sigma))],
+    };
+    println!(
+        "\nlinear: y ~ N({mu}, {sigma}²); P(y > {t1}) = {:.5}, P(y > {t2}) = {:.5}",
+        truth.exceed[0].1, truth.exceed[1].1
+    );
     let make = |design: &str, n: u64, ts: &[f64]| linear(design, n, false, ts);
     let mut fails = Vec::new();
     for design in DESIGNS {
         for (n, n_seeds) in [(256, 400), (2048, 200), (8192, 120)] {
             let t = statistic_coverage(&make, &truth, design, n, n_seeds);
-            report(&format!("linear Gaussian model, {design}, N = {n}, R = 8, {n_seeds} seeds"), &t);
+            report_statistics(
+                &format!("linear Gaussian model, {design}, N = {n}, R = 8, {n_seeds} seeds"),
+                &t,
+            );
             check_statistics(&t, &mut fails);
         }
     }
@@ -609,7 +804,8 @@ fn ishigami_statistics_by_design() {
     let (p50, p95) = (quad.quantile(0.5), quad.quantile(0.95));
     let t1 = (quad.quantile(0.9) * 100.0).round() / 100.0;
     let t2 = (quad.quantile(0.99) * 100.0).round() / 100.0;
-    let truth = Truth { mean: a / 2.0, p50, p95, exceed: [(t1, 1.0 - quad.cdf(t1)), (t2, 1.0 - quad.cdf(t2))] };
+    let truth =
+        Truth { mean: a / 2.0, p50, p95, exceed: [(t1, 1.0 - quad.cdf(t1)), (t2, 1.0 - quad.cdf(t2))] };
     // The quadrature against 2^20 independent samples drawn here (its own generator, not the
     // engine's designs): the reference's error must be ≪ the widths of the intervals it judges
     // (at N = 2048 the p95's half-width is ≈ 0.1, P(y > t1)'s ≈ 0.013), which this bounds.
@@ -642,45 +838,11 @@ fn ishigami_statistics_by_design() {
     let make = |design: &str, n: u64, ts: &[f64]| ishigami(design, n, false, ts);
     let mut fails = Vec::new();
     for design in DESIGNS {
-        for (n, n_seeds) in [(256, 400), (2048, 200)] {
+        for (n, n_seeds) in [(256, 400), (2048, 400)] {
             let t = statistic_coverage(&make, &truth, design, n, n_seeds);
-            report(&format!("Ishigami, {design}, N = {n}, R = 8, {n_seeds} seeds"), &t);
+            report_statistics(&format!("Ishigami, {design}, N = {n}, R = 8, {n_seeds} seeds"), &t);
             check_statistics(&t, &mut fails);
         }
     }
     verdict(fails);
-}
-
-
-#[test]
-fn zz_explore() {
-    for n in [1024u64, 4096] {
-        let s = linear("sobol", n, true, &[]);
-        let e = exact(&s);
-        let (mut rs, mut ps, mut rv, mut pv) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut eng = Vec::new();
-        for seed in seeds(200) {
-            let all = results(&s, n, seed);
-            let point = |bl: &[usize]| {
-                let m = bl.len() as f64;
-                let f0 = bl.iter().map(|&b| all[b * 6].metrics[0] + all[b * 6 + 1].metrics[0]).sum::<f64>() / (2.0 * m);
-                let v = bl.iter().map(|&b| (all[b * 6].metrics[0] - f0).powi(2) + (all[b * 6 + 1].metrics[0] - f0).powi(2)).sum::<f64>() / (2.0 * m - 1.0);
-                let vt = bl.iter().map(|&b| (all[b * 6].metrics[0] - all[b * 6 + 4].metrics[0]).powi(2)).sum::<f64>() / (2.0 * m);
-                (vt / v, v)
-            };
-            let allb: Vec<usize> = (0..n as usize).collect();
-            let (sp, vp) = point(&allb);
-            ps.push(sp - e.total[2]); pv.push(vp - e.variance);
-            for r in 0..8 {
-                let bl: Vec<usize> = (0..n as usize).filter(|b| b % 8 == r).collect();
-                let (sr, vr) = point(&bl);
-                rs.push(sr - e.total[2]); rv.push(vr - e.variance);
-            }
-            let sum = Summary::new(&s.name, &s.robust, &all, Vec::new());
-            eng.push(indices(&sum).total["x3"].estimate - e.total[2] - (sp - e.total[2]));
-        }
-        let var = |v: &[f64]| { let m = v.iter().sum::<f64>() / v.len() as f64; v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64 };
-        println!("N={n}: S_T3 var(rep)/var(pooled) {:.2}; V var(rep)/var(pooled) {:.2}; max |engine - mine| {:.1e}", var(&rs) / var(&ps), var(&rv) / var(&pv), eng.iter().fold(0.0f64, |a, b| a.max(b.abs())));
-        println!("   sd pooled S_T3 {:.3e}, sd rep S_T3 {:.3e}; rel sd V pooled {:.3e}", var(&ps).sqrt(), var(&rs).sqrt(), var(&pv).sqrt() / e.variance);
-    }
 }

@@ -12,26 +12,38 @@
 //!   practitioners*, MCQMC 2016, §3; A. B. Owen, *Practical Quasi-Monte Carlo Integration*,
 //!   2023, ch. 17). The replicate estimates are independent and identically distributed whatever
 //!   the design does inside a replicate; the t interval assumes they are roughly normal. For
-//!   the mean (equal replicate sizes) the pooled estimate is the replicates' average. For a
-//!   quantile the pooled estimate and the replicates' average differ by O(1/m) (m points a
-//!   replicate), far below the spread at the sizes a study uses.
+//!   the mean (equal replicate sizes) the pooled estimate is the replicates' average.
+//! * A **quantile** on a QMC design: Woodruff's interval (R. S. Woodruff, *Confidence intervals
+//!   for medians and other position measures*, JASA 47, 1952), the survey-sampling answer for
+//!   designs whose points are not independent. The pooled p-quantile q̂; the fraction of each
+//!   replicate's values at or below q̂, whose replicate interval p ± t_{R−1} s_R/√R is an
+//!   interval of the CDF at the quantile; mapped back through the pooled quantile function:
+//!   [Q̂(p − h), Q̂(p + h)]. Measured against the replicates' spread of the quantiles themselves,
+//!   which covered 0.86–0.92 with 1.6–13 points a replicate beyond p95, Woodruff's covered
+//!   0.94–0.98 (tests/coverage.rs, scripts/coverage-launch.py).
 //!
-//!   Two cases fall back to the independent-sample interval, because the replicates' spread is
-//!   then dominated by the discreteness of a few points: a quantile p whose replicates hold fewer
-//!   than [`PER_REPLICATE_TAIL`] points beyond it (m · min(p, 1 − p) < 5), and a probability
-//!   whose events (or non-events) number fewer than [`PER_REPLICATE_TAIL`] a replicate on
+//!   Two cases fall back to the independent-sample interval, because the replicates then see
+//!   too few points to have a spread: a quantile p whose replicates hold fewer than
+//!   [`QUANTILE_TAIL`] point beyond it on average (m · min(p, 1 − p) < 1), and a probability
+//!   whose events (or non-events) number fewer than [`PROBABILITY_EVENTS`] a replicate on
 //!   average (a replicate may see none, and R zeros have no spread). Scrambled nets stratify, so
 //!   an interval computed as if the points were independent is wider than their real spread
-//!   (the issue measured 2.1–3.8× on the launch) and covers at least as often; it is not proven
-//!   for every integrand, and the coverage tests (`tests/coverage.rs`) measure it.
+//!   (the issue measured 2.1–3.8× on the launch) and covered at least as often in every case
+//!   measured; it is not proven for every integrand.
 
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
 use super::stats;
 
-/// Points a replicate needs beyond a quantile (and events a replicate, for a probability) for
-/// the replicates' interval; below it the independent-sample one.
-pub const PER_REPLICATE_TAIL: f64 = 5.0;
+/// Points a replicate needs beyond a quantile, on average, for Woodruff's interval; below it
+/// the independent-sample one. At 1.6 a replicate (p95 of 256 samples in 8 replicates) it
+/// covered 0.94–0.98 on the launch and the test functions.
+pub const QUANTILE_TAIL: f64 = 1.0;
+
+/// Events (and non-events) a replicate needs, on average, for the replicates' interval of a
+/// probability; below it Clopper–Pearson. At 2.5 a replicate (P = 0.01, 2048 samples, 8
+/// replicates) the replicates' bound covered 0.93–0.95.
+pub const PROBABILITY_EVENTS: f64 = 2.5;
 
 /// The two-sided Student-t quantile t_{df}(1 − (1 − conf)/2).
 pub fn t_quantile(df: f64, conf: f64) -> f64 {
@@ -114,17 +126,17 @@ impl Method {
     /// value may be ±∞, a failed sample counted against a gate); `sorted` is the values sorted.
     pub fn quantile(&self, vals: &[(u64, f64)], sorted: &[f64], p: f64) -> Option<[f64; 2]> {
         let m = vals.len() as f64 / self.replicates as f64;
-        if self.qmc && m * p.min(1.0 - p) >= PER_REPLICATE_TAIL {
-            let pooled = stats::quantile_sorted(sorted, p);
+        if self.qmc && m * p.min(1.0 - p) >= QUANTILE_TAIL {
+            // Woodruff (1952): the replicates' interval of the CDF at the pooled quantile,
+            // F̂(q̂) ± t s_R/√R, mapped back through the pooled quantile function.
+            let q = stats::quantile_sorted(sorted, p);
             let reps: Vec<f64> = self
                 .split(vals)
                 .into_iter()
-                .map(|mut v| {
-                    v.sort_by(f64::total_cmp);
-                    stats::quantile_sorted(&v, p)
-                })
+                .map(|v| v.iter().filter(|x| **x <= q).count() as f64 / v.len().max(1) as f64)
                 .collect();
-            return replicate_interval(pooled, &reps, 0.95);
+            let [lo, hi] = replicate_interval(p, &reps, 0.95)?;
+            return Some([stats::quantile_sorted(sorted, lo.max(0.0)), stats::quantile_sorted(sorted, hi.min(1.0))]);
         }
         stats::quantile_ci(sorted, p, 0.95).map(|(a, b)| [a, b])
     }
@@ -136,7 +148,7 @@ impl Method {
         let n = events.len() as u64;
         let k = events.iter().filter(|e| e.1).count() as u64;
         let per = k.min(n - k) as f64 / self.replicates as f64;
-        if self.qmc && per >= PER_REPLICATE_TAIL {
+        if self.qmc && per >= PROBABILITY_EVENTS {
             let mut hits = vec![(0u64, 0u64); self.replicates as usize];
             for &(s, e) in events {
                 let h = &mut hits[(s % self.replicates) as usize];
@@ -158,7 +170,7 @@ impl Method {
         let n = events.len() as u64;
         let k = events.iter().filter(|e| e.1).count() as u64;
         let per = k.min(n - k) as f64 / self.replicates as f64;
-        if self.qmc && per >= PER_REPLICATE_TAIL {
+        if self.qmc && per >= PROBABILITY_EVENTS {
             return self.probability(events, 2.0 * conf - 1.0)[1];
         }
         stats::clopper_pearson_upper(k, n, conf)

@@ -88,6 +88,15 @@ impl Function {
         }
     }
 
+    /// The coefficients as the file writes them: `a = 7, b = 0.1`.
+    pub fn describe(&self) -> String {
+        match self {
+            Function::Ishigami { a, b } => format!("a = {a}, b = {b}"),
+            Function::SobolG { a } => format!("a = {a:?}"),
+            Function::Linear { a, intercept } => format!("a = {a:?}, intercept = {intercept}"),
+        }
+    }
+
     /// Number of inputs.
     pub fn inputs(&self) -> usize {
         match self {

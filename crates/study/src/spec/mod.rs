@@ -413,6 +413,28 @@ impl Study {
     /// the file's unit, the value in the unit charts show it in, and where it comes from (the file,
     /// its CSV table or the preset), with the `[[uncertain]]` entry that samples it.
     pub fn show(&self) -> String {
+        if let Some(f) = &self.function {
+            let r = &self.robust;
+            let mut s = format!(
+                "{}: function study `{}`: y = the {} function ({}); no clutch model\n",
+                self.source.path.display(),
+                self.name,
+                f.name(),
+                f.describe()
+            );
+            for (i, u) in r.uncertain.iter().enumerate() {
+                s.push_str(&format!("{}  sampled by uncertain[{i}]: {}\n", u.path, u.dist.describe()));
+            }
+            s.push_str(&format!(
+                "samples {}, seed {}, design {}, replicates {}, sobol_indices {}\n",
+                r.samples,
+                r.seed,
+                r.design.name(),
+                r.replicates,
+                r.sobol_indices
+            ));
+            return s;
+        }
         let list = |vals: Vec<String>| {
             let n = vals.len();
             let mut v: Vec<String> = vals.into_iter().take(6).collect();
@@ -491,13 +513,17 @@ impl Study {
             let r = &self.robust;
             let from = |k: &str| if self.source.has(k) { "file" } else { "default" };
             s.push_str(&format!(
-                "samples {} ({}), seed {} ({}), design {} ({})\n",
+                "samples {} ({}), seed {} ({}), design {} ({}), replicates {} ({}), sobol_indices {} ({})\n",
                 r.samples,
                 from("samples"),
                 r.seed,
                 from("seed"),
                 r.design.name(),
-                from("design")
+                from("design"),
+                r.replicates,
+                from("replicates"),
+                r.sobol_indices,
+                from("sobol_indices")
             ));
         }
         s

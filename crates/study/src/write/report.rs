@@ -415,7 +415,7 @@ fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summar
         String::new()
     };
     let what = match function {
-        Some(f) => format!("The model is the test function `{}` (y, no launch).", f.name()),
+        Some(f) => format!("The model is the test function `{}` ({}; y, no launch).", f.name(), f.describe()),
         None => format!(
             "Controller nominal characteristic: {}.",
             if study.robust.nominal_follows_plant { "follows the sampled plant" } else { "stays nominal" }
