@@ -200,7 +200,8 @@ pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
     let dir = std::env::temp_dir().join(format!("study-bench-{}-{nanos}", std::process::id()));
     std::fs::create_dir(&dir).map_err(crate::Error::io(&dir, "cannot create the output folder"))?;
     let out = OutDir::create(&dir)?;
-    for i in 0..samples {
+    let runs = plan.runs();
+    for i in 0..runs {
         std::hint::black_box(plan.values(i));
     }
     let sampling = t0.elapsed().as_secs_f64();
@@ -211,7 +212,7 @@ pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
     ran?;
     let secs = |p: &AtomicU64| p.load(Relaxed) as f64 * 1e-9;
     let sim = secs(&phase::SIMULATE);
-    let evals = phase::RHS_EVALS.load(Relaxed) as f64 / samples as f64;
+    let evals = phase::RHS_EVALS.load(Relaxed) as f64 / runs as f64;
     let peak = std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|t| {
@@ -220,9 +221,13 @@ pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
                 .map(|l| l.split_whitespace().nth(1).unwrap_or("?").to_string())
         })
         .unwrap_or_else(|| "?".into());
-    let n = samples;
+    let n = runs;
     println!("study            {}", study.name);
-    println!("samples          {n}  threads {threads}");
+    if runs == samples {
+        println!("samples          {n}  threads {threads}");
+    } else {
+        println!("samples          {samples} ({n} runs: the Saltelli design)  threads {threads}");
+    }
     println!("wall (run)       {wall:.3} s   {:.0} launches/s (report included)", n as f64 / wall);
     println!("simulation       {sim:.3} s   {:.0} launches/s", n as f64 / sim);
     println!("evaluations      {evals:.0} right-hand sides per launch");
