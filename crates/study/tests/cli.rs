@@ -836,7 +836,8 @@ fn killed_run_resumes_to_identical_outputs() {
 fn killed_sobol_run_resumes_to_identical_outputs() {
     let t = TempDir::new("resume_sobol");
     // 120 blocks of 5 launches (3 parameters + 2), slow: the kill lands mid-run, inside a block.
-    let text = slow(tiny_study("tiny", "sobol", 120, 23, 100.0)).replace("design = \"sobol\"", "design = \"sobol\"\nsobol_indices = true");
+    let text = slow(tiny_study("tiny", "sobol", 120, 23, 100.0))
+        .replace("design = \"sobol\"", "design = \"sobol\"\nsobol_indices = true");
     let f = t.write("tiny.toml", &text);
     let full = t.join("full");
     expect_code(&study(t.path(), [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&full)]), 0);

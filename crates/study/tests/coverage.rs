@@ -628,11 +628,7 @@ const DESIGNS: [&str; 3] = ["monte-carlo", "latin-hypercube", "sobol"];
 /// replicate for a probability (expected, on average).
 fn path(design: &str, n: u64, p: f64, probability: bool) -> &'static str {
     let least = if probability { PROBABILITY_EVENTS } else { QUANTILE_TAIL };
-    if design != "monte-carlo" && n as f64 / 8.0 * p.min(1.0 - p) >= least {
-        "rep"
-    } else {
-        "iid"
-    }
+    if design != "monte-carlo" && n as f64 / 8.0 * p.min(1.0 - p) >= least { "rep" } else { "iid" }
 }
 
 /// The width-ratio bounds of a statistic: an exact interval (Monte Carlo, or the replicates'
@@ -672,7 +668,10 @@ fn statistic_coverage(
     ];
     for (th, p) in truth.exceed {
         t.push((Tally::new(label(&format!("P(y>{th}) two-sided"), p, true), p), bounds(design, n, p, true)));
-        t.push((Tally::upper(label(&format!("P(y>{th}) upper bound"), p, true), p), bounds(design, n, p, true)));
+        t.push((
+            Tally::upper(label(&format!("P(y>{th}) upper bound"), p, true), p),
+            bounds(design, n, p, true),
+        ));
     }
     for seed in seeds(n_seeds) {
         let all = results(&s, n, seed);

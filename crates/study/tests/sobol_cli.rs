@@ -22,7 +22,9 @@ fn g_function(a: &[f64], samples: u64, seed: u64) -> String {
         "name = \"g\"\nkind = \"function\"\nsamples = {samples}\nseed = {seed}\nsobol_indices = true\n\n[function]\nname = \"sobol-g\"\na = {a:?}\n"
     );
     for i in 1..=a.len() {
-        s.push_str(&format!("\n[[uncertain]]\npath = \"x{i}\"\ndist = {{ kind = \"uniform\", low = 0.0, high = 1.0 }}\n"));
+        s.push_str(&format!(
+            "\n[[uncertain]]\npath = \"x{i}\"\ndist = {{ kind = \"uniform\", low = 0.0, high = 1.0 }}\n"
+        ));
     }
     s
 }
@@ -44,7 +46,11 @@ fn check_indices(s: &serde_json::Value, first: &[f64], total: &[f64], tol: f64) 
     for (kind, exact) in [("first", first), ("total", total)] {
         for (i, x) in exact.iter().enumerate() {
             let e = &ix[kind][format!("x{}", i + 1)];
-            let (est, lo, hi) = (e["estimate"].as_f64().unwrap(), e["ci95"][0].as_f64().unwrap(), e["ci95"][1].as_f64().unwrap());
+            let (est, lo, hi) = (
+                e["estimate"].as_f64().unwrap(),
+                e["ci95"][0].as_f64().unwrap(),
+                e["ci95"][1].as_f64().unwrap(),
+            );
             assert!((est - x).abs() < tol, "{kind} x{}: {est} against exact {x}", i + 1);
             assert!(lo <= *x && *x <= hi, "{kind} x{}: exact {x} outside [{lo}, {hi}]", i + 1);
         }
@@ -61,7 +67,11 @@ fn ishigami_indices_match_the_exact_values_through_the_cli() {
     check_indices(&s, &[0.3139, 0.4424, 0.0], &[0.5576, 0.4424, 0.2437], 0.02);
     // The exact values are on the page beside the estimates.
     let html = d.read("out/index.html");
-    assert!(html.contains("exact S_i") && html.contains("sobol_y.svg") && html.contains("sobol_convergence_y.svg"));
+    assert!(
+        html.contains("exact S_i")
+            && html.contains("sobol_y.svg")
+            && html.contains("sobol_convergence_y.svg")
+    );
     // The gate's convergence sentence.
     assert!(html.contains("samples would halve it"), "no convergence sentence");
 }
@@ -69,9 +79,13 @@ fn ishigami_indices_match_the_exact_values_through_the_cli() {
 #[test]
 fn g_functions_of_other_coefficients_match_their_exact_values() {
     let d = Dir::new("sobol-g");
-    for (k, a) in [vec![0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0], vec![0.5, 2.0, 3.0, 20.0, 50.0], vec![0.2, 0.2, 6.0]]
-        .iter()
-        .enumerate()
+    for (k, a) in [
+        vec![0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0],
+        vec![0.5, 2.0, 3.0, 20.0, 50.0],
+        vec![0.2, 0.2, 6.0],
+    ]
+    .iter()
+    .enumerate()
     {
         let file = format!("g{k}.toml");
         d.write(&file, &g_function(a, 8192, 20 + k as u64));
@@ -108,7 +122,9 @@ fn threads_shards_merge_and_resume_give_the_same_bytes() {
     let o = study(&d.0, &args);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     // (kill -9 and --resume with Sobol' indices: tests/cli.rs, killed_sobol_run_resumes_…)
-    for f in ["summary.json", "samples.csv", "index.html", "junit.xml", "sobol_y.svg", "convergence_gate_0.svg"] {
+    for f in
+        ["summary.json", "samples.csv", "index.html", "junit.xml", "sobol_y.svg", "convergence_gate_0.svg"]
+    {
         let a = d.read(&format!("one/{f}"));
         for other in ["two", "merged"] {
             assert!(a == d.read(&format!("{other}/{f}")), "{f} differs in {other}");
@@ -179,10 +195,22 @@ fn the_new_keys_are_checked() {
     let cases = [
         (ishigami(8, "replicates = 1\n"), "`replicates`: must lie in [2, 1024]"),
         (ishigami(4, "replicates = 8\n"), "`replicates`: must be at most samples = 4"),
-        (ishigami(8, "").replace("path = \"x2\"", "path = \"x7\""), "`uncertain[1].path`: `x7`: the ishigami function's inputs are x1, x2, x3"),
-        (ishigami(8, "").replace("[function]\nname = \"ishigami\"", "[function]\nname = \"ishigami\"\n\n[clutch]\nmu = 0.3"), "a function study has no clutch model: remove the [clutch] section"),
+        (
+            ishigami(8, "").replace("path = \"x2\"", "path = \"x7\""),
+            "`uncertain[1].path`: `x7`: the ishigami function's inputs are x1, x2, x3",
+        ),
+        (
+            ishigami(8, "").replace(
+                "[function]\nname = \"ishigami\"",
+                "[function]\nname = \"ishigami\"\n\n[clutch]\nmu = 0.3",
+            ),
+            "a function study has no clutch model: remove the [clutch] section",
+        ),
         (g_function(&[-1.0, 2.0], 8, 1), "`function.a`: must be >= 0"),
-        ("name = \"f\"\nkind = \"function\"\n".to_string(), "`function`: a function study needs a [function] section"),
+        (
+            "name = \"f\"\nkind = \"function\"\n".to_string(),
+            "`function`: a function study needs a [function] section",
+        ),
     ];
     for (i, (file, want)) in cases.iter().enumerate() {
         let name = format!("bad{i}.toml");

@@ -236,7 +236,13 @@ fn resample(
 
 /// What replicate r gives, in the layout of [`resample`]: the changes on replicate r's samples
 /// (paired), and of the candidate's replicate r + 1 against the baseline's r (unpaired).
-fn replicate(base: &[Vec<f64>], cand: &[Vec<f64>], thresholds: &[(usize, f64)], reps: u64, r: u64) -> Vec<f64> {
+fn replicate(
+    base: &[Vec<f64>],
+    cand: &[Vec<f64>],
+    thresholds: &[(usize, f64)],
+    reps: u64,
+    r: u64,
+) -> Vec<f64> {
     let of = |v: &[f64], q: u64| -> Vec<f64> {
         v.iter().enumerate().filter(|(s, _)| *s as u64 % reps == q).map(|(_, x)| *x).collect()
     };
@@ -481,7 +487,8 @@ fn verdict(g: &Regression, value: f64, lower: f64, upper: f64, detail: String) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    const MC: crate::analysis::intervals::Method = crate::analysis::intervals::Method { replicates: 1, qmc: false };
+    const MC: crate::analysis::intervals::Method =
+        crate::analysis::intervals::Method { replicates: 1, qmc: false };
     use crate::spec::Source;
     use clutch::Status;
     use rand_distr::{Distribution, Normal};

@@ -8,9 +8,9 @@
 
 use serde::Serialize;
 
+use super::gates::Verdict;
 use super::gates::statistics;
 use super::intervals::Method;
-use super::gates::Verdict;
 use super::sobol;
 use crate::exec::SampleResult;
 use crate::exec::results::samples;
@@ -77,7 +77,8 @@ impl Series {
         let fitted = (tail.len() >= 3).then(|| {
             let xs: Vec<f64> = tail.iter().map(|p| p.0.ln()).collect();
             let ys: Vec<f64> = tail.iter().map(|p| p.1.ln()).collect();
-            let (mx, my) = (xs.iter().sum::<f64>() / xs.len() as f64, ys.iter().sum::<f64>() / ys.len() as f64);
+            let (mx, my) =
+                (xs.iter().sum::<f64>() / xs.len() as f64, ys.iter().sum::<f64>() / ys.len() as f64);
             let sxy: f64 = xs.iter().zip(&ys).map(|(x, y)| (x - mx) * (y - my)).sum();
             let sxx: f64 = xs.iter().map(|x| (x - mx).powi(2)).sum();
             -sxy / sxx
@@ -88,7 +89,18 @@ impl Series {
         };
         let n = points.last().map_or(0, |p| p.n);
         let halve_at = last.filter(|h| *h > 0.0).map(|_| (n as f64 * 2f64.powf(1.0 / rate)).ceil() as u64);
-        Series { name, kind, metric, parameter: None, limit: None, points, half_width: last, rate, rate_assumed, halve_at }
+        Series {
+            name,
+            kind,
+            metric,
+            parameter: None,
+            limit: None,
+            points,
+            half_width: last,
+            rate,
+            rate_assumed,
+            halve_at,
+        }
     }
 
     /// The sentence of the report: the half-width and how many samples would halve it.
@@ -107,7 +119,10 @@ impl Series {
                 }
             ),
             (Some(_), _) => format!("{}: its interval has zero width at {n} samples", self.name),
-            _ => format!("{}: no interval at {n} samples (this statistic has none, or the samples are too few)", self.name),
+            _ => format!(
+                "{}: no interval at {n} samples (this statistic has none, or the samples are too few)",
+                self.name
+            ),
         }
     }
 }
@@ -121,7 +136,9 @@ fn gate_point(rule: &Rule, s: &[&SampleResult], method: &Method) -> Point {
         Rule::Failure { .. } => (None, true),
     };
     let worst = if upper { f64::INFINITY } else { f64::NEG_INFINITY };
-    let value = |r: &SampleResult, m: usize| if r.failed() || !r.metrics[m].is_finite() { worst } else { r.metrics[m] };
+    let value = |r: &SampleResult, m: usize| {
+        if r.failed() || !r.metrics[m].is_finite() { worst } else { r.metrics[m] }
+    };
     match rule {
         Rule::Statistic { statistic, .. } => {
             let m = metric.unwrap_or(0);
@@ -142,7 +159,8 @@ fn gate_point(rule: &Rule, s: &[&SampleResult], method: &Method) -> Point {
             probability_point(&events, *confidence, method)
         }
         Rule::Failure { confidence, .. } => {
-            let events: Vec<(u64, bool)> = s.iter().enumerate().map(|(i, r)| (i as u64, r.failed())).collect();
+            let events: Vec<(u64, bool)> =
+                s.iter().enumerate().map(|(i, r)| (i as u64, r.failed())).collect();
             probability_point(&events, *confidence, method)
         }
     }
@@ -169,7 +187,9 @@ pub fn series(robust: &Robust, all: &[SampleResult], gates: &[Verdict]) -> Vec<S
     for (g, v) in robust.gates.iter().zip(gates) {
         let points = pre.iter().map(|&n| gate_point(&g.rule, &s[..n as usize], &method)).collect();
         let metric = match &g.rule {
-            Rule::Statistic { metric, .. } | Rule::Exceedance { metric, .. } => Some(robust.metrics[*metric].name),
+            Rule::Statistic { metric, .. } | Rule::Exceedance { metric, .. } => {
+                Some(robust.metrics[*metric].name)
+            }
             Rule::Failure { .. } => None,
         };
         let mut series = Series::new(v.name.clone(), "gate", metric, points);
@@ -183,7 +203,9 @@ pub fn series(robust: &Robust, all: &[SampleResult], gates: &[Verdict]) -> Vec<S
             let blocks = sobol::blocks(all, d, m);
             let at: Vec<(u64, Option<sobol::Indices>)> = pre
                 .iter()
-                .map(|&n| (n, sobol::indices(&blocks, (n as usize).min(blocks.len()), &names, robust.replicates)))
+                .map(|&n| {
+                    (n, sobol::indices(&blocks, (n as usize).min(blocks.len()), &names, robust.replicates))
+                })
                 .collect();
             let metric = robust.metrics[m].name;
             for (kind, label) in [("first", "S"), ("total", "S_T")] {
@@ -199,7 +221,8 @@ pub fn series(robust: &Robust, all: &[SampleResult], gates: &[Verdict]) -> Vec<S
                     if points.is_empty() {
                         continue;
                     }
-                    let mut series = Series::new(format!("{label}({p}) of {metric}"), kind, Some(metric), points);
+                    let mut series =
+                        Series::new(format!("{label}({p}) of {metric}"), kind, Some(metric), points);
                     series.parameter = Some(p.clone());
                     out.push(series);
                 }

@@ -87,7 +87,11 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
                     stat.name(),
                     metrics[*metric].name,
                     clutch::sig(value),
-                    if metrics[*metric].unit.is_empty() { String::new() } else { format!(" {}", metrics[*metric].unit) },
+                    if metrics[*metric].unit.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" {}", metrics[*metric].unit)
+                    },
                     if *upper { "limit at most" } else { "limit at least" },
                     if *upper { "+inf" } else { "-inf" }
                 ),
@@ -98,7 +102,10 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
                 .iter()
                 .enumerate()
                 .map(|(s, r)| {
-                    (s as u64, r.failed() || !r.metrics[*metric].is_finite() || r.metrics[*metric] > *threshold)
+                    (
+                        s as u64,
+                        r.failed() || !r.metrics[*metric].is_finite() || r.metrics[*metric] > *threshold,
+                    )
                 })
                 .collect();
             probability_verdict(
@@ -111,7 +118,8 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
             )
         }
         Rule::Failure { limit, confidence } => {
-            let events: Vec<(u64, bool)> = results.iter().enumerate().map(|(s, r)| (s as u64, r.failed())).collect();
+            let events: Vec<(u64, bool)> =
+                results.iter().enumerate().map(|(s, r)| (s as u64, r.failed())).collect();
             probability_verdict(g, &events, *limit, *confidence, method, "failed")
         }
     }

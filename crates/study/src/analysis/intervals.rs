@@ -136,7 +136,10 @@ impl Method {
                 .map(|v| v.iter().filter(|x| **x <= q).count() as f64 / v.len().max(1) as f64)
                 .collect();
             let [lo, hi] = replicate_interval(p, &reps, 0.95)?;
-            return Some([stats::quantile_sorted(sorted, lo.max(0.0)), stats::quantile_sorted(sorted, hi.min(1.0))]);
+            return Some([
+                stats::quantile_sorted(sorted, lo.max(0.0)),
+                stats::quantile_sorted(sorted, hi.min(1.0)),
+            ]);
         }
         stats::quantile_ci(sorted, p, 0.95).map(|(a, b)| [a, b])
     }

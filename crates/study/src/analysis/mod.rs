@@ -128,7 +128,8 @@ impl Summary {
         for r in &results {
             *status_counts.entry(r.status.name()).or_default() += 1;
         }
-        let events: Vec<(u64, bool)> = results.iter().enumerate().map(|(s, r)| (s as u64, r.failed())).collect();
+        let events: Vec<(u64, bool)> =
+            results.iter().enumerate().map(|(s, r)| (s as u64, r.failed())).collect();
         let [lo, hi] = method.probability(&events, 0.95);
         let names = robust.parameter_names();
         let (mut metrics, mut sensitivity, mut regression) = (Vec::new(), Vec::new(), Vec::new());
@@ -207,10 +208,8 @@ fn metric_summary(indexed: &[(u64, f64)], method: &intervals::Method) -> MetricS
     let Some(s) = stats::summarize(&vals) else { return MetricSummary { n: 0, stats: None } };
     let mut sorted = vals;
     sorted.sort_by(f64::total_cmp);
-    let mut ci95: BTreeMap<&'static str, Option<[f64; 2]>> = QuantileName::ALL
-        .iter()
-        .map(|q| (q.name(), method.quantile(indexed, &sorted, q.p())))
-        .collect();
+    let mut ci95: BTreeMap<&'static str, Option<[f64; 2]>> =
+        QuantileName::ALL.iter().map(|q| (q.name(), method.quantile(indexed, &sorted, q.p()))).collect();
     ci95.insert("mean", method.mean(indexed));
     MetricSummary { n: s.n, stats: Some(MetricStats { summary: s, ci95 }) }
 }

@@ -111,7 +111,8 @@ pub fn indices(blocks: &[Option<Vec<f64>>], n: usize, names: &[String], replicat
     let (first, total, inter) = point(&all, d)?;
     let reps: Vec<Option<Point>> = (0..replicates)
         .map(|r| {
-            let rows: Vec<&[f64]> = used.iter().filter(|u| u.0 as u64 % replicates == r).map(|u| u.1).collect();
+            let rows: Vec<&[f64]> =
+                used.iter().filter(|u| u.0 as u64 % replicates == r).map(|u| u.1).collect();
             point(&rows, d)
         })
         .collect();
@@ -122,15 +123,24 @@ pub fn indices(blocks: &[Option<Vec<f64>>], n: usize, names: &[String], replicat
     };
     let v = {
         let f0 = all.iter().map(|r| r[0] + r[1]).sum::<f64>() / (2.0 * all.len() as f64);
-        all.iter().map(|r| (r[0] - f0).powi(2) + (r[1] - f0).powi(2)).sum::<f64>() / (2.0 * all.len() as f64 - 1.0)
+        all.iter().map(|r| (r[0] - f0).powi(2) + (r[1] - f0).powi(2)).sum::<f64>()
+            / (2.0 * all.len() as f64 - 1.0)
     };
     Some(Indices {
         blocks: used.len(),
         confidence: joint,
         dropped: n - used.len(),
         variance: v,
-        first: names.iter().enumerate().map(|(i, p)| (p.clone(), interval(first[i], joint, &|q| q.0[i]))).collect(),
-        total: names.iter().enumerate().map(|(i, p)| (p.clone(), interval(total[i], joint, &|q| q.1[i]))).collect(),
+        first: names
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.clone(), interval(first[i], joint, &|q| q.0[i])))
+            .collect(),
+        total: names
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.clone(), interval(total[i], joint, &|q| q.1[i])))
+            .collect(),
         interaction: interval(inter, 0.95, &|q| q.2),
     })
 }
@@ -143,7 +153,12 @@ mod tests {
     fn an_additive_model_by_hand() {
         // y = x1 + 2 x2 on four blocks with exact A/B pairs: the estimators by hand.
         // Rows (f_A, f_B, f_AB1, f_AB2) for A = (a1, a2), B = (b1, b2):
-        let pts = [((0.0, 1.0), (1.0, 0.0)), ((1.0, 1.0), (0.0, 0.0)), ((0.0, 0.0), (1.0, 1.0)), ((1.0, 0.0), (0.0, 1.0))];
+        let pts = [
+            ((0.0, 1.0), (1.0, 0.0)),
+            ((1.0, 1.0), (0.0, 0.0)),
+            ((0.0, 0.0), (1.0, 1.0)),
+            ((1.0, 0.0), (0.0, 1.0)),
+        ];
         let f = |x1: f64, x2: f64| x1 + 2.0 * x2;
         let rows: Vec<Vec<f64>> = pts
             .iter()

@@ -207,7 +207,10 @@ pub fn run_sample(plan: &Plan, i: u64, points: usize) -> (SampleResult, Vec<Sign
         let res = if y.is_finite() {
             SampleResult { index: i, values, status: clutch::Status::Locked, reason: "".into(), metrics }
         } else {
-            SampleResult { metrics, ..SampleResult::failure(i, values, format!("the function's value is {y}")) }
+            SampleResult {
+                metrics,
+                ..SampleResult::failure(i, values, format!("the function's value is {y}"))
+            }
         };
         return (res, Vec::new());
     }

@@ -185,10 +185,7 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
     results.sort_by_key(|r| r.index);
     let n = study.robust.runs(meta.samples);
     if results.len() as u64 != n || results.iter().enumerate().any(|(i, r)| r.index != i as u64) {
-        refuse!(
-            "the shards hold {} rows for {n} runs: some runs are missing or repeated",
-            results.len()
-        );
+        refuse!("the shards hold {} rows for {n} runs: some runs are missing or repeated", results.len());
     }
     Ok(Shards { meta, study, results, fan })
 }

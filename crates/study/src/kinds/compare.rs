@@ -108,7 +108,8 @@ fn read_side(role: &'static str, file: PathBuf, study: Study, dir: PathBuf) -> R
             );
         }
     }
-    let (header, results) = crate::exec::results::parse_rows(&read("samples.csv")?, r.uncertain.len(), r.metrics.len());
+    let (header, results) =
+        crate::exec::results::parse_rows(&read("samples.csv")?, r.uncertain.len(), r.metrics.len());
     if header != crate::exec::results::header(&r.parameter_names(), r.metrics) {
         refuse!("{shown}/samples.csv: its header is not that of {}'s samples", file.display());
     }
@@ -213,11 +214,10 @@ pub fn run(
     let cand = run_side("candidate", &c.candidate, cand)?;
     check_same_values(&base, &cand)?;
     let t = crate::exec::pool(threads)?;
-    let compared: Compared =
-        t.install(|| {
-            let method = crate::analysis::intervals::Method::of(&base.study.robust);
-            compare(c, (&base.study.name, &cand.study.name), &base.results, &cand.results, &method)
-        });
+    let compared: Compared = t.install(|| {
+        let method = crate::analysis::intervals::Method::of(&base.study.robust);
+        compare(c, (&base.study.name, &cand.study.name), &base.results, &cand.results, &method)
+    });
     let dir = OutDir::create(out)?;
     dir.transaction(|| {
         dir.write("summary.json", compared.to_json()?)?;

@@ -517,7 +517,10 @@ mod tests {
             for r in 0..reps as usize {
                 for d in 0..5 {
                     let mut hit = vec![0u32; m];
-                    pts.iter().skip(r).step_by(reps as usize).for_each(|p| hit[(p[d] * m as f64) as usize] += 1);
+                    pts.iter()
+                        .skip(r)
+                        .step_by(reps as usize)
+                        .for_each(|p| hit[(p[d] * m as f64) as usize] += 1);
                     assert!(hit.iter().all(|&h| h == 1), "{design:?} replicate {r} dimension {d}");
                 }
             }

@@ -145,7 +145,9 @@ impl Function {
             Function::SobolG { a } => {
                 a.iter().zip(x).map(|(ai, xi)| ((4.0 * xi - 2.0).abs() + ai) / (1.0 + ai)).product()
             }
-            Function::Linear { a, intercept } => intercept + a.iter().zip(x).map(|(ai, xi)| ai * xi).sum::<f64>(),
+            Function::Linear { a, intercept } => {
+                intercept + a.iter().zip(x).map(|(ai, xi)| ai * xi).sum::<f64>()
+            }
         }
     }
 
@@ -228,7 +230,8 @@ mod tests {
         let u01 = Dist::Uniform { low: 0.0, high: 1.0 };
         let g = Function::SobolG { a: vec![0.0, 1.0, 4.5, 9.0, 99.0, 99.0, 99.0, 99.0] };
         let e = g.exact(&[&u01; 8]).unwrap();
-        for (got, want) in [(e.first[0], 0.7162), (e.first[1], 0.1790), (e.total[0], 0.7871), (e.total[1], 0.2422)]
+        for (got, want) in
+            [(e.first[0], 0.7162), (e.first[1], 0.1790), (e.total[0], 0.7871), (e.total[1], 0.2422)]
         {
             assert!(close(got, want), "{got} {want}");
         }

@@ -686,18 +686,20 @@ fn check_function(source: &Source, kind: Kind, f: Option<&function::Function>) -
             "a function study needs a [function] section: name = \"ishigami\", \"sobol-g\" or \"linear\"",
         )),
         (Kind::Function, Some(f)) => {
-            if let Some(s) = MODEL_SECTIONS.iter().chain(&["launch", "characteristic"]).find(|s| source.has(s)) {
-                return Err(source.error(
-                    s,
-                    format!("a function study has no clutch model: remove the [{s}] section"),
-                ));
+            if let Some(s) =
+                MODEL_SECTIONS.iter().chain(&["launch", "characteristic"]).find(|s| source.has(s))
+            {
+                return Err(source
+                    .error(s, format!("a function study has no clutch model: remove the [{s}] section")));
             }
             if source.has("nominal_follows_plant") {
                 return Err(source.error("nominal_follows_plant", "belongs to robustness studies"));
             }
             f.check().map_err(|(key, rule)| source.error(&format!("function.{key}"), rule))
         }
-        (_, Some(_)) => Err(source.error("function", "the [function] section belongs to kind = \"function\"")),
+        (_, Some(_)) => {
+            Err(source.error("function", "the [function] section belongs to kind = \"function\""))
+        }
         (_, None) => Ok(()),
     }
 }

@@ -6,7 +6,6 @@
 //! Metrics carry their own name and unit in [`clutch::Metrics::TABLE`]; [`metric_label`] shows them
 //! the same way.
 
-
 /// One parameter: path, name, units and plausible magnitudes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Param {

@@ -701,7 +701,10 @@ pub(super) fn metric_at(
     name.map(|m| {
         metrics.iter().position(|i| i.name == m).ok_or_else(|| {
             let names: Vec<&str> = metrics.iter().map(|i| i.name).collect();
-            src.error(&format!("{key}.metric"), format!("unknown metric `{m}`; metrics are {}", names.join(", ")))
+            src.error(
+                &format!("{key}.metric"),
+                format!("unknown metric `{m}`; metrics are {}", names.join(", ")),
+            )
         })
     })
     .transpose()
@@ -717,7 +720,12 @@ pub(super) fn statistic_at(src: &Source, key: &str, name: &str) -> Result<Statis
 
 /// Checks gate i: exactly one of the three forms, its metric, statistic, limits and confidence;
 /// its name (given, or made from the rule).
-fn check_gate(src: &Source, i: usize, g: &GateFile, metrics: &[clutch::MetricInfo]) -> Result<Gate, FileError> {
+fn check_gate(
+    src: &Source,
+    i: usize,
+    g: &GateFile,
+    metrics: &[clutch::MetricInfo],
+) -> Result<Gate, FileError> {
     let key = format!("gate[{i}]");
     let metric = metric_at(src, &key, g.metric.as_deref(), metrics)?;
     let confidence = g.confidence.unwrap_or(0.95);

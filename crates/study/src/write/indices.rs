@@ -9,9 +9,9 @@ use plotters::prelude::*;
 use super::plot::{Axis, Frame, Glyph, Palette, axis, draw};
 use super::{escape as esc, number};
 use crate::Result;
+use crate::analysis::Summary;
 use crate::analysis::convergence::Series;
 use crate::analysis::sobol::Indices;
-use crate::analysis::Summary;
 use crate::exec::OutDir;
 use crate::spec::Study;
 use crate::spec::function::Exact;
@@ -47,7 +47,10 @@ fn y_range(vals: impl IntoIterator<Item = f64>) -> (f64, f64) {
 pub fn convergence_chart(s: &Series, unit: &str) -> Result<String> {
     let names: Vec<String> = s.points.iter().map(|p| p.n.to_string()).collect();
     let y = y_range(
-        s.points.iter().flat_map(|p| [p.estimate].into_iter().chain(p.ci95.into_iter().flatten())).chain(s.limit),
+        s.points
+            .iter()
+            .flat_map(|p| [p.estimate].into_iter().chain(p.ci95.into_iter().flatten()))
+            .chain(s.limit),
     );
     let unit = if unit.is_empty() { "–" } else { unit };
     let frame = Frame {
@@ -128,7 +131,10 @@ pub fn sobol_chart(label: &str, ix: &Indices, params: &[String], exact: Option<&
     let names: Vec<String> = params.iter().rev().map(|p| param_label(p)).collect();
     let all = params.iter().flat_map(|p| {
         let (s, t) = (ix.first[p], ix.total[p]);
-        [s.estimate, t.estimate].into_iter().chain(s.ci95.into_iter().flatten()).chain(t.ci95.into_iter().flatten())
+        [s.estimate, t.estimate]
+            .into_iter()
+            .chain(s.ci95.into_iter().flatten())
+            .chain(t.ci95.into_iter().flatten())
     });
     let (lo, hi) = super::plot::extremes(all.chain([0.0, 1.0]).filter(|v| v.is_finite()));
     let frame = Frame {
@@ -143,7 +149,9 @@ pub fn sobol_chart(label: &str, ix: &Indices, params: &[String], exact: Option<&
     draw(&frame, |c| {
         for (j, p) in params.iter().enumerate() {
             let y = (n - 1 - j) as f64;
-            for (k, (e, color)) in [(ix.first[p], Palette::BLUE), (ix.total[p], Palette::ORANGE)].into_iter().enumerate() {
+            for (k, (e, color)) in
+                [(ix.first[p], Palette::BLUE), (ix.total[p], Palette::ORANGE)].into_iter().enumerate()
+            {
                 let (y0, y1) = if k == 0 { (y + 0.02, y + 0.34) } else { (y - 0.34, y - 0.02) };
                 c.boxes(&[((0.0, y0), (e.estimate, y1))], color.mix(0.8))?;
                 if let Some([a, b]) = e.ci95 {
@@ -235,9 +243,13 @@ pub fn sobol_html(study: &Study, summary: &Summary, out: &OutDir) -> Result<Stri
         ));
         for (j, p) in params.iter().enumerate() {
             let (s, t) = (ix.first[p], ix.total[p]);
-            let ex = exact
-                .as_ref()
-                .map_or(String::new(), |x| format!("<td class=\"num\">{}</td><td class=\"num\">{}</td>", number(x.first[j]), number(x.total[j])));
+            let ex = exact.as_ref().map_or(String::new(), |x| {
+                format!(
+                    "<td class=\"num\">{}</td><td class=\"num\">{}</td>",
+                    number(x.first[j]),
+                    number(x.total[j])
+                )
+            });
             body.push_str(&format!(
                 "<tr><td>{}</td><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{}</td><td>{}</td>{ex}</tr>\n",
                 esc(&param_label(p)),
@@ -256,7 +268,10 @@ pub fn sobol_html(study: &Study, summary: &Summary, out: &OutDir) -> Result<Stri
         if !series.is_empty() {
             let file = format!("sobol_convergence_{}.svg", info.name);
             out.write(&file, index_convergence_chart(title, &series, params)?)?;
-            body.push_str(&format!("<img src=\"{file}\" alt=\"Sobol' indices of {} over the samples\">\n", esc(&label)));
+            body.push_str(&format!(
+                "<img src=\"{file}\" alt=\"Sobol' indices of {} over the samples\">\n",
+                esc(&label)
+            ));
         }
     }
     Ok(body)

@@ -59,7 +59,6 @@ pub fn gate_lines(robust: &Robust, m: usize) -> Vec<(f64, String)> {
         .collect()
 }
 
-
 /// A parameter's name as titles and tornado rows show it ("facing wear w"; the path if the
 /// table does not know it).
 fn param_name(path: &str) -> &str {
@@ -407,8 +406,11 @@ fn num(v: f64) -> String {
 /// study file, the statistics.
 fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summary: &Summary) -> String {
     let function = study.function.as_ref();
-    let mut body =
-        super::heading(if function.is_some() { "Function study" } else { "Robustness study" }, study, study_path);
+    let mut body = super::heading(
+        if function.is_some() { "Function study" } else { "Robustness study" },
+        study,
+        study_path,
+    );
     let runs = if summary.runs != summary.samples {
         format!(", {} runs in all (Saltelli design for the Sobol' indices)", summary.runs)
     } else {
@@ -488,10 +490,7 @@ fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> Stri
         });
         if let Some(w) = worst {
             let what = if lower_is_better { "highest" } else { "lowest" };
-            rows.push((
-                format!("{what} {} = {} {}", info.label, number(w.metrics[m]), info.unit),
-                w,
-            ));
+            rows.push((format!("{what} {} = {} {}", info.label, number(w.metrics[m]), info.unit), w));
         }
     }
     if let Some(f) = results.iter().find(|r| r.failed()) {
@@ -520,7 +519,10 @@ fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> Stri
             t.push_str(&num(shown(p, *v)));
         }
         if replay {
-            t.push_str(&format!("<td><code>{}</code></td>", esc(&replay_command(study, study_path, r.index))));
+            t.push_str(&format!(
+                "<td><code>{}</code></td>",
+                esc(&replay_command(study, study_path, r.index))
+            ));
         }
         t.push_str("</tr>\n");
     }
@@ -618,7 +620,8 @@ mod tests {
     #[test]
     fn histogram_shows_gate_lines_and_labels() {
         let vals: Vec<f64> = (0..100).map(|i| i as f64 / 10.0).collect();
-        let s = histogram(&clutch::Metrics::TABLE[0], &vals, &[(8.5, "gate: p95 at most 8.5 s".into())]).unwrap();
+        let s =
+            histogram(&clutch::Metrics::TABLE[0], &vals, &[(8.5, "gate: p95 at most 8.5 s".into())]).unwrap();
         assert!(
             s.contains("Histogram — slip time") && s.contains("slip time [s]") && s.contains("samples [–]")
         );
@@ -630,7 +633,9 @@ mod tests {
     #[test]
     fn ecdf_has_markers_and_band() {
         let vals: Vec<f64> = (0..200).map(|i| i as f64).collect();
-        let s = ecdf(&clutch::Metrics::TABLE[2], &vals, &[(150.0, "gate: P(above 150 m/s³) at most 1 %".into())]).unwrap();
+        let s =
+            ecdf(&clutch::Metrics::TABLE[2], &vals, &[(150.0, "gate: P(above 150 m/s³) at most 1 %".into())])
+                .unwrap();
         assert!(s.contains("p50 = 99.5 m/s³"), "type-7 median of 0..199");
         assert!(s.contains("95 % confidence band (DKW)"));
         // The gate's threshold: a red line from 0 to 1 at x = 150, in the legend.
@@ -728,7 +733,12 @@ mod tests {
 
     #[test]
     fn tornado_and_status_render_labels() {
-        let s = tornado(&clutch::Metrics::TABLE[0], &["clutch.mu".into(), "clutch.pad.r0".into()], &[Some(-0.8), Some(0.1)]).unwrap();
+        let s = tornado(
+            &clutch::Metrics::TABLE[0],
+            &["clutch.mu".into(), "clutch.pad.r0".into()],
+            &[Some(-0.8), Some(0.1)],
+        )
+        .unwrap();
         assert!(s.contains("friction coefficient µ") && s.contains("first-contact radius R0"), "{s}");
         let mut r = SampleResult::failure(0, Box::new([]), "");
         r.status = Status::Stalled;
