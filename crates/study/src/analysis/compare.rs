@@ -202,8 +202,40 @@ fn draw(seed: u64, stream: u64, n: usize) -> Vec<usize> {
     (0..n).map(|_| rng.random_range(0..n)).collect()
 }
 
-/// What one resample gives: per metric and statistic the paired and unpaired change, then per
-/// exceedance gate the unpaired change of the probability.
+/// The changes on index sets: per metric and statistic the paired change (both sides at
+/// `paired`) and the unpaired one (the candidate at `other`), then per exceedance gate the
+/// same for the probability.
+fn changes(
+    base: &[Vec<f64>],
+    cand: &[Vec<f64>],
+    thresholds: &[(usize, f64)],
+    paired: &[usize],
+    other: &[usize],
+) -> Vec<f64> {
+    let pick = |v: &[f64], idx: &[usize]| -> Vec<f64> { idx.iter().map(|&i| v[i]).collect() };
+    let mut out = Vec::new();
+    for m in 0..Metrics::COUNT {
+        let w = worst(m);
+        let b = statistics(&mut pick(&base[m], paired), w);
+        let c = statistics(&mut pick(&cand[m], paired), w);
+        let c2 = statistics(&mut pick(&cand[m], other), w);
+        for s in 0..8 {
+            out.push(change(b[s], c[s]));
+            out.push(change(b[s], c2[s]));
+        }
+    }
+    for &(m, t) in thresholds {
+        let p = |v: &[f64], idx: &[usize]| {
+            idx.iter().filter(|&&i| exceeds(v[i], t)).count() as f64 / idx.len().max(1) as f64
+        };
+        out.push(p(&cand[m], paired) - p(&base[m], paired));
+        out.push(p(&cand[m], other) - p(&base[m], paired));
+    }
+    out
+}
+
+/// Resample r: n indices drawn with replacement on stream 2r (paired), and the candidate's on
+/// stream 2r + 1 (unpaired).
 fn resample(
     base: &[Vec<f64>],
     cand: &[Vec<f64>],
@@ -212,30 +244,11 @@ fn resample(
     r: u64,
 ) -> Vec<f64> {
     let n = base[0].len();
-    let (i1, i2) = (draw(seed, 2 * r, n), draw(seed, 2 * r + 1, n));
-    let pick = |v: &[f64], idx: &[usize]| -> Vec<f64> { idx.iter().map(|&i| v[i]).collect() };
-    let mut out = Vec::new();
-    for m in 0..Metrics::COUNT {
-        let w = worst(m);
-        let b = statistics(&mut pick(&base[m], &i1), w);
-        let c = statistics(&mut pick(&cand[m], &i1), w);
-        let c2 = statistics(&mut pick(&cand[m], &i2), w);
-        for s in 0..8 {
-            out.push(change(b[s], c[s]));
-            out.push(change(b[s], c2[s]));
-        }
-    }
-    for &(m, t) in thresholds {
-        let p =
-            |v: &[f64], idx: &[usize]| idx.iter().filter(|&&i| exceeds(v[i], t)).count() as f64 / n as f64;
-        out.push(p(&cand[m], &i1) - p(&base[m], &i1));
-        out.push(p(&cand[m], &i2) - p(&base[m], &i1));
-    }
-    out
+    changes(base, cand, thresholds, &draw(seed, 2 * r, n), &draw(seed, 2 * r + 1, n))
 }
 
-/// What replicate r gives, in the layout of [`resample`]: the changes on replicate r's samples
-/// (paired), and of the candidate's replicate r + 1 against the baseline's r (unpaired).
+/// Replicate r of `reps`: its samples on both sides (paired), and the candidate's replicate
+/// r + 1 against the baseline's r (unpaired: independent randomisations).
 fn replicate(
     base: &[Vec<f64>],
     cand: &[Vec<f64>],
@@ -243,39 +256,17 @@ fn replicate(
     reps: u64,
     r: u64,
 ) -> Vec<f64> {
-    let of = |v: &[f64], q: u64| -> Vec<f64> {
-        v.iter().enumerate().filter(|(s, _)| *s as u64 % reps == q).map(|(_, x)| *x).collect()
-    };
-    let next = (r + 1) % reps;
-    let mut out = Vec::new();
-    for m in 0..Metrics::COUNT {
-        let w = worst(m);
-        let b = statistics(&mut of(&base[m], r), w);
-        let c = statistics(&mut of(&cand[m], r), w);
-        let c2 = statistics(&mut of(&cand[m], next), w);
-        for s in 0..8 {
-            out.push(change(b[s], c[s]));
-            out.push(change(b[s], c2[s]));
-        }
-    }
-    for &(m, t) in thresholds {
-        let p = |v: Vec<f64>| v.iter().filter(|&&x| exceeds(x, t)).count() as f64 / v.len().max(1) as f64;
-        out.push(p(of(&cand[m], r)) - p(of(&base[m], r)));
-        out.push(p(of(&cand[m], next)) - p(of(&base[m], r)));
-    }
-    out
+    let of = |q: u64| -> Vec<usize> { (0..base[0].len()).filter(|s| *s as u64 % reps == q).collect() };
+    changes(base, cand, thresholds, &of(r), &of((r + 1) % reps))
 }
 
 /// The two-sided interval at `conf` of a change from its replicate values `col`, around `pooled`.
 fn replicate_bounds(pooled: f64, col: &[f64], conf: f64) -> [f64; 2] {
-    if col.iter().all(|v| v.is_finite()) && pooled.is_finite() {
-        let n = col.len() as f64;
-        let mean = col.iter().sum::<f64>() / n;
-        let sd = (col.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-        let h = super::intervals::t_quantile(n - 1.0, conf) * sd / n.sqrt();
-        return [pooled - h, pooled + h];
-    }
-    if col.iter().all(|v| *v == pooled) { [pooled, pooled] } else { [f64::NEG_INFINITY, f64::INFINITY] }
+    super::intervals::replicate_interval(pooled, col, conf).unwrap_or(if col.iter().all(|v| *v == pooled) {
+        [pooled, pooled]
+    } else {
+        [f64::NEG_INFINITY, f64::INFINITY]
+    })
 }
 
 /// Compares the candidate's results with the baseline's, sample for sample (both in index

@@ -9,7 +9,7 @@
 use serde::Serialize;
 
 use super::gates::Verdict;
-use super::gates::statistics;
+use super::gates::{gated_events, gated_values, statistics};
 use super::intervals::Method;
 use super::sobol;
 use crate::exec::SampleResult;
@@ -130,19 +130,11 @@ impl Series {
 /// The estimate and interval of a gate on the first samples `s`.
 fn gate_point(rule: &Rule, s: &[&SampleResult], method: &Method) -> Point {
     let n = s.len() as u64;
-    let (metric, upper) = match rule {
-        Rule::Statistic { metric, upper, .. } => (Some(*metric), *upper),
-        Rule::Exceedance { metric, .. } => (Some(*metric), true),
-        Rule::Failure { .. } => (None, true),
-    };
-    let worst = if upper { f64::INFINITY } else { f64::NEG_INFINITY };
-    let value = |r: &SampleResult, m: usize| {
-        if r.failed() || !r.metrics[m].is_finite() { worst } else { r.metrics[m] }
-    };
     match rule {
-        Rule::Statistic { statistic, .. } => {
-            let m = metric.unwrap_or(0);
-            let vals: Vec<(u64, f64)> = s.iter().enumerate().map(|(i, r)| (i as u64, value(r, m))).collect();
+        Rule::Statistic { metric, statistic, upper, .. } => {
+            let worst = if *upper { f64::INFINITY } else { f64::NEG_INFINITY };
+            let vals: Vec<(u64, f64)> =
+                gated_values(s, *metric, worst).into_iter().enumerate().map(|(i, v)| (i as u64, v)).collect();
             let mut sorted: Vec<f64> = vals.iter().map(|p| p.1).collect();
             let all = statistics(&mut sorted, worst);
             let i = Statistic::ALL.iter().position(|x| x == statistic).unwrap_or(0);
@@ -153,15 +145,8 @@ fn gate_point(rule: &Rule, s: &[&SampleResult], method: &Method) -> Point {
             };
             Point { n, estimate: all[i], ci95: ci95.filter(|[a, b]| a.is_finite() && b.is_finite()) }
         }
-        Rule::Exceedance { metric, threshold, confidence, .. } => {
-            let events: Vec<(u64, bool)> =
-                s.iter().enumerate().map(|(i, r)| (i as u64, value(r, *metric) > *threshold)).collect();
-            probability_point(&events, *confidence, method)
-        }
-        Rule::Failure { confidence, .. } => {
-            let events: Vec<(u64, bool)> =
-                s.iter().enumerate().map(|(i, r)| (i as u64, r.failed())).collect();
-            probability_point(&events, *confidence, method)
+        Rule::Exceedance { confidence, .. } | Rule::Failure { confidence, .. } => {
+            probability_point(&gated_events(rule, s).unwrap_or_default(), *confidence, method)
         }
     }
 }

@@ -62,17 +62,36 @@ pub fn statistics(vals: &mut [f64], worst: f64) -> [f64; 8] {
     [mean, std, vals[0], vals[vals.len() - 1], q(0.05), q(0.50), q(0.95), q(0.99)]
 }
 
+/// The values a statistic gate reads: each sample's metric, a failed sample or an undefined
+/// metric as `worst` (±∞), in sample order.
+pub fn gated_values(results: &[&SampleResult], metric: usize, worst: f64) -> Vec<f64> {
+    results
+        .iter()
+        .map(|r| if r.failed() || !r.metrics[metric].is_finite() { worst } else { r.metrics[metric] })
+        .collect()
+}
+
+/// The events a probability gate counts, (sample index, event) in sample order: a failure, or
+/// for an exceedance gate also an undefined metric or one above the threshold; None for a
+/// statistic gate.
+pub fn gated_events(rule: &Rule, results: &[&SampleResult]) -> Option<Vec<(u64, bool)>> {
+    let event = |r: &SampleResult| match rule {
+        Rule::Exceedance { metric, threshold, .. } => {
+            r.failed() || !r.metrics[*metric].is_finite() || r.metrics[*metric] > *threshold
+        }
+        _ => r.failed(),
+    };
+    match rule {
+        Rule::Statistic { .. } => None,
+        _ => Some(results.iter().enumerate().map(|(s, r)| (s as u64, event(r))).collect()),
+    }
+}
+
 fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], method: &Method) -> Verdict {
     match &g.rule {
         Rule::Statistic { metric, statistic: stat, limit, upper } => {
             let worst = if *upper { f64::INFINITY } else { f64::NEG_INFINITY };
-            let vals: Vec<f64> =
-                results
-                    .iter()
-                    .map(|r| {
-                        if r.failed() || !r.metrics[*metric].is_finite() { worst } else { r.metrics[*metric] }
-                    })
-                    .collect();
+            let vals = gated_values(results, *metric, worst);
             let value = statistic_of(*stat, &vals, worst);
             let passed = if *upper { value <= *limit } else { value >= *limit };
             let failed = results.iter().filter(|r| r.failed()).count();
@@ -97,31 +116,22 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
                 ),
             }
         }
-        Rule::Exceedance { metric, threshold, limit, confidence } => {
-            let events: Vec<(u64, bool)> = results
-                .iter()
-                .enumerate()
-                .map(|(s, r)| {
-                    (
-                        s as u64,
-                        r.failed() || !r.metrics[*metric].is_finite() || r.metrics[*metric] > *threshold,
-                    )
-                })
-                .collect();
-            probability_verdict(
-                g,
-                &events,
-                *limit,
-                *confidence,
-                method,
-                &format!("exceed {threshold} (failed samples included)"),
-            )
-        }
-        Rule::Failure { limit, confidence } => {
-            let events: Vec<(u64, bool)> =
-                results.iter().enumerate().map(|(s, r)| (s as u64, r.failed())).collect();
-            probability_verdict(g, &events, *limit, *confidence, method, "failed")
-        }
+        Rule::Exceedance { threshold, limit, confidence, .. } => probability_verdict(
+            g,
+            &gated_events(&g.rule, results).unwrap_or_default(),
+            *limit,
+            *confidence,
+            method,
+            &format!("exceed {threshold} (failed samples included)"),
+        ),
+        Rule::Failure { limit, confidence } => probability_verdict(
+            g,
+            &gated_events(&g.rule, results).unwrap_or_default(),
+            *limit,
+            *confidence,
+            method,
+            "failed",
+        ),
     }
 }
 

@@ -61,8 +61,8 @@ pub struct Indices {
     pub interaction: Estimate,
 }
 
-/// Point estimates of one set of blocks: (S_i for each i, S_Ti for each i, 1 − Σ S_i).
-type Point = (Vec<f64>, Vec<f64>, f64);
+/// Point estimates of one set of blocks: (S_i for each i, S_Ti for each i, 1 − Σ S_i, V).
+type Point = (Vec<f64>, Vec<f64>, f64, f64);
 
 /// The estimators on blocks `rows` (each: f_A, f_B, f_AB1..f_ABd); None when fewer than two
 /// blocks or the variance is zero.
@@ -86,7 +86,7 @@ fn point(rows: &[&[f64]], d: usize) -> Option<Point> {
         total.push(vti / v);
     }
     let interaction = 1.0 - first.iter().sum::<f64>();
-    Some((first, total, interaction))
+    Some((first, total, interaction, v))
 }
 
 /// The blocks of metric `m` in the results of a Saltelli run (every run, in index order): for
@@ -108,7 +108,7 @@ pub fn indices(blocks: &[Option<Vec<f64>>], n: usize, names: &[String], replicat
     let used: Vec<(usize, &[f64])> =
         blocks[..n].iter().enumerate().filter_map(|(b, v)| v.as_deref().map(|v| (b, v))).collect();
     let all: Vec<&[f64]> = used.iter().map(|u| u.1).collect();
-    let (first, total, inter) = point(&all, d)?;
+    let (first, total, inter, v) = point(&all, d)?;
     let reps: Vec<Option<Point>> = (0..replicates)
         .map(|r| {
             let rows: Vec<&[f64]> =
@@ -120,11 +120,6 @@ pub fn indices(blocks: &[Option<Vec<f64>>], n: usize, names: &[String], replicat
     let interval = |pooled: f64, conf: f64, pick: &dyn Fn(&Point) -> f64| {
         let est: Vec<f64> = reps.iter().map(|p| p.as_ref().map_or(f64::NAN, pick)).collect();
         Estimate { estimate: pooled, ci95: replicate_interval(pooled, &est, conf) }
-    };
-    let v = {
-        let f0 = all.iter().map(|r| r[0] + r[1]).sum::<f64>() / (2.0 * all.len() as f64);
-        all.iter().map(|r| (r[0] - f0).powi(2) + (r[1] - f0).powi(2)).sum::<f64>()
-            / (2.0 * all.len() as f64 - 1.0)
     };
     Some(Indices {
         blocks: used.len(),
@@ -165,7 +160,8 @@ mod tests {
             .map(|&((a1, a2), (b1, b2))| vec![f(a1, a2), f(b1, b2), f(b1, a2), f(a1, b2)])
             .collect();
         let refs: Vec<&[f64]> = rows.iter().map(|r| r.as_slice()).collect();
-        let (s, st, inter) = point(&refs, 2).unwrap();
+        let (s, st, inter, v) = point(&refs, 2).unwrap();
+        assert!((v - 10.0 / 7.0).abs() < 1e-12);
         // f_A = 2, 3, 0, 1; f_B = 1, 0, 3, 2: f0 = 1.5, V = (Σ (f − 1.5)²) / 7 = 10 / 7.
         // V_1 = (1/4) Σ (f_B − 1.5)(f_AB1 − f_A): f_AB1 − f_A = 1, −1, 1, −1 and f_B − 1.5 =
         // −0.5, −1.5, 1.5, 0.5: (−0.5 + 1.5 + 1.5 − 0.5)/4 = 0.5. V_T1 = (1/8) Σ 1 = 0.5.
