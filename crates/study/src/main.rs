@@ -243,7 +243,7 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
             let mut s = load(&file)?;
             let shard = shard.as_deref().map(parse_shard).transpose()?;
             // The run's values, for every output that names them.
-            s.robust.samples = samples.unwrap_or(s.robust.samples);
+            s.robust.set_samples(samples.unwrap_or(s.robust.samples));
             s.robust.seed = seed.unwrap_or(s.robust.seed);
             let out = out.unwrap_or_else(|| PathBuf::from("reports").join(&s.name));
             let opts = RunOptions { samples: s.robust.samples, seed: s.robust.seed, shard, resume, quiet };
@@ -255,7 +255,7 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
         }
         Command::Bench { file, samples, threads } => {
             let mut s = robustness_study(&file, "bench")?;
-            s.robust.samples = samples.unwrap_or(s.robust.samples);
+            s.robust.set_samples(samples.unwrap_or(s.robust.samples));
             study::exec::pool(threads)?.install(|| robustness::bench(&s, &file, s.robust.samples))?;
         }
         Command::Compare { file, out, baseline_from, candidate_from, threads, quiet } => {
@@ -275,14 +275,9 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
             }
         }
         Command::Replay { file, sample, out, samples, seed } => {
-            let s = robustness_study(&file, "replay")?;
-            robustness::replay(
-                &s,
-                sample,
-                samples.unwrap_or(s.robust.samples),
-                seed.unwrap_or(s.robust.seed),
-                &out,
-            )?;
+            let mut s = robustness_study(&file, "replay")?;
+            s.robust.set_samples(samples.unwrap_or(s.robust.samples));
+            robustness::replay(&s, sample, s.robust.samples, seed.unwrap_or(s.robust.seed), &out)?;
         }
     }
     Ok(Exit::Success)

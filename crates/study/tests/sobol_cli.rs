@@ -221,3 +221,83 @@ fn the_new_keys_are_checked() {
         assert!(err.contains(want), "{name}: {err} does not say {want}");
     }
 }
+
+/// The review's cases: a probability gate at confidence ≤ 1/2; one stratified parameter (every
+/// replicate holds the same count below the median: no spread, the independent-sample interval
+/// instead of a zero-width one); more shards than samples but not than runs; the default
+/// replicates follow `--samples`; a replay cannot use fewer samples than replicates; the fan
+/// charts count the A rows only; compare's replay commands name each side's own run.
+#[test]
+fn the_reviews_cases_hold() {
+    let d = Dir::new("sobol-review");
+    let one = "name = \"one\"\nkind = \"function\"\nsamples = 256\n\n[function]\nname = \"linear\"\na = [1.0]\n\n[[uncertain]]\npath = \"x1\"\ndist = { kind = \"uniform\", low = 0.0, high = 1.0 }\n\n[[gate]]\nmetric = \"y\"\nexceeds = 0.9\nprobability_at_most = 0.5\nconfidence = 0.3\n";
+    d.write("one.toml", one);
+    run(&d, "one.toml", "one", &[]);
+    let s = summary(&d, "one");
+    let ci = &s["metrics"]["y"]["ci95"]["p50"];
+    let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    assert!(lo < 0.5 && 0.5 < hi, "the median's interval [{lo}, {hi}] must hold 0.5 and have a width");
+    // At 30 % confidence the bound lies below the estimate: no panic, a verdict.
+    assert!(s["gates"][0]["value"].as_f64().unwrap() <= s["gates"][0]["estimate"].as_f64().unwrap());
+    // 17 shards of 16 samples (80 runs) merge.
+    d.write("i16.toml", &ishigami(16, ""));
+    let mut dirs = Vec::new();
+    for k in 0..17 {
+        let out = format!("s{k}");
+        run(&d, "i16.toml", &out, &["--shard", &format!("{k}/17")]);
+        dirs.push(out);
+    }
+    let mut args = vec!["merge"];
+    args.extend(dirs.iter().map(|s| s.as_str()));
+    args.extend(["--out", "m16"]);
+    let o = study(&d.0, &args);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    // The default replicates follow the run's sample count.
+    run(&d, "one.toml", "four", &["--samples", "4"]);
+    assert_eq!(summary(&d, "four")["replicates"], 4);
+    d.write("eight.toml", &one.replace("samples = 256", "samples = 256\nreplicates = 8"));
+    let o = study(&d.0, &["run", "eight.toml", "--samples", "4", "--out", "x", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("replicates = 8, and each replicate needs a sample"));
+    let o = study(&d.0, &["replay", "eight.toml", "--sample", "1", "--samples", "4", "--out", "r"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(!d.0.join("r").exists());
+}
+
+#[test]
+fn the_fan_counts_the_a_rows_and_compare_replays_each_sides_run() {
+    let d = Dir::new("sobol-fan");
+    let base = "name = \"plain\"\nkind = \"robustness\"\nsamples = 16\nseed = 3\n[solver]\nrtol = 1e-5\natol = 1e-7\n\n[[uncertain]]\npath = \"clutch.mu\"\nalso = [\"clutch.mu_s\"]\ndist = { kind = \"uniform\", low = 0.25, high = 0.34 }\n\n[[uncertain]]\npath = \"clutch.spring.wear.wear\"\ndist = { kind = \"uniform\", low = 0.0, high = 0.001 }\n";
+    d.write("plain.toml", base);
+    d.write("indices.toml", &base.replace("name = \"plain\"", "name = \"indices\"\nsobol_indices = true"));
+    run(&d, "plain.toml", "plain", &[]);
+    run(&d, "indices.toml", "indices", &[]);
+    assert!(d.read("plain/fan.csv") == d.read("indices/fan.csv"), "the fan must count the A rows only");
+    // A candidate that changes the launches: halved engine-speed gain.
+    d.write(
+        "tuned.toml",
+        &base
+            .replace("name = \"plain\"", "name = \"tuned\"")
+            .replace("[solver]", "[controller]\nengine_kp = 4.0\n\n[solver]"),
+    );
+    d.write("c.toml", "name = \"c\"\nbaseline = \"indices.toml\"\ncandidate = \"tuned.toml\"\n");
+    let o = study(&d.0, &["compare", "c.toml", "--out", "cmp", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    // Every replay command on the page runs: each side's own run index.
+    let html = d.read("cmp/index.html");
+    let mut seen = 0;
+    for cmd in html.split("<code>study replay ").skip(1) {
+        let cmd = &cmd[..cmd.find("</code>").unwrap()];
+        let words: Vec<&str> = cmd.split_whitespace().collect();
+        let sample: u64 = words[words.iter().position(|w| *w == "--sample").unwrap() + 1].parse().unwrap();
+        let file = words[0].trim_matches('\'');
+        let limit = if file.ends_with("indices.toml") { 16 * 4 } else { 16 };
+        assert!(file.ends_with("indices.toml") || file.ends_with("tuned.toml"), "{cmd}");
+        assert!(sample < limit, "{cmd}");
+        if file.ends_with("indices.toml") {
+            assert_eq!(sample % 4, 0, "an A row: {cmd}");
+        }
+        seen += 1;
+    }
+    assert!(seen > 0, "no replay command on the page");
+}

@@ -154,11 +154,10 @@ fn gate_point(rule: &Rule, s: &[&SampleResult], method: &Method) -> Point {
 fn probability_point(events: &[(u64, bool)], confidence: f64, method: &Method) -> Point {
     let n = events.len() as u64;
     let k = events.iter().filter(|e| e.1).count();
-    Point {
-        n,
-        estimate: k as f64 / n.max(1) as f64,
-        ci95: Some(method.probability(events, 2.0 * confidence - 1.0)),
-    }
+    // The two-sided interval at 2c − 1, whose upper end is the gate's one-sided bound, for a
+    // gate at c > 1/2; at c ≤ 1/2 (a bound below the estimate) the two-sided 95 % interval.
+    let conf = if confidence > 0.5 { 2.0 * confidence - 1.0 } else { 0.95 };
+    Point { n, estimate: k as f64 / n.max(1) as f64, ci95: Some(method.probability(events, conf)) }
 }
 
 /// The convergence series of a run's results (every run, in index order): one per gate (in

@@ -102,7 +102,7 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
                 limit: *limit,
                 estimate: None,
                 detail: format!(
-                    "{} of {} = {}{} ({} {limit}; {failed} failed samples counted as {})",
+                    "{} of {} = {}{} ({} {}; {failed} failed samples counted as {})",
                     stat.name(),
                     metrics[*metric].name,
                     clutch::sig(value),
@@ -112,6 +112,7 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
                         format!(" {}", metrics[*metric].unit)
                     },
                     if *upper { "limit at most" } else { "limit at least" },
+                    clutch::sig(*limit),
                     if *upper { "+inf" } else { "-inf" }
                 ),
             }
@@ -154,8 +155,9 @@ fn probability_verdict(
         limit,
         estimate: Some(k as f64 / n.max(1) as f64),
         detail: format!(
-            "{k} of {n} samples {what}; upper {} % bound {upper:.5} against {limit}",
-            confidence * 100.0
+            "{k} of {n} samples {what}; upper {} % bound {upper:.5} against {}",
+            confidence * 100.0,
+            clutch::sig(limit)
         ),
     }
 }
@@ -192,6 +194,7 @@ mod tests {
             seed: 0,
             design: Design::MonteCarlo,
             replicates: 1,
+            replicates_given: true,
             sobol_indices: false,
             metrics: &Metrics::TABLE,
             nominal_follows_plant: false,

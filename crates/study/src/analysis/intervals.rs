@@ -22,8 +22,10 @@
 //!   which covered 0.86–0.92 with 1.6–13 points a replicate beyond p95, Woodruff's covered
 //!   0.94–0.98 (tests/coverage.rs, scripts/coverage-launch.py).
 //!
-//!   Two cases fall back to the independent-sample interval, because the replicates then see
-//!   too few points to have a spread: a quantile p whose replicates hold fewer than
+//!   Three cases fall back to the independent-sample interval, because the replicates then
+//!   have no spread to measure: replicate estimates that are all equal (one stratified
+//!   parameter can give every replicate the same count below a quantile or above a threshold;
+//!   R equal values would make a zero-width interval), a quantile p whose replicates hold fewer than
 //!   [`QUANTILE_TAIL`] point beyond it on average (m · min(p, 1 − p) < 1), and a probability
 //!   whose events (or non-events) number fewer than [`PROBABILITY_EVENTS`] a replicate on
 //!   average (a replicate may see none, and R zeros have no spread). Scrambled nets stratify, so
@@ -58,8 +60,7 @@ pub fn replicate_interval(pooled: f64, reps: &[f64], conf: f64) -> Option<[f64; 
         return None;
     }
     let n = r.len() as f64;
-    let mean = r.iter().sum::<f64>() / n;
-    let sd = (r.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let (_, sd) = stats::mean_std(&r);
     let h = t_quantile(n - 1.0, conf) * sd / n.sqrt();
     Some([pooled - h, pooled + h])
 }
@@ -84,9 +85,11 @@ impl Method {
     pub fn describe(&self) -> String {
         if self.qmc {
             format!(
-                "95 % intervals from the spread of {} independent replicates of the design (Student t with {} degrees of freedom around the pooled estimate); quantiles with fewer than 5 points a replicate beyond them, and probabilities with fewer than 5 events a replicate, use the independent-sample interval (order statistics, Clopper–Pearson)",
+                "95 % intervals from the spread of {} independent replicates of the design (Student t with {} degrees of freedom around the pooled estimate; quantiles by Woodruff's method); quantiles with fewer than {} point a replicate beyond them, probabilities with fewer than {} events a replicate, and estimates equal in every replicate use the independent-sample interval (order statistics, Clopper–Pearson)",
                 self.replicates,
-                self.replicates.saturating_sub(1)
+                self.replicates.saturating_sub(1),
+                QUANTILE_TAIL,
+                PROBABILITY_EVENTS
             )
         } else {
             "95 % intervals for independent samples: Student t for the mean, order statistics for the quantiles, Clopper–Pearson for probabilities".to_string()
@@ -108,7 +111,7 @@ impl Method {
         if n < 2 {
             return None;
         }
-        let mean = vals.iter().map(|p| p.1).sum::<f64>() / n as f64;
+        let (mean, sd) = stats::mean_std(&vals.iter().map(|p| p.1).collect::<Vec<_>>());
         if self.qmc {
             let reps: Vec<f64> = self
                 .split(vals)
@@ -117,7 +120,6 @@ impl Method {
                 .collect();
             return replicate_interval(mean, &reps, 0.95);
         }
-        let sd = (vals.iter().map(|p| (p.1 - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
         let h = t_quantile(n as f64 - 1.0, 0.95) * sd / (n as f64).sqrt();
         Some([mean - h, mean + h])
     }
@@ -135,49 +137,73 @@ impl Method {
                 .into_iter()
                 .map(|v| v.iter().filter(|x| **x <= q).count() as f64 / v.len().max(1) as f64)
                 .collect();
-            let [lo, hi] = replicate_interval(p, &reps, 0.95)?;
-            return Some([
-                stats::quantile_sorted(sorted, lo.max(0.0)),
-                stats::quantile_sorted(sorted, hi.min(1.0)),
-            ]);
+            // Equal fractions (one stratified parameter: every replicate holds the same count
+            // below the quantile) have no spread: the independent-sample interval instead.
+            if spread(&reps)
+                && let Some([lo, hi]) = replicate_interval(p, &reps, 0.95)
+            {
+                return Some([
+                    stats::quantile_sorted(sorted, lo.max(0.0)),
+                    stats::quantile_sorted(sorted, hi.min(1.0)),
+                ]);
+            }
         }
         stats::quantile_ci(sorted, p, 0.95).map(|(a, b)| [a, b])
     }
 
-    /// The interval of a probability at confidence `conf` (two-sided) from the events of each
-    /// sample (sample index, whether the event happened): replicates' t interval, or
-    /// Clopper–Pearson (module docs), clipped to [0, 1].
-    pub fn probability(&self, events: &[(u64, bool)], conf: f64) -> [f64; 2] {
+    /// The probability of `events` on all samples and on each replicate, when the replicates'
+    /// interval applies: a QMC design, enough events a replicate ([`PROBABILITY_EVENTS`]), and
+    /// replicate estimates that differ (with one stratified parameter every replicate can hold
+    /// the same count, and R equal estimates have no spread to make an interval from).
+    fn replicate_probability(&self, events: &[(u64, bool)]) -> Option<(f64, Vec<f64>)> {
         let n = events.len() as u64;
         let k = events.iter().filter(|e| e.1).count() as u64;
         let per = k.min(n - k) as f64 / self.replicates as f64;
-        if self.qmc && per >= PROBABILITY_EVENTS {
-            let mut hits = vec![(0u64, 0u64); self.replicates as usize];
-            for &(s, e) in events {
-                let h = &mut hits[(s % self.replicates) as usize];
-                h.0 += u64::from(e);
-                h.1 += 1;
-            }
-            let reps: Vec<f64> = hits.iter().map(|&(k, n)| k as f64 / n as f64).collect();
-            if let Some([lo, hi]) = replicate_interval(k as f64 / n as f64, &reps, conf) {
-                return [lo.max(0.0), hi.min(1.0)];
-            }
+        if !(self.qmc && per >= PROBABILITY_EVENTS) {
+            return None;
         }
-        let (lo, hi) = stats::clopper_pearson(k, n, conf);
+        let mut hits = vec![(0u64, 0u64); self.replicates as usize];
+        for &(s, e) in events {
+            let h = &mut hits[(s % self.replicates) as usize];
+            h.0 += u64::from(e);
+            h.1 += 1;
+        }
+        let reps: Vec<f64> = hits.iter().map(|&(k, n)| k as f64 / n as f64).collect();
+        spread(&reps).then_some((k as f64 / n as f64, reps))
+    }
+
+    /// The two-sided interval of a probability at confidence `conf` from the events of each
+    /// sample (sample index, whether the event happened): the replicates' t interval, or
+    /// Clopper–Pearson (module docs), clipped to [0, 1].
+    pub fn probability(&self, events: &[(u64, bool)], conf: f64) -> [f64; 2] {
+        if let Some((p, reps)) = self.replicate_probability(events)
+            && let Some([lo, hi]) = replicate_interval(p, &reps, conf)
+        {
+            return [lo.max(0.0), hi.min(1.0)];
+        }
+        let k = events.iter().filter(|e| e.1).count() as u64;
+        let (lo, hi) = stats::clopper_pearson(k, events.len() as u64, conf);
         [lo, hi]
     }
 
-    /// The one-sided upper bound of a probability at confidence `conf`: the upper end of the
-    /// two-sided interval at confidence 2·conf − 1.
+    /// The one-sided upper bound of a probability at confidence `conf` (any in (0, 1)): the
+    /// replicates' p + t_{R−1}(conf) s_R/√R, or Clopper–Pearson's.
     pub fn probability_upper(&self, events: &[(u64, bool)], conf: f64) -> f64 {
-        let n = events.len() as u64;
-        let k = events.iter().filter(|e| e.1).count() as u64;
-        let per = k.min(n - k) as f64 / self.replicates as f64;
-        if self.qmc && per >= PROBABILITY_EVENTS {
-            return self.probability(events, 2.0 * conf - 1.0)[1];
+        if let Some((p, reps)) = self.replicate_probability(events) {
+            let r = reps.len() as f64;
+            let mean = reps.iter().sum::<f64>() / r;
+            let sd = (reps.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (r - 1.0)).sqrt();
+            let t = StudentsT::new(0.0, 1.0, r - 1.0).map_or(f64::NAN, |t| t.inverse_cdf(conf));
+            return (p + t * sd / r.sqrt()).clamp(0.0, 1.0);
         }
-        stats::clopper_pearson_upper(k, n, conf)
+        let k = events.iter().filter(|e| e.1).count() as u64;
+        stats::clopper_pearson_upper(k, events.len() as u64, conf)
     }
+}
+
+/// Whether the replicate estimates differ (their interval has a width).
+fn spread(reps: &[f64]) -> bool {
+    reps.iter().any(|v| *v != reps[0])
 }
 
 #[cfg(test)]

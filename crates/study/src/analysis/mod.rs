@@ -382,6 +382,7 @@ mod tests {
             seed: 3,
             design: crate::spec::Design::Sobol,
             replicates: 1,
+            replicates_given: true,
             sobol_indices: false,
             metrics: &Metrics::TABLE,
             nominal_follows_plant: false,

@@ -71,6 +71,16 @@ fn point(rows: &[&[f64]], d: usize) -> Option<Point> {
     if n < 2 {
         return None;
     }
+    // Values so large that their squares overflow are scaled by a power of two (exact; the
+    // indices are ratios, the variance is scaled back).
+    let s = super::stats::overflow_scale(rows.iter().flat_map(|r| r.iter().copied()));
+    let scaled: Vec<Vec<f64>>;
+    let rows: Vec<&[f64]> = if s == 1.0 {
+        rows.to_vec()
+    } else {
+        scaled = rows.iter().map(|r| r.iter().map(|v| v * s).collect()).collect();
+        scaled.iter().map(|r| r.as_slice()).collect()
+    };
     let nf = n as f64;
     let f0 = rows.iter().map(|r| r[0] + r[1]).sum::<f64>() / (2.0 * nf);
     let v = rows.iter().map(|r| (r[0] - f0).powi(2) + (r[1] - f0).powi(2)).sum::<f64>() / (2.0 * nf - 1.0);
@@ -86,7 +96,7 @@ fn point(rows: &[&[f64]], d: usize) -> Option<Point> {
         total.push(vti / v);
     }
     let interaction = 1.0 - first.iter().sum::<f64>();
-    Some((first, total, interaction, v))
+    Some((first, total, interaction, v / s / s))
 }
 
 /// The blocks of metric `m` in the results of a Saltelli run (every run, in index order): for

@@ -61,6 +61,29 @@ impl Summary {
     }
 }
 
+/// The power of two that brings the largest |value| near 1 when values are so large that their
+/// sums or squares would overflow (beyond 2^500 ≈ 3e150), else 1. Scaling by a power of two is
+/// exact, so moments computed on scaled values and scaled back are the unscaled ones bit for bit
+/// wherever those do not overflow.
+pub fn overflow_scale(values: impl IntoIterator<Item = f64>) -> f64 {
+    let max = values.into_iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if max > 2f64.powi(500) && max.is_finite() { 2f64.powi(-(max.log2().floor() as i32)) } else { 1.0 }
+}
+
+/// Mean and sample standard deviation (n − 1; NaN for one value) of finite values, two-pass, in
+/// index order, on values scaled by [`overflow_scale`].
+pub fn mean_std(values: &[f64]) -> (f64, f64) {
+    let n = values.len();
+    let s = overflow_scale(values.iter().copied());
+    let mean = values.iter().map(|v| v * s).sum::<f64>() / n as f64;
+    let std = if n > 1 {
+        (values.iter().map(|v| (v * s - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    (mean / s, std / s)
+}
+
 /// Summary of `values`, which must all be finite (the caller filters).
 /// `None` when empty. Sums run in index order (deterministic).
 pub fn summarize(values: &[f64]) -> Option<Summary> {
@@ -68,12 +91,7 @@ pub fn summarize(values: &[f64]) -> Option<Summary> {
     if n == 0 {
         return None;
     }
-    let mean = values.iter().sum::<f64>() / n as f64;
-    let std = if n > 1 {
-        (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
-    } else {
-        f64::NAN
-    };
+    let (mean, std) = mean_std(values);
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
     let q = |p| quantile_sorted(&sorted, p);
@@ -215,12 +233,10 @@ pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
 /// Mean and sample sd of a column, as [`summarize`] computes them (no sorted copy); `None` if
 /// the column is constant.
 fn mean_sd(v: &[f64]) -> Option<(f64, f64)> {
-    let n = v.len();
-    if n < 2 {
+    if v.len() < 2 {
         return None;
     }
-    let mean = v.iter().sum::<f64>() / n as f64;
-    let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+    let (mean, sd) = mean_std(v);
     (sd > 0.0).then_some((mean, sd))
 }
 
@@ -303,6 +319,18 @@ mod tests {
         assert!(close(s.p05, -1.644_854, 4.0 * q_se(0.05, 0.103_136)), "p05 {}", s.p05);
         assert!(close(s.p99, 2.326_348, 4.0 * q_se(0.99, 0.026_652)), "p99 {}", s.p99);
         assert!(s.min < -3.5 && s.max > 3.5);
+    }
+
+    #[test]
+    fn moments_of_huge_values_do_not_overflow() {
+        // 1e300 and 3e300: mean 2e300, std √2 · 1e300 (the squares alone would be ∞).
+        let s = summarize(&[1e300, 3e300]).unwrap();
+        assert!((s.mean / 2e300 - 1.0).abs() < 1e-15 && (s.std / (2f64.sqrt() * 1e300) - 1.0).abs() < 1e-15);
+        // Ordinary values: exactly the unscaled formula.
+        let v = [0.1, 0.7, 2.5, -3.0];
+        let m = v.iter().sum::<f64>() / 4.0;
+        let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 3.0).sqrt();
+        assert_eq!(mean_std(&v), (m, sd));
     }
 
     #[test]

@@ -314,8 +314,13 @@ impl<'a> Journal<'a> {
             }
             _ => 0,
         };
-        let extra: Vec<Vec<Signals>> =
-            rows[counted..].par_iter().map(|r| run_sample(plan, r.index, fan.points).1).collect();
+        // Only the distribution's samples (with Sobol' indices the A rows) enter the fan.
+        let k = plan.study.robust.block_runs();
+        let extra: Vec<Vec<Signals>> = rows[counted..]
+            .par_iter()
+            .filter(|r| r.index % k == 0)
+            .map(|r| run_sample(plan, r.index, fan.points).1)
+            .collect();
         for grid in &extra {
             fan.add_values(grid);
         }
@@ -507,7 +512,15 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
                 phase::add(&phase::JOURNAL, t0);
                 Ok(())
             },
-            || next.map(|c| c.par_iter().map(|&i| run_sample(plan, i, points)).collect::<Vec<_>>()),
+            || {
+                // The fan counts the distribution's samples: with Sobol' indices the A rows.
+                let k = study.robust.block_runs();
+                next.map(|c| {
+                    c.par_iter()
+                        .map(|&i| run_sample(plan, i, if i % k == 0 { points } else { 0 }))
+                        .collect::<Vec<_>>()
+                })
+            },
         );
         journaled?;
         // The fan counts (2–3 MB) are saved every FAN_SAVE of wall time, not every chunk; a resume

@@ -136,20 +136,20 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
     let metas: Vec<RunMeta> =
         dirs.iter().map(|d| RunMeta::read_shard(&d.join("shard.json"))).collect::<Result<_>>()?;
     let meta = check_metas(dirs, &metas)?;
-    if meta.shard.is_some_and(|(_, n)| n > meta.samples.max(1)) {
-        refuse!(
-            "the shards say {} shards of {} samples: more shards than samples",
-            metas.len(),
-            meta.samples
-        );
-    }
     let file = &meta.file;
     let mut study = Study::load(file).map_err(|e| Error::Context {
         what: format!("{}: the shards' study file", file.display()),
         source: Box::new(e),
     })?;
-    study.robust.samples = meta.samples;
     study.robust.seed = meta.seed;
+    study.robust.set_samples(meta.samples);
+    if meta.shard.is_some_and(|(_, n)| n > study.robust.runs(meta.samples).max(1)) {
+        refuse!(
+            "the shards say {} shards of {} runs: more shards than runs",
+            metas.len(),
+            study.robust.runs(meta.samples)
+        );
+    }
     if study.robust.runs(meta.samples) > super::results::MAX_IN_MEMORY {
         refuse!(
             "the shards hold {} runs: a merge holds every result in memory, at most {}",

@@ -53,7 +53,7 @@ pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
             "--samples {}: a run holds the results of its samples in memory (about 200 bytes each), at most {} of them; split it with --shard K/N (N ≥ {})",
             opts.samples,
             exec::MAX_IN_MEMORY,
-            opts.samples.div_ceil(exec::MAX_IN_MEMORY)
+            runs.div_ceil(exec::MAX_IN_MEMORY)
         );
     }
     r.design
@@ -151,7 +151,9 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
 /// Re-runs sample `sample` of a run with `samples` samples and `seed` alone, with its
 /// trajectory and charts beside the nominal launch.
 pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -> Result<()> {
-    check_samples(samples)?;
+    // The run's rules (replicates, the design's limits): a replay computes a sample of a run
+    // that could have happened.
+    check_run(study, &RunOptions { samples, seed, shard: None, resume: false, quiet: true })?;
     let runs = study.robust.runs(samples);
     if sample >= runs {
         let what = if study.robust.sobol_indices { "runs (samples × (parameters + 2))" } else { "samples" };

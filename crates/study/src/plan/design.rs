@@ -266,7 +266,6 @@ impl Sampler {
         seed: u64,
         replicates: u64,
     ) -> Result<Sampler, DesignError> {
-        let replicates = replicates.clamp(1, n.max(1));
         design.check_replicated(dims, n, replicates)?;
         let tables = match design {
             Design::MonteCarlo => Tables::MonteCarlo,

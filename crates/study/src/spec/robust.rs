@@ -45,6 +45,14 @@ pub enum DesignError {
         /// Dimensions supported.
         max: usize,
     },
+    /// Replicates outside [1, n].
+    #[error("a design of {n} points cannot have {replicates} replicates (at least 1, at most the points)")]
+    Replicates {
+        /// Points.
+        n: u64,
+        /// Replicates asked for.
+        replicates: u64,
+    },
     /// More samples than the design supports (Sobol: `2^32`; LHS: `2^30 / dims`).
     #[error("design supports at most {max} samples, {n} asked for")]
     TooManySamples {
@@ -91,6 +99,9 @@ impl Design {
     /// Whether the design supports `n` points in `replicates` replicates: each replicate's
     /// points ([`Design::check`]), and the Latin hypercube's table of all `n`.
     pub fn check_replicated(self, dims: usize, n: u64, replicates: u64) -> Result<(), DesignError> {
+        if n > 0 && (replicates == 0 || replicates > n) {
+            return Err(DesignError::Replicates { n, replicates });
+        }
         self.check(dims, n.div_ceil(replicates.max(1)))?;
         if self == Design::LatinHypercube {
             self.check(dims, n)?;
@@ -276,6 +287,9 @@ pub struct Robust {
     /// Independent randomisations of the design (sample s belongs to replicate s mod R); the
     /// intervals on a QMC design come from the spread of the replicates' estimates.
     pub replicates: u64,
+    /// Whether the file sets `replicates` (else [`DEFAULT_REPLICATES`], or the run's sample
+    /// count if smaller: [`Robust::set_samples`]).
+    pub replicates_given: bool,
     /// Whether the study estimates Sobol' indices (the Saltelli design).
     pub sobol_indices: bool,
     /// What each sample measures: the launch's metrics, or a function's `y`.
@@ -371,6 +385,7 @@ impl RobustFile {
             seed: self.seed.unwrap_or(0),
             design: self.design,
             replicates,
+            replicates_given: self.replicates.is_some(),
             sobol_indices: self.sobol_indices,
             metrics,
             nominal_follows_plant: self.nominal_follows_plant,
@@ -395,6 +410,16 @@ impl RobustFile {
                 ));
             }
             let least = if qmc || robust.sobol_indices { 2 } else { 1 };
+            if samples < least {
+                return Err(src.error(
+                    "samples",
+                    format!(
+                        "must be at least {least} on a {} design{}: its intervals come from 2 or more independent replicates",
+                        robust.design.name(),
+                        if robust.sobol_indices { " with Sobol' indices" } else { "" }
+                    ),
+                ));
+            }
             if !(least..=MAX_REPLICATES).contains(&replicates) {
                 let why = if least == 2 {
                     "; a Sobol' or Latin hypercube design, and Sobol' indices, take their intervals from the spread of at least 2 independent replicates"
@@ -837,6 +862,16 @@ impl Robust {
     /// Simulations of a run of `samples` samples: `samples`, or samples × (d + 2).
     pub fn runs(&self, samples: u64) -> u64 {
         samples.saturating_mul(self.block_runs())
+    }
+
+    /// Sets the run's sample count (the command line's `--samples`, a shard's meta data), and
+    /// with it the default replicates: [`DEFAULT_REPLICATES`], or the sample count if smaller,
+    /// unless the file sets them.
+    pub fn set_samples(&mut self, samples: u64) {
+        self.samples = samples;
+        if !self.replicates_given {
+            self.replicates = DEFAULT_REPLICATES.min(samples.max(1));
+        }
     }
 
     /// The metric index of a name.

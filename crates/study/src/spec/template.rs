@@ -41,12 +41,19 @@ pub fn template(kind: Kind, name: &str) -> String {
             &[FUNCTION],
         ),
     };
+    let required = if kind == Kind::Function {
+        "Required: `name`, `kind`, the `[function]` section and one\n\
+         # [[uncertain]] input each; no model sections. `study show FILE` lists the function and its\n\
+         # inputs; studies/README.md documents each key.\n"
+    } else {
+        "Only `name` and `kind` are required: every other key takes the\n\
+         # `paper` preset's value when left out (Table I of the paper). `study show FILE` lists every\n\
+         # parameter with its value, unit and where it comes from; studies/README.md documents each key.\n"
+    };
     let kind = kind.name();
     let mut s = format!(
         "# A `{kind}` study: {what}.\n\
-         # Written by `study init {kind}`. Only `name` and `kind` are required: every other key takes the\n\
-         # `paper` preset's value when left out (Table I of the paper). `study show FILE` lists every\n\
-         # parameter with its value, unit and where it comes from; studies/README.md documents each key.\n\
+         # Written by `study init {kind}`. {required}\
          #   study check FILE   validate (errors and unit warnings name the line)\n\
          #   study run FILE     run; outputs in reports/{name}/ (open index.html)\n\
          # Top-level keys come before the first [table].\n\

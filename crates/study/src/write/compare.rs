@@ -244,23 +244,26 @@ pub fn write(c: &Comparison, base: &Side, cand: &Side, cmp: &Compared, out: &Out
             order.push(m);
         }
     }
-    let newly: Vec<u64> = base
+    // Sample s is the s-th result of each side; a side with Sobol' indices has its A rows
+    // there, and each side's replay takes its own run index.
+    let replays = |s: usize| (replay(base, base.results[s].index), replay(cand, cand.results[s].index));
+    let newly: Vec<usize> = base
         .results
         .iter()
         .zip(&cand.results)
-        .filter(|(b, c)| !b.failed() && c.failed())
-        .map(|(b, _)| b.index)
+        .enumerate()
+        .filter(|(_, (b, c))| !b.failed() && c.failed())
+        .map(|(s, _)| s)
         .collect();
     if !newly.is_empty() {
         body.push_str("<h2>Samples that fail in the candidate only</h2>\n<table><tr><th>sample</th><th>candidate</th><th>replay baseline</th><th>replay candidate</th></tr>\n");
-        for &i in newly.iter().take(20) {
-            let r = &cand.results[i as usize];
+        for &s in newly.iter().take(20) {
+            let r = &cand.results[s];
+            let (rb, rc) = replays(s);
             body.push_str(&format!(
-                "<tr><td>{i}</td><td>{}: {}</td><td>{}</td><td>{}</td></tr>\n",
+                "<tr><td>{s}</td><td>{}: {}</td><td>{rb}</td><td>{rc}</td></tr>\n",
                 r.status.name(),
                 escape(&r.reason),
-                replay(base, i),
-                replay(cand, i)
             ));
         }
         body.push_str("</table>\n");
@@ -268,12 +271,13 @@ pub fn write(c: &Comparison, base: &Side, cand: &Side, cmp: &Compared, out: &Out
     for m in order {
         let info = &Metrics::TABLE[m];
         let slug = info.name;
-        let pairs: Vec<(u64, f64, f64)> = base
+        let pairs: Vec<(usize, f64, f64)> = base
             .results
             .iter()
             .zip(&cand.results)
-            .filter(|(b, c)| b.metrics[m].is_finite() && c.metrics[m].is_finite())
-            .map(|(b, c)| (b.index, b.metrics[m], c.metrics[m]))
+            .enumerate()
+            .filter(|(_, (b, c))| b.metrics[m].is_finite() && c.metrics[m].is_finite())
+            .map(|(s, (b, c))| (s, b.metrics[m], c.metrics[m]))
             .collect();
         let d: Vec<f64> = pairs.iter().map(|p| change(p.1, p.2)).collect();
         out.write(&format!("ecdf_{slug}.svg"), ecdf(m, base, cand)?)?;
@@ -286,7 +290,7 @@ pub fn write(c: &Comparison, base: &Side, cand: &Side, cmp: &Compared, out: &Out
         ));
         // Worse is larger where lower is better.
         let sign = if info.lower_is_better { 1.0 } else { -1.0 };
-        let mut worst: Vec<&(u64, f64, f64)> = pairs.iter().filter(|p| sign * (p.2 - p.1) > 0.0).collect();
+        let mut worst: Vec<&(usize, f64, f64)> = pairs.iter().filter(|p| sign * (p.2 - p.1) > 0.0).collect();
         worst.sort_by(|a, b| (sign * (b.2 - b.1)).total_cmp(&(sign * (a.2 - a.1))).then(a.0.cmp(&b.0)));
         if !worst.is_empty() {
             body.push_str(&format!(
@@ -294,14 +298,13 @@ pub fn write(c: &Comparison, base: &Side, cand: &Side, cmp: &Compared, out: &Out
                 u = escape(info.unit)
             ));
             for p in worst.into_iter().take(WORST) {
+                let (rb, rc) = replays(p.0);
                 body.push_str(&format!(
-                    "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+                    "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{rb}</td><td>{rc}</td></tr>\n",
                     p.0,
                     number(p.1),
                     number(p.2),
                     number(p.2 - p.1),
-                    replay(base, p.0),
-                    replay(cand, p.0)
                 ));
             }
             body.push_str("</table>\n");
