@@ -17,18 +17,6 @@ use crate::spec::Study;
 use crate::spec::function::Exact;
 use crate::spec::params::param_label;
 
-/// The colours of the parameters' lines, in order.
-const COLORS: [RGBColor; 8] = [
-    Palette::BLUE,
-    Palette::ORANGE,
-    Palette::GREEN,
-    Palette::PURPLE,
-    Palette::BROWN,
-    Palette::PINK,
-    Palette::OLIVE,
-    Palette::GREY,
-];
-
 /// `[lo, hi]` of an interval as text.
 fn interval(ci: Option<[f64; 2]>) -> String {
     ci.map_or_else(|| "—".to_string(), |[a, b]| format!("[{}, {}]", number(a), number(b)))
@@ -100,7 +88,7 @@ pub fn index_convergence_chart(label: &str, series: &[&Series], params: &[String
     draw(&frame, |c| {
         for s in series {
             let j = params.iter().position(|p| Some(p) == s.parameter.as_ref()).unwrap_or(0);
-            let color = COLORS[j % COLORS.len()];
+            let color = Palette::SERIES[j % Palette::SERIES.len()];
             let pts: Vec<(f64, f64)> = s.points.iter().map(|p| (pos(p.n), p.estimate)).collect();
             let dashed = s.kind == "first";
             for p in &s.points {

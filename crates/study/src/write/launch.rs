@@ -208,17 +208,9 @@ fn index_html(study: &Study, title: &str, cases: &[Case], files: &[(&str, &str)]
     super::page(&format!("{} — {title}", study.name), &body)
 }
 
+/// Case i's colour: the nominal (0) black, the perturbations the numbered series' colours.
 fn color(i: usize) -> plotters::style::RGBColor {
-    [
-        Palette::BLACK,
-        Palette::BLUE,
-        Palette::ORANGE,
-        Palette::GREEN,
-        Palette::PURPLE,
-        Palette::BROWN,
-        Palette::PINK,
-        Palette::OLIVE,
-    ][i % 8]
+    if i == 0 { Palette::BLACK } else { Palette::SERIES[(i - 1) % Palette::SERIES.len()] }
 }
 
 fn series(traj: &[Sample], f: impl Fn(&Sample) -> f64) -> Vec<(f64, f64)> {

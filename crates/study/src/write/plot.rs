@@ -89,6 +89,18 @@ impl Palette {
     pub const OLIVE: RGBColor = RGBColor(0xbc, 0xbd, 0x22);
     /// References and limits.
     pub const GREY: RGBColor = RGBColor(0x88, 0x88, 0x88);
+
+    /// Colours of a chart's numbered series (perturbations, parameters), in order.
+    pub const SERIES: [RGBColor; 8] = [
+        Palette::BLUE,
+        Palette::ORANGE,
+        Palette::GREEN,
+        Palette::PURPLE,
+        Palette::BROWN,
+        Palette::PINK,
+        Palette::OLIVE,
+        Palette::GREY,
+    ];
 }
 
 /// Largest magnitude a chart draws: a value beyond it is left out like a NaN, so that every axis
