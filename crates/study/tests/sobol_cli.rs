@@ -262,6 +262,28 @@ fn the_reviews_cases_hold() {
     let o = study(&d.0, &["replay", "eight.toml", "--sample", "1", "--samples", "4", "--out", "r"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
     assert!(!d.0.join("r").exists());
+    // Second review: `--samples 1` on a sobol design (replicates 1) is refused like the file's.
+    let o = study(&d.0, &["run", "one.toml", "--samples", "1", "--out", "x1", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("needs at least 2 samples and 2 replicates"), "{}", text(&o.stderr));
+    // Equal counts over unequal replicates (260 samples in 8: 33 or 32 each, 3 above 0.9 in
+    // each) have no spread: the bound is Clopper–Pearson's, above the exact 0.1.
+    d.write(
+        "uneq.toml",
+        &one.replace("samples = 256", "samples = 260\nseed = 74\nreplicates = 8")
+            .replace("confidence = 0.3\n", ""),
+    );
+    run(&d, "uneq.toml", "uneq", &[]);
+    let s = summary(&d, "uneq");
+    assert!(s["gates"][0]["value"].as_f64().unwrap() >= 0.1, "{}", s["gates"][0]["detail"]);
+    // Replicate means equal to rounding (two discrete inputs): the mean's interval holds the
+    // exact 0.8 with a width.
+    let disc = "name = \"disc\"\nkind = \"function\"\nsamples = 256\n\n[function]\nname = \"linear\"\na = [1.0, 1.0]\n\n[[uncertain]]\npath = \"x1\"\ndist = { kind = \"discrete\", values = [0.1, 0.7] }\n\n[[uncertain]]\npath = \"x2\"\ndist = { kind = \"discrete\", values = [0.1, 0.7] }\n";
+    d.write("disc.toml", disc);
+    run(&d, "disc.toml", "disc", &[]);
+    let ci = &summary(&d, "disc")["metrics"]["y"]["ci95"]["mean"];
+    let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    assert!(lo < 0.8 && 0.8 < hi, "[{lo}, {hi}]");
 }
 
 #[test]

@@ -23,9 +23,10 @@
 //!   0.94–0.98 (tests/coverage.rs, scripts/coverage-launch.py).
 //!
 //!   Three cases fall back to the independent-sample interval, because the replicates then
-//!   have no spread to measure: replicate estimates that are all equal (one stratified
-//!   parameter can give every replicate the same count below a quantile or above a threshold;
-//!   R equal values would make a zero-width interval), a quantile p whose replicates hold fewer than
+//!   have no spread to measure: replicates that all hold the same count below a quantile or
+//!   above a threshold, or means equal to rounding (one stratified parameter can do that; R
+//!   equal values would make a zero-width interval, and equal counts over unequal replicate
+//!   sizes one that is only the sizes'), a quantile p whose replicates hold fewer than
 //!   [`QUANTILE_TAIL`] point beyond it on average (m · min(p, 1 − p) < 1), and a probability
 //!   whose events (or non-events) number fewer than [`PROBABILITY_EVENTS`] a replicate on
 //!   average (a replicate may see none, and R zeros have no spread). Scrambled nets stratify, so
@@ -118,7 +119,12 @@ impl Method {
                 .iter()
                 .map(|v| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 })
                 .collect();
-            return replicate_interval(mean, &reps, 0.95);
+            // Replicate means equal to rounding (a function of one stratified discrete input)
+            // have no spread: the independent-sample interval instead.
+            let (_, s_r) = stats::mean_std(&reps);
+            if s_r > 1e-12 * mean.abs().max(sd) {
+                return replicate_interval(mean, &reps, 0.95);
+            }
         }
         let h = t_quantile(n as f64 - 1.0, 0.95) * sd / (n as f64).sqrt();
         Some([mean - h, mean + h])
@@ -132,14 +138,13 @@ impl Method {
             // Woodruff (1952): the replicates' interval of the CDF at the pooled quantile,
             // F̂(q̂) ± t s_R/√R, mapped back through the pooled quantile function.
             let q = stats::quantile_sorted(sorted, p);
-            let reps: Vec<f64> = self
-                .split(vals)
-                .into_iter()
-                .map(|v| v.iter().filter(|x| **x <= q).count() as f64 / v.len().max(1) as f64)
-                .collect();
+            let split = self.split(vals);
+            let counts: Vec<usize> = split.iter().map(|v| v.iter().filter(|x| **x <= q).count()).collect();
+            let reps: Vec<f64> =
+                counts.iter().zip(&split).map(|(k, v)| *k as f64 / v.len().max(1) as f64).collect();
             // Equal fractions (one stratified parameter: every replicate holds the same count
             // below the quantile) have no spread: the independent-sample interval instead.
-            if spread(&reps)
+            if spread(&counts)
                 && let Some([lo, hi]) = replicate_interval(p, &reps, 0.95)
             {
                 return Some([
@@ -169,7 +174,8 @@ impl Method {
             h.1 += 1;
         }
         let reps: Vec<f64> = hits.iter().map(|&(k, n)| k as f64 / n as f64).collect();
-        spread(&reps).then_some((k as f64 / n as f64, reps))
+        let counts: Vec<u64> = hits.iter().map(|h| h.0).collect();
+        spread(&counts).then_some((k as f64 / n as f64, reps))
     }
 
     /// The two-sided interval of a probability at confidence `conf` from the events of each
@@ -201,9 +207,10 @@ impl Method {
     }
 }
 
-/// Whether the replicate estimates differ (their interval has a width).
-fn spread(reps: &[f64]) -> bool {
-    reps.iter().any(|v| *v != reps[0])
+/// Whether the replicates' counts differ (an interval from their fractions then has a width that
+/// is not only that of the replicates' sizes: 3 of 33 and 3 of 32 are the same count).
+fn spread<T: PartialEq>(counts: &[T]) -> bool {
+    counts.iter().any(|v| *v != counts[0])
 }
 
 #[cfg(test)]

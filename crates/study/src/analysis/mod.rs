@@ -82,6 +82,9 @@ pub struct Summary {
     pub samples: usize,
     /// Simulations run (samples, or samples × (d + 2) with Sobol' indices).
     pub runs: usize,
+    /// Runs that did not lock up cleanly (with Sobol' indices, of every row; `failed` counts
+    /// the A rows).
+    pub failed_runs: usize,
     /// Replicates of the design.
     pub replicates: u64,
     /// How the intervals are computed.
@@ -169,6 +172,7 @@ impl Summary {
             study: study.to_string(),
             samples: n,
             runs: all.len(),
+            failed_runs: all.iter().filter(|r| r.failed()).count(),
             replicates: robust.replicates,
             intervals: method.describe(),
             convergence: convergence::series(robust, all, &gates),

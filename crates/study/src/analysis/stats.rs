@@ -62,12 +62,14 @@ impl Summary {
 }
 
 /// The power of two that brings the largest |value| near 1 when values are so large that their
-/// sums or squares would overflow (beyond 2^500 ≈ 3e150), else 1. Scaling by a power of two is
-/// exact, so moments computed on scaled values and scaled back are the unscaled ones bit for bit
-/// wherever those do not overflow.
+/// sums or squares would overflow (beyond 2^500 ≈ 3e150) or so small that their squares would
+/// underflow (below 2^-500 ≈ 3e-151), else 1. Scaling by a power of two is exact, so moments
+/// computed on scaled values and scaled back are the unscaled ones bit for bit wherever those
+/// neither overflow nor underflow.
 pub fn overflow_scale(values: impl IntoIterator<Item = f64>) -> f64 {
     let max = values.into_iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if max > 2f64.powi(500) && max.is_finite() { 2f64.powi(-(max.log2().floor() as i32)) } else { 1.0 }
+    let out = max > 2f64.powi(500) || (max > 0.0 && max < 2f64.powi(-500));
+    if out && max.is_finite() { 2f64.powi(-(max.log2().floor() as i32)) } else { 1.0 }
 }
 
 /// Mean and sample standard deviation (n − 1; NaN for one value) of finite values, two-pass, in
@@ -326,6 +328,9 @@ mod tests {
         // 1e300 and 3e300: mean 2e300, std √2 · 1e300 (the squares alone would be ∞).
         let s = summarize(&[1e300, 3e300]).unwrap();
         assert!((s.mean / 2e300 - 1.0).abs() < 1e-15 && (s.std / (2f64.sqrt() * 1e300) - 1.0).abs() < 1e-15);
+        // And tiny ones: 1e-300 and 3e-300 (the squares alone would be 0).
+        let s = summarize(&[1e-300, 3e-300]).unwrap();
+        assert!((s.std / (2f64.sqrt() * 1e-300) - 1.0).abs() < 1e-15, "{}", s.std);
         // Ordinary values: exactly the unscaled formula.
         let v = [0.1, 0.7, 2.5, -3.0];
         let m = v.iter().sum::<f64>() / 4.0;

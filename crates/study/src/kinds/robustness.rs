@@ -35,6 +35,16 @@ pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
             opts.samples
         );
     }
+    let qmc = r.design != crate::spec::Design::MonteCarlo;
+    if (qmc || r.sobol_indices) && r.replicates < 2 {
+        refuse!(
+            "--samples {}: a {} design{} needs at least 2 samples and 2 replicates (its intervals come from 2 or more independent replicates; the study has replicates = {})",
+            opts.samples,
+            r.design.name(),
+            if r.sobol_indices { " with Sobol' indices" } else { "" },
+            r.replicates
+        );
+    }
     if r.replicates > opts.samples {
         refuse!(
             "--samples {}: the study has replicates = {}, and each replicate needs a sample",

@@ -412,7 +412,10 @@ fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summar
         study_path,
     );
     let runs = if summary.runs != summary.samples {
-        format!(", {} runs in all (Saltelli design for the Sobol' indices)", summary.runs)
+        format!(
+            ", {} runs in all (Saltelli design for the Sobol' indices; {} of them failed)",
+            summary.runs, summary.failed_runs
+        )
     } else {
         String::new()
     };
