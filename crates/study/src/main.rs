@@ -109,13 +109,19 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
-    /// Re-run one sample of a robustness study alone, with its trajectory and charts.
+    /// Re-run one sample of a robustness study alone (or the launch at given values of its
+    /// uncertain parameters), with its trajectory and charts.
     Replay {
         /// The study file (TOML).
         file: PathBuf,
         /// Sample index.
-        #[arg(long)]
-        sample: u64,
+        #[arg(long, required_unless_present = "set", conflicts_with = "set")]
+        sample: Option<u64>,
+        /// The value of an uncertain parameter, `PATH=VALUE` (every uncertain parameter once,
+        /// instead of --sample): a point that is not a sample, such as the most probable
+        /// failure point of a subset-simulation gate.
+        #[arg(long, value_name = "PATH=VALUE")]
+        set: Vec<String>,
         /// Output folder.
         #[arg(long)]
         out: PathBuf,
@@ -274,10 +280,14 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
                 return Ok(Exit::GateFailed);
             }
         }
-        Command::Replay { file, sample, out, samples, seed } => {
+        Command::Replay { file, sample, set, out, samples, seed } => {
             let mut s = robustness_study(&file, "replay")?;
             s.robust.set_samples(samples.unwrap_or(s.robust.samples));
-            robustness::replay(&s, sample, s.robust.samples, seed.unwrap_or(s.robust.seed), &out)?;
+            let which = match sample {
+                Some(i) => robustness::Replayed::Sample(i),
+                None => robustness::Replayed::Values(set),
+            };
+            robustness::replay(&s, which, s.robust.samples, seed.unwrap_or(s.robust.seed), &out)?;
         }
     }
     Ok(Exit::Success)

@@ -148,6 +148,7 @@ fn gate_point(rule: &Rule, s: &[&SampleResult], method: &Method) -> Point {
         Rule::Exceedance { confidence, .. } | Rule::Failure { confidence, .. } => {
             probability_point(&gated_events(rule, s).unwrap_or_default(), *confidence, method)
         }
+        Rule::Subset { .. } => Point { n, estimate: f64::NAN, ci95: None },
     }
 }
 
@@ -168,13 +169,14 @@ pub fn series(robust: &Robust, all: &[SampleResult], gates: &[Verdict]) -> Vec<S
     let method = Method::of(robust);
     let pre = prefixes(s.len() as u64, robust.replicates);
     let mut out = Vec::new();
-    for (g, v) in robust.gates.iter().zip(gates) {
+    // A subset-simulation gate's estimate does not come from the samples: no series.
+    for (g, v) in robust.gates.iter().zip(gates).filter(|(g, _)| !matches!(g.rule, Rule::Subset { .. })) {
         let points = pre.iter().map(|&n| gate_point(&g.rule, &s[..n as usize], &method)).collect();
         let metric = match &g.rule {
             Rule::Statistic { metric, .. } | Rule::Exceedance { metric, .. } => {
                 Some(robust.metrics[*metric].name)
             }
-            Rule::Failure { .. } => None,
+            Rule::Failure { .. } | Rule::Subset { .. } => None,
         };
         let mut series = Series::new(v.name.clone(), "gate", metric, points);
         series.limit = Some(v.limit);

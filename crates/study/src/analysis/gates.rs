@@ -33,10 +33,19 @@ pub struct Verdict {
 }
 
 /// Evaluates the gates on a run's results (every run, in index order).
-pub fn verdicts(robust: &Robust, all: &[SampleResult]) -> Vec<Verdict> {
+/// A subset-simulation gate's verdict is its estimate's ([`super::rare`]): `rare` holds them.
+pub fn verdicts(robust: &Robust, all: &[SampleResult], rare: &[super::rare::Rare]) -> Vec<Verdict> {
     let results = crate::exec::results::samples(robust, all);
     let method = Method::of(robust);
-    robust.gates.iter().map(|g| verdict(g, &results, robust.metrics, &method)).collect()
+    robust
+        .gates
+        .iter()
+        .enumerate()
+        .map(|(i, g)| match rare.iter().find(|r| r.gate == i) {
+            Some(r) => r.verdict(g),
+            None => verdict(g, &results, robust.metrics, &method),
+        })
+        .collect()
 }
 
 /// The statistic of `vals` (failed samples already ±∞).
@@ -125,6 +134,14 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
             method,
             &format!("exceed {threshold} (failed samples included)"),
         ),
+        Rule::Subset { limit, .. } => Verdict {
+            name: g.name.clone(),
+            passed: false,
+            value: f64::NAN,
+            limit: *limit,
+            estimate: None,
+            detail: "subset simulation did not run (a shard or a merge cannot run it)".into(),
+        },
         Rule::Failure { limit, confidence } => probability_verdict(
             g,
             &gated_events(&g.rule, results).unwrap_or_default(),
@@ -213,12 +230,12 @@ mod tests {
     fn statistic_gates_on_exact_values() {
         // 1..=100: type-7 p95 = 1 + 0.95 · 99 = 95.05, mean 50.5, max 100.
         let r = results(100, 0);
-        let v = verdicts(&robust(vec![stat(P95, 95.05, true), stat(P95, 95.0, true)]), &r);
+        let v = verdicts(&robust(vec![stat(P95, 95.05, true), stat(P95, 95.0, true)]), &r, &[]);
         assert!((v[0].value - 95.05).abs() < 1e-12 && v[0].passed && !v[1].passed);
         let v =
-            verdicts(&robust(vec![stat(Statistic::Mean, 50.5, true), stat(Statistic::Min, 1.0, false)]), &r);
+            verdicts(&robust(vec![stat(Statistic::Mean, 50.5, true), stat(Statistic::Min, 1.0, false)]), &r, &[]);
         assert!(v[0].passed && v[0].value == 50.5 && v[1].passed && v[1].value == 1.0);
-        let v = verdicts(&robust(vec![stat(Statistic::Max, 99.0, true)]), &r);
+        let v = verdicts(&robust(vec![stat(Statistic::Max, 99.0, true)]), &r, &[]);
         assert!(!v[0].passed && v[0].value == 100.0);
         assert!(v[0].detail.contains("0 failed samples counted as +inf"), "{}", v[0].detail);
     }
@@ -228,22 +245,22 @@ mod tests {
         // 20 clean samples and 1 failed: p95 (h = 19) is the 20th order statistic, 20: a clean
         // value. This was NaN (0 × inf) and failed the gate.
         let r = results(20, 1);
-        let v = verdicts(&robust(vec![stat(P95, 100.0, true)]), &r);
+        let v = verdicts(&robust(vec![stat(P95, 100.0, true)]), &r, &[]);
         assert_eq!(v[0].value, 20.0);
         assert!(v[0].passed, "{}", v[0].detail);
         assert!(v[0].detail.contains("1 failed samples counted as +inf"));
         // The max, mean and std see the failure as +inf (at_most) and fail.
         for s in [Statistic::Max, Statistic::Mean, Statistic::Std] {
-            let v = verdicts(&robust(vec![stat(s, 1e300, true)]), &r);
+            let v = verdicts(&robust(vec![stat(s, 1e300, true)]), &r, &[]);
             assert!(!v[0].passed && v[0].value == f64::INFINITY, "{s:?}: {}", v[0].value);
         }
         // at_least: the failure is -inf, so the min is -inf and fails; p05 still sees clean values.
-        let v = verdicts(&robust(vec![stat(Statistic::Min, 0.0, false)]), &r);
+        let v = verdicts(&robust(vec![stat(Statistic::Min, 0.0, false)]), &r, &[]);
         assert!(!v[0].passed && v[0].value == f64::NEG_INFINITY);
-        let v = verdicts(&robust(vec![stat(Statistic::Quantile(QuantileName::P05), 1.0, false)]), &r);
+        let v = verdicts(&robust(vec![stat(Statistic::Quantile(QuantileName::P05), 1.0, false)]), &r, &[]);
         assert!(v[0].value.is_finite() && v[0].passed, "{}", v[0].value);
         // With two failed samples in 21 the p95 lies between 19 and +inf: +inf, fails.
-        let v = verdicts(&robust(vec![stat(P95, 100.0, true)]), &results(19, 2));
+        let v = verdicts(&robust(vec![stat(P95, 100.0, true)]), &results(19, 2), &[]);
         assert!(!v[0].passed && v[0].value == f64::INFINITY);
     }
 
@@ -252,7 +269,7 @@ mod tests {
         // 1..=100 with threshold 90: 10 exceed, plus 2 failed samples → 12 of 102.
         let r = results(100, 2);
         let rule = Rule::Exceedance { metric: 0, threshold: 90.0, limit: 0.2, confidence: 0.95 };
-        let v = verdicts(&robust(vec![rule, Rule::Failure { limit: 0.01, confidence: 0.95 }]), &r);
+        let v = verdicts(&robust(vec![rule, Rule::Failure { limit: 0.01, confidence: 0.95 }]), &r, &[]);
         assert_eq!(v[0].estimate, Some(12.0 / 102.0));
         assert_eq!(v[0].value, stats::clopper_pearson_upper(12, 102, 0.95));
         assert!(v[0].passed, "{}", v[0].detail);
@@ -261,7 +278,7 @@ mod tests {
         // No failure in n samples: the bound is 1 − 0.05^(1/n) ≤ 0.01 from n ≥ ln 0.05 / ln 0.99
         // = 298.07 (the rule of three, 3/n): 298 clean samples do not pass a 1 % gate, 299 do.
         let gate = robust(vec![Rule::Failure { limit: 0.01, confidence: 0.95 }]);
-        assert!(!verdicts(&gate, &results(298, 0))[0].passed);
-        assert!(verdicts(&gate, &results(299, 0))[0].passed);
+        assert!(!verdicts(&gate, &results(298, 0), &[])[0].passed);
+        assert!(verdicts(&gate, &results(299, 0), &[])[0].passed);
     }
 }

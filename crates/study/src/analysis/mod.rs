@@ -18,6 +18,7 @@ use serde::{Serialize, Serializer};
 pub mod compare;
 pub mod convergence;
 pub mod gates;
+pub mod rare;
 pub mod intervals;
 pub mod sobol;
 pub mod stats;
@@ -116,6 +117,9 @@ pub struct Summary {
     /// Estimates and intervals of every gated statistic and every index over the prefixes of
     /// R · 2^k samples.
     pub convergence: Vec<convergence::Series>,
+    /// The subset-simulation gates' estimates, in file order (studies with such gates).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub subset: Vec<rare::Rare>,
 }
 
 pub use crate::exec::results::samples;
@@ -187,6 +191,7 @@ impl Summary {
             gates,
             sensitivity: PerMetric(sensitivity, robust.metrics),
             regression: PerMetric(regression, robust.metrics),
+            subset: Vec::new(),
         }
     }
 

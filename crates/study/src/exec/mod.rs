@@ -25,6 +25,7 @@ pub mod fan;
 pub mod out;
 pub mod results;
 pub mod shard;
+pub mod subset;
 
 pub use fan::Fan;
 pub use out::OutDir;
@@ -108,6 +109,11 @@ const JOURNAL_META: &str = "samples.journal.json";
 const JOURNAL_FAN: &str = "samples.journal.fan";
 /// The SHA-256 of the journal's rows after each block.
 const JOURNAL_SHA: &str = "samples.journal.sha256";
+/// The journal of the subset-simulation gates' evaluations (the run's meta data is the
+/// samples journal's).
+const SUBSET_JOURNAL: &str = "samples.journal.subset.csv";
+/// The SHA-256 of its rows after each level.
+const SUBSET_JOURNAL_SHA: &str = "samples.journal.subset.sha256";
 
 /// Command-line choices of a run.
 #[derive(Clone, Debug)]
@@ -199,7 +205,13 @@ pub fn caught(sim: impl FnOnce() -> clutch::Outcome) -> clutch::Outcome {
 /// whose parameters the model rejects, or whose simulation panics, is a `failed` result with
 /// the reason; it never aborts the run.
 pub fn run_sample(plan: &Plan, i: u64, points: usize) -> (SampleResult, Vec<Signals>) {
-    let values: Box<[f64]> = plan.values(i).into();
+    evaluate(plan, i, plan.values(i).into(), points)
+}
+
+/// Runs the launch (or the function) of one set of parameter values, as result `i`, keeping
+/// its values on the first `points` points of the fan-chart grid: the one evaluation of
+/// [`run_sample`] and of the subset-simulation gates ([`subset`]).
+pub fn evaluate(plan: &Plan, i: u64, values: Box<[f64]>, points: usize) -> (SampleResult, Vec<Signals>) {
     if let Some(f) = &plan.study.function {
         let y = f.eval(&values);
         let mut metrics = [f64::NAN; results::MAX_METRICS];
@@ -265,11 +277,42 @@ pub fn verify_rows(plan: &Plan, results: &[SampleResult], indices: &[u64], what:
 struct Journal<'a> {
     out: &'a OutDir,
     rows: std::path::PathBuf,
+    /// The name of the file of the rows' SHA-256.
+    sums: &'static str,
 }
 
 impl<'a> Journal<'a> {
     fn of(out: &'a OutDir) -> Journal<'a> {
-        Journal { out, rows: out.file(JOURNAL) }
+        Journal { out, rows: out.file(JOURNAL), sums: JOURNAL_SHA }
+    }
+
+    /// The journal of the subset-simulation gates' evaluations ([`subset`]).
+    fn of_subset(out: &'a OutDir) -> Journal<'a> {
+        Journal { out, rows: out.file(SUBSET_JOURNAL), sums: SUBSET_JOURNAL_SHA }
+    }
+
+    /// Refuses a journal written for another run.
+    fn check_meta(&self, meta: &RunMeta) -> Result<()> {
+        let text = std::fs::read_to_string(self.out.file(JOURNAL_META)).unwrap_or_default();
+        let m: RunMeta = serde_json::from_str(&text).map_err(|e| Error::Context {
+            what: "the journal's samples.journal.json is missing or unreadable: run without --resume".into(),
+            source: Box::new(e),
+        })?;
+        if m != *meta {
+            refuse!(
+                "{}: the journal was written for another run (study file, samples, seed or shard differ): run without --resume",
+                self.rows.display()
+            );
+        }
+        Ok(())
+    }
+
+    /// The rows of the journal up to its last recorded SHA-256, with their header.
+    fn trusted_rows(&self, plan: &Plan) -> Result<(Vec<String>, Vec<SampleResult>)> {
+        let bytes = std::fs::read(&self.rows).map_err(Error::io(&self.rows, "cannot read"))?;
+        let trusted = self.verified_length(&bytes)?;
+        let text = String::from_utf8_lossy(&bytes[..trusted]);
+        Ok(parse_rows(&text, plan.study.robust.uncertain.len(), plan.study.robust.metrics.len()))
     }
 
     /// The complete rows of an interrupted run of the same study, samples, seed and shard, with
@@ -283,21 +326,8 @@ impl<'a> Journal<'a> {
         (lo, hi): (u64, u64),
         fan: &mut Fan,
     ) -> Result<Vec<SampleResult>> {
-        let text = std::fs::read_to_string(self.out.file(JOURNAL_META)).unwrap_or_default();
-        let m: RunMeta = serde_json::from_str(&text).map_err(|e| Error::Context {
-            what: "the journal's samples.journal.json is missing or unreadable: run without --resume".into(),
-            source: Box::new(e),
-        })?;
-        if m != *meta {
-            refuse!(
-                "{}: the journal was written for another run (study file, samples, seed or shard differ): run without --resume",
-                self.rows.display()
-            );
-        }
-        let bytes = std::fs::read(&self.rows).map_err(Error::io(&self.rows, "cannot read"))?;
-        let trusted = self.verified_length(&bytes)?;
-        let text = String::from_utf8_lossy(&bytes[..trusted]);
-        let (h, rows) = parse_rows(&text, plan.study.robust.uncertain.len(), plan.study.robust.metrics.len());
+        self.check_meta(meta)?;
+        let (h, rows) = self.trusted_rows(plan)?;
         if h != header {
             refuse!("{}: unexpected header: run without --resume", self.rows.display());
         }
@@ -337,7 +367,7 @@ impl<'a> Journal<'a> {
 
     /// The length of the rows file up to which its recorded hashes match; refuses a mismatch.
     fn verified_length(&self, bytes: &[u8]) -> Result<usize> {
-        let sums = self.out.file(JOURNAL_SHA);
+        let sums = self.out.file(self.sums);
         let text = std::fs::read_to_string(&sums).unwrap_or_default();
         let (mut hasher, mut at, mut trusted) = (Sha256::new(), 0usize, None);
         for line in text.lines() {
@@ -409,15 +439,20 @@ impl Appender {
     /// Starts the journal files with `bytes` (the header and the rows kept).
     fn start(out: &OutDir, meta: &RunMeta, bytes: &[u8]) -> Result<Appender> {
         out.write_now(JOURNAL_META, meta.to_json()?)?;
-        out.write_now(JOURNAL, bytes)?;
+        Appender::open(out, JOURNAL, JOURNAL_SHA, bytes)
+    }
+
+    /// Starts the rows file `rows` and its hash file `sums` with `bytes`.
+    fn open(out: &OutDir, rows: &str, sums: &str, bytes: &[u8]) -> Result<Appender> {
+        out.write_now(rows, bytes)?;
         let hasher = Sha256::new_with_prefix(bytes);
-        out.write_now(JOURNAL_SHA, format!("{} {}\n", bytes.len(), hex(&hasher.clone().finalize())))?;
+        out.write_now(sums, format!("{} {}\n", bytes.len(), hex(&hasher.clone().finalize())))?;
         Ok(Appender {
-            rows: out.append(JOURNAL)?,
-            sums: out.append(JOURNAL_SHA)?,
+            rows: out.append(rows)?,
+            sums: out.append(sums)?,
             hasher,
             len: bytes.len(),
-            path: out.file(JOURNAL),
+            path: out.file(rows),
         })
     }
 

@@ -46,8 +46,9 @@ fn runner_owned(name: &str) -> bool {
 
 /// Whether a name is one of the runner's output files (the only names a stale-file sweep removes).
 fn output_name(name: &str) -> bool {
-    const FIXED: [&str; 11] = [
+    const FIXED: [&str; 12] = [
         "samples.csv",
+        "subset.csv",
         "fan.csv",
         "summary.json",
         "junit.xml",
@@ -59,9 +60,9 @@ fn output_name(name: &str) -> bool {
         "fan.bin",
         "shard.json",
     ];
-    const CHARTS: [&str; 11] = [
+    const CHARTS: [&str; 12] = [
         "hist_", "ecdf_", "tornado_", "scatter_", "fan_", "fig", "status", "torques", "position", "jerk",
-        "diff_",
+        "diff_", "subset_",
     ];
     let plain = !name.contains(['/', '\\']) && !name.starts_with('.');
     plain && (FIXED.contains(&name) || (name.ends_with(".svg") && CHARTS.iter().any(|c| name.starts_with(c))))

@@ -52,6 +52,11 @@ pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
             r.replicates
         );
     }
+    if opts.shard.is_some() && r.gates.iter().any(|g| matches!(g.rule, crate::spec::Rule::Subset { .. })) {
+        refuse!(
+            "--shard: the study has subset-simulation gates, whose levels each depend on the results of the level before, so they cannot be split into shards: run it unsharded (its levels run in parallel on the machine's cores)"
+        );
+    }
     if let Some((k, n)) = opts.shard
         && n > runs
     {
@@ -76,9 +81,10 @@ pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
 pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) -> Result<bool> {
     let plan = Plan::new(study, opts.samples, opts.seed)?;
     let run = exec::run(&plan, study_path, out, opts)?;
+    let subset = exec::subset::run_gates(&plan, out, opts, &run.meta)?;
     let passed = match opts.shard {
         Some(_) => true,
-        None => finish(study, study_path, &run.results, &run.fan, out)?,
+        None => finish(study, study_path, &run.results, &run.fan, &subset, out)?,
     };
     Ok(passed)
 }
@@ -90,10 +96,13 @@ pub fn finish(
     study_path: &Path,
     results: &[SampleResult],
     fan: &Fan,
+    subset: &[exec::subset::GateRuns],
     out: &OutDir,
 ) -> Result<bool> {
     let t0 = std::time::Instant::now();
-    let summary = Summary::new(&study.name, &study.robust, results, verdicts(&study.robust, results));
+    let rare = crate::analysis::rare::summaries(&study.robust, subset);
+    let mut summary = Summary::new(&study.name, &study.robust, results, verdicts(&study.robust, results, &rare));
+    summary.subset = rare;
     phase::add(&phase::STATISTICS, t0);
     let t0 = std::time::Instant::now();
     out.write("summary.json", summary.to_json()?)?;
@@ -106,7 +115,7 @@ pub fn finish(
         results.into()
     };
     if study.function.is_some() {
-        report::write(study, &path, &samples, &summary, None, out)?;
+        report::write(study, &path, &samples, &summary, None, subset, out)?;
     } else {
         let mut nominal = Vec::new();
         // Recorded as the samples are, so the nominal line and the bands read the same jerk.
@@ -118,7 +127,7 @@ pub fn finish(
                 crate::write::visible(&o.reason, &[])
             );
         }
-        report::write(study, &path, &samples, &summary, Some((fan, &nominal)), out)?;
+        report::write(study, &path, &samples, &summary, Some((fan, &nominal)), subset, out)?;
     }
     phase::add(&phase::REPORT, t0);
     for v in &summary.gates {
@@ -154,31 +163,74 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
     out.transaction(|| {
         let header = exec::results::header(&s.study.robust.parameter_names(), s.study.robust.metrics);
         out.write_with("samples.csv", |w| exec::results::write_csv(w, &header, &s.results))?;
-        finish(&s.study, &s.meta.file, &s.results, &s.fan, &out)
+        finish(&s.study, &s.meta.file, &s.results, &s.fan, &[], &out)
     })
 }
 
-/// Re-runs sample `sample` of a run with `samples` samples and `seed` alone, with its
-/// trajectory and charts beside the nominal launch.
-pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -> Result<()> {
+/// What `study replay` re-runs.
+pub enum Replayed {
+    /// Run i of the run.
+    Sample(u64),
+    /// The uncertain parameters at these values, `PATH=VALUE` each.
+    Values(Vec<String>),
+}
+
+/// The values of `--set PATH=VALUE` arguments, in the order of the study's uncertain
+/// parameters: each parameter exactly once, a finite number.
+fn set_values(study: &Study, set: &[String]) -> Result<Vec<f64>> {
+    let names = study.robust.parameter_names();
+    let mut values = vec![None; names.len()];
+    for a in set {
+        let Some((path, v)) = a.split_once('=') else {
+            refuse!("--set {a}: expected PATH=VALUE, e.g. clutch.mu=0.31");
+        };
+        let Some(j) = names.iter().position(|n| n == path.trim()) else {
+            refuse!("--set {a}: `{path}` is not an uncertain parameter of the study ({})", names.join(", "));
+        };
+        let Ok(x) = v.trim().parse::<f64>() else { refuse!("--set {a}: `{v}` is not a number") };
+        if !x.is_finite() {
+            refuse!("--set {a}: the value must be finite");
+        }
+        if values[j].replace(x).is_some() {
+            refuse!("--set {a}: `{path}` is given twice");
+        }
+    }
+    let missing: Vec<&str> =
+        names.iter().zip(&values).filter(|(_, v)| v.is_none()).map(|(n, _)| n.as_str()).collect();
+    if !missing.is_empty() {
+        refuse!("--set: give every uncertain parameter; missing {}", missing.join(", "));
+    }
+    Ok(values.into_iter().flatten().collect())
+}
+
+/// Re-runs sample `sample` of a run with `samples` samples and `seed` alone (or the launch at
+/// given values of the uncertain parameters), with its trajectory and charts beside the nominal
+/// launch.
+pub fn replay(study: &Study, which: Replayed, samples: u64, seed: u64, out: &Path) -> Result<()> {
     // The run's rules (replicates, the design's limits): a replay computes a sample of a run
     // that could have happened.
     check_run(study, &RunOptions { samples, seed, shard: None, resume: false, quiet: true })?;
-    let runs = study.robust.runs(samples);
-    if sample >= runs {
-        let what = if study.robust.sobol_indices { "runs (samples × (parameters + 2))" } else { "samples" };
-        refuse!("--sample {sample}: the study has {runs} {what} (0..{})", runs - 1);
-    }
-    exec::check_out(study, out)?;
     let plan = Plan::new(study, samples, seed)?;
-    let values = plan.values(sample);
-    let l = plan.launch(&values).map_err(|e| crate::Error::Refused(format!("sample {sample}: {e}")))?;
+    let (values, sample) = match which {
+        Replayed::Sample(sample) => {
+            let runs = study.robust.runs(samples);
+            if sample >= runs {
+                let what =
+                    if study.robust.sobol_indices { "runs (samples × (parameters + 2))" } else { "samples" };
+                refuse!("--sample {sample}: the study has {runs} {what} (0..{})", runs - 1);
+            }
+            (plan.values(sample), format!("sample {sample}"))
+        }
+        Replayed::Values(set) => (set_values(study, &set)?, "the given point".to_string()),
+    };
+    exec::check_out(study, out)?;
+    let l = plan.launch(&values).map_err(|e| crate::Error::Refused(format!("{sample}: {e}")))?;
     let dt = study.launch.output_dt;
     let rows = crate::spec::trajectory_rows(&study.model.nominal.manoeuvre, dt)
         + crate::spec::trajectory_rows(&l.manoeuvre, dt);
     if rows > crate::spec::MAX_TRAJECTORY_ROWS {
         refuse!(
-            "sample {sample}: its trajectory and the nominal one would have {rows:.0} rows of launch.output_dt = {dt} s (its horizon {} s, settle {} s), more than {}",
+            "{sample}: its trajectory and the nominal one would have {rows:.0} rows of launch.output_dt = {dt} s (its horizon {} s, settle {} s), more than {}",
             l.manoeuvre.horizon,
             l.manoeuvre.settle,
             crate::spec::MAX_TRAJECTORY_ROWS
@@ -187,9 +239,9 @@ pub fn replay(study: &Study, sample: u64, samples: u64, seed: u64, out: &Path) -
     let out = OutDir::create(out)?;
     let set: Vec<(String, f64)> = study.robust.parameter_names().into_iter().zip(values).collect();
     let o =
-        out.transaction(|| crate::kinds::launch::replay(study, &l, &format!("sample {sample}"), set, &out))?;
+        out.transaction(|| crate::kinds::launch::replay(study, &l, &sample, set, &out))?;
     eprintln!(
-        "sample {sample}: {} {}; wrote {}",
+        "{sample}: {} {}; wrote {}",
         o.status.name(),
         crate::write::visible(&o.reason, &[]),
         crate::write::visible(&out.path().display().to_string(), &[])

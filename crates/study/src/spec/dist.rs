@@ -199,6 +199,23 @@ impl Dist {
         }
     }
 
+    /// The value at the standard-normal point z: the quantile of Φ(z), the transform that maps
+    /// the standard-normal space of subset simulation onto the distribution. A normal or
+    /// lognormal takes z directly (mean + sd z, exp(mu + sigma z): exact however far in the tail);
+    /// the others take u = Φ(z), computed as 1 − Φ(−z) above the median so that the upper tail
+    /// keeps its digits until u rounds to 1 (z > 8.3, where a bounded range is at its end anyway).
+    pub fn at_normal(&self, z: f64) -> f64 {
+        match *self {
+            Dist::Normal { mean, sd } => mean + sd * z,
+            Dist::Lognormal { mu, sigma } => (mu + sigma * z).exp(),
+            _ => {
+                let n = std_normal();
+                let u = if z > 0.0 { 1.0 - n.cdf(-z) } else { n.cdf(z) };
+                self.quantile(u)
+            }
+        }
+    }
+
     /// The values a bounded distribution can reach at its ends (or every value of a list), to be
     /// checked against the model's rules before a study runs; empty for unbounded distributions.
     pub fn extremes(&self) -> Vec<f64> {
@@ -247,6 +264,38 @@ impl Dist {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_standard_normal_transform_is_the_quantile_of_phi_and_finite_in_the_tails() {
+        let n = Normal::standard();
+        let dists = [
+            Dist::Uniform { low: 0.25, high: 0.32 },
+            Dist::Normal { mean: 0.3, sd: 0.01 },
+            Dist::TruncatedNormal { mean: 0.3, sd: 0.02, low: 0.27, high: 0.36 },
+            Dist::Lognormal { mu: -1.0, sigma: 0.2 },
+            Dist::Triangular { low: 0.0, mode: 0.2, high: 1.0 },
+            Dist::Discrete { values: vec![1.0, 2.0, 3.0], weights: Some(vec![1.0, 2.0, 1.0]) },
+        ];
+        for d in &dists {
+            for z in [-3.0, -0.7, 0.0, 0.4, 2.5] {
+                let (a, b) = (d.at_normal(z), d.quantile(n.cdf(z)));
+                assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{d:?} at {z}: {a} against {b}");
+            }
+            // Far tails: finite, and at a bounded range's ends.
+            for z in [-40.0, -9.0, 9.0, 40.0] {
+                let v = d.at_normal(z);
+                assert!(v.is_finite(), "{d:?} at {z}: {v}");
+                if let Some((lo, hi)) = d.extremes().first().zip(d.extremes().last()) {
+                    assert!(v >= *lo && v <= *hi, "{d:?} at {z}: {v}");
+                }
+            }
+        }
+        // The upper tail keeps its digits: u = 1 − Φ(−z), not Φ(z) rounded.
+        let t = Dist::Triangular { low: 0.0, mode: 0.0, high: 1.0 };
+        let expect = 1.0 - (n.cdf(-6.0)).sqrt();
+        assert!((t.at_normal(6.0) - expect).abs() < 1e-15);
+        assert_eq!(Dist::Normal { mean: 1.0, sd: 2.0 }.at_normal(-7.5), -14.0);
+    }
 
     #[test]
     fn quantiles_match_closed_forms() {

@@ -166,6 +166,7 @@ struct StudyFile {
     uncertain: Vec<Uncertain>,
     #[serde(default)]
     gate: Vec<robust::GateFile>,
+    subset: Option<robust::SubsetFile>,
 }
 
 /// A checked study.
@@ -328,6 +329,7 @@ impl Study {
             nominal_follows_plant: file.nominal_follows_plant,
             uncertain: file.uncertain,
             gate: file.gate,
+            subset: file.subset,
         }
         .check(&source, &model, file.kind.sampled(), file.function.as_ref())?;
         let mut inputs = vec![source.path.clone()];

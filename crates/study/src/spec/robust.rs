@@ -145,6 +145,11 @@ pub struct GateFile {
     pub probability_at_most: Option<f64>,
     /// One-sided confidence of the probability's upper bound. Default 0.95.
     pub confidence: Option<f64>,
+    /// Threshold of a lower-tail event, P(metric < below) (subset-simulation gates).
+    pub below: Option<f64>,
+    /// How a probability is estimated: `sampling` (the study's samples, the default) or
+    /// `subset-simulation`.
+    pub method: Option<String>,
 }
 
 /// A statistic a gate can use, by its name in the file.
@@ -263,6 +268,123 @@ pub enum Rule {
         /// Confidence.
         confidence: f64,
     },
+    /// P(metric > threshold) (or < threshold) ≤ limit, estimated by subset simulation (its own
+    /// runs, [`Subset`]) and decided on the one-sided upper bound of its replicates.
+    Subset {
+        /// Metric index.
+        metric: usize,
+        /// Threshold.
+        threshold: f64,
+        /// true: the event is metric > threshold; false: metric < threshold.
+        above: bool,
+        /// Probability limit.
+        limit: f64,
+        /// Confidence of the upper bound.
+        confidence: f64,
+    },
+}
+
+impl Rule {
+    /// The event of a subset-simulation gate as text, `P(min_engine_speed_rpm < 400)`.
+    pub fn event(&self, metrics: &[clutch::MetricInfo]) -> Option<String> {
+        match self {
+            Rule::Subset { metric, threshold, above, .. } => Some(format!(
+                "P({} {} {})",
+                metrics[*metric].name,
+                if *above { ">" } else { "<" },
+                clutch::sig(*threshold)
+            )),
+            _ => None,
+        }
+    }
+}
+
+/// The settings of a study's subset-simulation gates (`[subset]`), checked.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Subset {
+    /// Points per level N.
+    pub samples_per_level: u64,
+    /// Conditional probability of the intermediate levels.
+    pub p0: f64,
+    /// Independent runs per gate.
+    pub replicates: u64,
+    /// Most levels of a run, level 0 included.
+    pub max_levels: u64,
+}
+
+impl Default for Subset {
+    /// N = 4000 a level and 4 replicates: on linear limit states with P from 1e-3 to 3e-7 in 2 to
+    /// 50 dimensions their mean was within 30 % of the exact value in 97–100 % of seeds with a
+    /// bias of 1–4 % (2000 × 8 costs the same and was biased 5–9 %, 1000 × 16 12–14 %: the level
+    /// estimator's bias falls as 1/N), and the 95 % interval covered 92–98 %. p0 = 0.1 is Au &
+    /// Beck's choice, within the 0.1–0.3 that Zuev et al. (2012) found efficient; 20 levels reach
+    /// 1e-20.
+    fn default() -> Subset {
+        Subset { samples_per_level: 4000, p0: 0.1, replicates: 4, max_levels: 20 }
+    }
+}
+
+/// `[subset]` as written.
+#[derive(Clone, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SubsetFile {
+    /// Points per level.
+    pub samples_per_level: Option<u64>,
+    /// Conditional probability of the intermediate levels.
+    pub p0: Option<f64>,
+    /// Independent runs per gate.
+    pub replicates: Option<u64>,
+    /// Most levels.
+    pub max_levels: Option<u64>,
+}
+
+/// Most evaluations the subset-simulation gates of a study may take in all (they are held in
+/// memory: about 300 bytes each).
+pub const MAX_SUBSET_EVALUATIONS: u64 = 10_000_000;
+
+impl SubsetFile {
+    /// Checks the settings.
+    fn check(&self, src: &Source) -> Result<Subset, FileError> {
+        let d = Subset::default();
+        let n = self.samples_per_level.unwrap_or(d.samples_per_level);
+        let p0 = self.p0.unwrap_or(d.p0);
+        let replicates = self.replicates.unwrap_or(d.replicates);
+        let max_levels = self.max_levels.unwrap_or(d.max_levels);
+        if !(100..=1_000_000).contains(&n) {
+            return Err(src.error("subset.samples_per_level", "must lie in [100, 1000000]"));
+        }
+        if !(p0 >= 0.01 && p0 <= 0.5) {
+            return Err(src.error("subset.p0", "must lie in [0.01, 0.5]"));
+        }
+        let seeds = n as f64 * p0;
+        if seeds.fract() != 0.0 || n % seeds as u64 != 0 {
+            return Err(src.error(
+                "subset.p0",
+                format!(
+                    "samples_per_level × p0 = {} must be a whole number of chains that divides samples_per_level = {n} (chains of equal length)",
+                    clutch::sig(seeds)
+                ),
+            ));
+        }
+        if !(2..=64).contains(&replicates) {
+            return Err(src.error(
+                "subset.replicates",
+                "must lie in [2, 64] (the interval comes from the spread of independent runs)",
+            ));
+        }
+        if !(1..=50).contains(&max_levels) {
+            return Err(src.error("subset.max_levels", "must lie in [1, 50]"));
+        }
+        Ok(Subset { samples_per_level: n, p0, replicates, max_levels })
+    }
+}
+
+impl Subset {
+    /// The most evaluations one run of a gate can take: N, then N − N p0 a level.
+    pub fn max_evaluations(&self) -> u64 {
+        let chains = (self.samples_per_level as f64 * self.p0) as u64;
+        self.samples_per_level + (self.max_levels - 1) * (self.samples_per_level - chains)
+    }
 }
 
 /// A named gate.
@@ -300,6 +422,8 @@ pub struct Robust {
     pub uncertain: Vec<Uncertain>,
     /// Gates.
     pub gates: Vec<Gate>,
+    /// Settings of the subset-simulation gates.
+    pub subset: Subset,
 }
 
 /// Largest sample count accepted (runs of the model: with Sobol' indices N(d + 2)).
@@ -339,6 +463,8 @@ pub struct RobustFile {
     /// Gates.
     #[serde(default)]
     pub gate: Vec<GateFile>,
+    /// Settings of the subset-simulation gates.
+    pub subset: Option<SubsetFile>,
 }
 
 fn prob_ok(p: f64) -> bool {
@@ -378,6 +504,25 @@ impl RobustFile {
             .enumerate()
             .map(|(i, g)| check_gate(src, i, g, metrics))
             .collect::<Result<Vec<_>, _>>()?;
+        let subset = self.subset.as_ref().map_or(Ok(Subset::default()), |f| f.check(src))?;
+        let subset_gates = gates.iter().filter(|g| matches!(g.rule, Rule::Subset { .. })).count() as u64;
+        if self.subset.is_some() && subset_gates == 0 {
+            return Err(src.error(
+                "subset",
+                "the [subset] settings belong to gates with method = \"subset-simulation\"; the study has none",
+            ));
+        }
+        let evaluations = subset_gates * subset.replicates * subset.max_evaluations();
+        if evaluations > MAX_SUBSET_EVALUATIONS {
+            return Err(src.error(
+                "subset",
+                format!(
+                    "{subset_gates} subset-simulation gates × {} replicates × up to {} evaluations a run (samples_per_level, then samples_per_level × (1 − p0) for each of max_levels − 1 levels) is {evaluations}, more than {MAX_SUBSET_EVALUATIONS}",
+                    subset.replicates,
+                    subset.max_evaluations()
+                ),
+            ));
+        }
         let qmc = self.design != Design::MonteCarlo;
         let replicates = self.replicates.unwrap_or(DEFAULT_REPLICATES.min(samples.max(1)));
         let robust = Robust {
@@ -391,6 +536,7 @@ impl RobustFile {
             nominal_follows_plant: self.nominal_follows_plant,
             uncertain: self.uncertain,
             gates,
+            subset,
         };
         if sampled {
             if samples == 0 {
@@ -757,6 +903,101 @@ fn check_gate(
     if !prob_ok(confidence) {
         return Err(src.error(&format!("{key}.confidence"), "must lie in (0, 1)"));
     }
+    let rule = match g.method.as_deref().unwrap_or("sampling") {
+        "sampling" => sampled_rule(src, &key, g, metric, confidence)?,
+        "subset-simulation" => subset_rule(src, &key, g, metric, confidence)?,
+        other => {
+            return Err(src.error(
+                &format!("{key}.method"),
+                format!("`{other}`: must be sampling (the default) or subset-simulation"),
+            ));
+        }
+    };
+    let name = g.name.clone().unwrap_or_else(|| match &rule {
+        Rule::Statistic { metric, statistic, limit, upper } => {
+            format!(
+                "{} of {} {} {limit}",
+                statistic.name(),
+                metrics[*metric].name,
+                if *upper { "at most" } else { "at least" }
+            )
+        }
+        Rule::Exceedance { metric, threshold, limit, confidence } => format!(
+            "P({} > {threshold}) at most {} % at {} % confidence",
+            metrics[*metric].name,
+            limit * 100.0,
+            confidence * 100.0
+        ),
+        Rule::Failure { limit, confidence } => {
+            format!("P(failure) at most {} % at {} % confidence", limit * 100.0, confidence * 100.0)
+        }
+        Rule::Subset { limit, confidence, .. } => format!(
+            "{} at most {} at {} % confidence (subset simulation)",
+            rule.event(metrics).unwrap_or_default(),
+            clutch::sig(*limit),
+            confidence * 100.0
+        ),
+    });
+    Ok(Gate { name, rule })
+}
+
+/// A subset-simulation gate: a metric, exactly one of `exceeds` and `below`, and
+/// `probability_at_most`.
+fn subset_rule(
+    src: &Source,
+    key: &str,
+    g: &GateFile,
+    metric: Option<usize>,
+    confidence: f64,
+) -> Result<Rule, FileError> {
+    let Some(metric) = metric else {
+        return Err(src.error(key, "a subset-simulation gate needs a metric"));
+    };
+    for (k, given) in [
+        ("statistic", g.statistic.is_some()),
+        ("failures", g.failures.is_some()),
+        ("at_most", g.at_most.is_some()),
+        ("at_least", g.at_least.is_some()),
+    ] {
+        if given {
+            return Err(src.error(
+                &format!("{key}.{k}"),
+                "a subset-simulation gate takes metric, exceeds or below, probability_at_most and confidence (a failure counts as in the event; gate a continuous margin such as min_engine_speed_rpm)",
+            ));
+        }
+    }
+    let (threshold, above, tkey) = match (g.exceeds, g.below) {
+        (Some(t), None) => (t, true, "exceeds"),
+        (None, Some(t)) => (t, false, "below"),
+        _ => return Err(src.error(key, "a subset-simulation gate needs exactly one of exceeds, below")),
+    };
+    if !threshold.is_finite() {
+        return Err(src.error(&format!("{key}.{tkey}"), "must be finite"));
+    }
+    let limit = g
+        .probability_at_most
+        .ok_or_else(|| src.error(key, "a subset-simulation gate needs probability_at_most"))?;
+    if !prob_ok(limit) {
+        return Err(src.error(&format!("{key}.probability_at_most"), "must lie in (0, 1)"));
+    }
+    Ok(Rule::Subset { metric, threshold, above, limit, confidence })
+}
+
+/// A gate on the study's samples: one of the three forms.
+fn sampled_rule(
+    src: &Source,
+    key: &str,
+    g: &GateFile,
+    metric: Option<usize>,
+    confidence: f64,
+) -> Result<Rule, FileError> {
+    let key = key.to_string();
+    if g.below.is_some() {
+        return Err(src.error(
+            &format!("{key}.below"),
+            "`below` belongs to gates with method = \"subset-simulation\"; a gate on the samples takes `exceeds`",
+        ));
+    }
     let rule = match (metric, &g.statistic, g.exceeds, g.failures) {
         (Some(m), Some(stat), None, None) => {
             let stat = statistic_at(src, &key, stat)?;
@@ -815,26 +1056,7 @@ fn check_gate(
             ));
         }
     };
-    let name = g.name.clone().unwrap_or_else(|| match &rule {
-        Rule::Statistic { metric, statistic, limit, upper } => {
-            format!(
-                "{} of {} {} {limit}",
-                statistic.name(),
-                metrics[*metric].name,
-                if *upper { "at most" } else { "at least" }
-            )
-        }
-        Rule::Exceedance { metric, threshold, limit, confidence } => format!(
-            "P({} > {threshold}) at most {} % at {} % confidence",
-            metrics[*metric].name,
-            limit * 100.0,
-            confidence * 100.0
-        ),
-        Rule::Failure { limit, confidence } => {
-            format!("P(failure) at most {} % at {} % confidence", limit * 100.0, confidence * 100.0)
-        }
-    });
-    Ok(Gate { name, rule })
+    Ok(rule)
 }
 
 impl Robust {

@@ -9,6 +9,7 @@ pub mod compare;
 pub mod indices;
 pub mod launch;
 pub mod plot;
+pub mod rare;
 pub mod report;
 
 /// `s` with every control or text-direction character ([`crate::spec::unsafe_char`]) but those

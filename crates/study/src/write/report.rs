@@ -61,7 +61,7 @@ pub fn gate_lines(robust: &Robust, m: usize) -> Vec<(f64, String)> {
 
 /// A parameter's name as titles and tornado rows show it ("facing wear w"; the path if the
 /// table does not know it).
-fn param_name(path: &str) -> &str {
+pub(super) fn param_name(path: &str) -> &str {
     param(path).map_or(path, |p| p.name)
 }
 
@@ -263,7 +263,7 @@ pub fn fan_chart(b: &Bands, nominal: &[Sample]) -> Result<String> {
     })
 }
 
-fn slug(s: &str) -> String {
+pub(super) fn slug(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect()
 }
 
@@ -284,6 +284,7 @@ pub fn write(
     results: &[SampleResult],
     summary: &Summary,
     fan: Option<(&Fan, &[Sample])>,
+    subset: &[crate::exec::subset::GateRuns],
     out: &OutDir,
 ) -> Result<()> {
     // A metric's charts (and the fan charts) are drawn in parallel up to PARALLEL_CHARTS_MAX
@@ -320,6 +321,7 @@ pub fn write(
         }
         body.push_str(&imgs);
     }
+    body.push_str(&super::rare::subset_html(study, study_path, summary, subset, out)?);
     body.push_str(&super::indices::convergence_html(study, summary, out)?);
     body.push_str(&super::indices::sobol_html(study, summary, out)?);
     body.push_str("<h2>Metrics</h2>\n");
@@ -393,7 +395,7 @@ fn replay_command(study: &Study, study_path: &str, index: u64) -> String {
 fn gate_unit(robust: &Robust, rule: &Rule) -> &'static str {
     match rule {
         Rule::Statistic { metric, .. } => robust.metrics[*metric].unit,
-        Rule::Exceedance { .. } | Rule::Failure { .. } => "– (probability)",
+        Rule::Exceedance { .. } | Rule::Failure { .. } | Rule::Subset { .. } => "– (probability)",
     }
 }
 
@@ -478,7 +480,8 @@ fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> Stri
         .iter()
         .filter_map(|g| match g.rule {
             Rule::Statistic { metric, .. } | Rule::Exceedance { metric, .. } => Some(metric),
-            Rule::Failure { .. } => None,
+            // A subset-simulation gate's points are in its own section.
+            Rule::Failure { .. } | Rule::Subset { .. } => None,
         })
         .collect();
     gated.sort();
