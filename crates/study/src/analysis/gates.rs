@@ -217,6 +217,7 @@ mod tests {
             nominal_follows_plant: false,
             uncertain: Vec::new(),
             gates: rules.into_iter().map(|rule| Gate { name: "g".into(), rule }).collect(),
+            subset: Default::default(),
         }
     }
 

@@ -397,6 +397,7 @@ mod tests {
             nominal_follows_plant: false,
             uncertain: Vec::new(),
             gates: Vec::new(),
+            subset: Default::default(),
         };
         let mut metrics = [1.0; Metrics::COUNT];
         metrics[0] = 2.0;

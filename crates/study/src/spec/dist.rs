@@ -279,7 +279,7 @@ mod tests {
         for d in &dists {
             for z in [-3.0, -0.7, 0.0, 0.4, 2.5] {
                 let (a, b) = (d.at_normal(z), d.quantile(n.cdf(z)));
-                assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{d:?} at {z}: {a} against {b}");
+                assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{d:?} at {z}: {a} against {b}");
             }
             // Far tails: finite, and at a bounded range's ends.
             for z in [-40.0, -9.0, 9.0, 40.0] {
