@@ -202,8 +202,10 @@ impl Dist {
     /// The value at the standard-normal point z: the quantile of Φ(z), the transform that maps
     /// the standard-normal space of subset simulation onto the distribution. A normal or
     /// lognormal takes z directly (mean + sd z, exp(mu + sigma z): exact however far in the tail);
-    /// the others take u = Φ(z), computed as 1 − Φ(−z) above the median so that the upper tail
-    /// keeps its digits until u rounds to 1 (z > 8.3, where a bounded range is at its end anyway).
+    /// the others take u = Φ(z), computed as 1 − Φ(−z) above the median (Φ(z) itself would round
+    /// there first). u resolves an upper-tail probability to 2^-53: beyond z ≈ 8.2 it rounds to 1
+    /// and the value is the range's upper end, a point a subset run meets with probability
+    /// below 1e-16.
     pub fn at_normal(&self, z: f64) -> f64 {
         match *self {
             Dist::Normal { mean, sd } => mean + sd * z,
@@ -290,10 +292,11 @@ mod tests {
                 }
             }
         }
-        // The upper tail keeps its digits: u = 1 − Φ(−z), not Φ(z) rounded.
+        // The upper tail to the resolution of u (2^-53): u = 1 − Φ(−z).
         let t = Dist::Triangular { low: 0.0, mode: 0.0, high: 1.0 };
         let expect = 1.0 - (n.cdf(-6.0)).sqrt();
-        assert!((t.at_normal(6.0) - expect).abs() < 1e-15);
+        assert!((t.at_normal(6.0) - expect).abs() < 1e-12);
+        assert!(t.at_normal(6.0) < t.at_normal(6.1) && t.at_normal(6.1) < 1.0);
         assert_eq!(Dist::Normal { mean: 1.0, sd: 2.0 }.at_normal(-7.5), -14.0);
     }
 
