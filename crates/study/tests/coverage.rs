@@ -114,7 +114,7 @@ fn results(s: &Study, samples: u64, seed: u64) -> Vec<SampleResult> {
 /// The summary (statistics, indices, gates) of the run of `samples` samples with this seed.
 fn summary(s: &Study, samples: u64, seed: u64) -> Summary {
     let all = results(s, samples, seed);
-    Summary::new(&s.name, &s.robust, &all, verdicts(&s.robust, &all))
+    Summary::new(&s.name, &s.robust, &all, verdicts(&s.robust, &all, &[]))
 }
 
 fn exact(s: &Study) -> Exact {
@@ -337,7 +337,7 @@ fn saltelli_layout() {
     let a_rows = study::analysis::samples(&s.robust, &all);
     assert_eq!(a_rows.len() as u64, n);
     assert!(a_rows.iter().enumerate().all(|(b, r)| r.index == b as u64 * (d as u64 + 2)));
-    let sum = Summary::new(&s.name, &s.robust, &all, verdicts(&s.robust, &all));
+    let sum = Summary::new(&s.name, &s.robust, &all, verdicts(&s.robust, &all, &[]));
     assert_eq!((sum.samples as u64, sum.runs as u64), (n, n * (d as u64 + 2)));
     let mean = a_rows.iter().map(|r| r.metrics[0]).sum::<f64>() / n as f64;
     assert_eq!(sum.metrics.0[0].stats.as_ref().unwrap().summary.mean, mean);
@@ -675,7 +675,7 @@ fn statistic_coverage(
     }
     for seed in seeds(n_seeds) {
         let all = results(&s, n, seed);
-        let sum = Summary::new(&s.name, &s.robust, &all, verdicts(&s.robust, &all));
+        let sum = Summary::new(&s.name, &s.robust, &all, verdicts(&s.robust, &all, &[]));
         let st = sum.metrics.0[0].stats.as_ref().expect("statistics of y");
         t[0].0.add(st.summary.mean, st.ci95["mean"]);
         t[1].0.add(st.summary.p50, st.ci95["p50"]);
