@@ -358,7 +358,7 @@ fn error_unknown_top_level_key() {
         &format!("{HEAD}bogus = 1\n{ONE_UNCERTAIN}"),
         "5:1: `bogus`: unknown field `bogus`, expected one of `name`, `description`, `kind`, `preset`, \
          `clutch`, `driveline`, `controller`, `manoeuvre`, `solver`, `characteristic`, `launch`, `function`, \
-         `samples`, `seed`, `design`, `replicates`, `sobol_indices`, `nominal_follows_plant`, `uncertain`, `gate`",
+         `samples`, `seed`, `design`, `replicates`, `sobol_indices`, `nominal_follows_plant`, `uncertain`, `gate`, `subset`",
     );
 }
 

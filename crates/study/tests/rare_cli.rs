@@ -1,0 +1,241 @@
+//! Subset-simulation gates through the `study` binary: linear limit states g(u) = β − Σu_i/√d in
+//! d-dimensional standard-normal space (P = Φ(−β) exactly) at the default settings, above and
+//! below; byte-identical outputs across thread counts and after kill -9 + `--resume` (a function
+//! study and a launch study); sharding refused; `study replay --set`; the file rules.
+
+mod common;
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::{BIN, Dir, study, text};
+use statrs::distribution::{ContinuousCDF, Normal};
+
+/// A linear function study of d standard-normal inputs, y = Σ x_i/√d, with a subset-simulation
+/// gate `event` (e.g. `exceeds = 4.0`) and `extra` top-level text.
+fn linear(d: usize, seed: u64, event: &str, extra: &str) -> String {
+    let a = vec![1.0 / (d as f64).sqrt(); d];
+    let mut s = format!(
+        "name = \"lin\"\nkind = \"function\"\nsamples = 16\nseed = {seed}\n{extra}\n[function]\nname = \"linear\"\na = {a:?}\n"
+    );
+    for i in 1..=d {
+        s.push_str(&format!(
+            "\n[[uncertain]]\npath = \"x{i}\"\ndist = {{ kind = \"normal\", mean = 0.0, sd = 1.0 }}\n"
+        ));
+    }
+    s.push_str(&format!(
+        "\n[[gate]]\nmetric = \"y\"\n{event}\nprobability_at_most = 1e-3\nmethod = \"subset-simulation\"\n"
+    ));
+    s
+}
+
+fn summary(d: &Dir, out: &str) -> serde_json::Value {
+    serde_json::from_str(&d.read(&format!("{out}/summary.json"))).unwrap()
+}
+
+fn run(d: &Dir, file: &str, out: &str, more: &[&str]) -> std::process::Output {
+    let mut args = vec!["run", file, "--out", out, "--quiet"];
+    args.extend_from_slice(more);
+    study(&d.0, &args)
+}
+
+#[test]
+fn linear_limit_states_are_within_their_intervals_and_30_percent_at_the_defaults() {
+    let d = Dir::new("rare_linear");
+    let phi = Normal::standard();
+    // β and d beyond the issue's list too; the lower tail through `below`.
+    for (beta, dims, event) in [
+        (3.0, 2, "exceeds = 3.0"),
+        (4.0, 10, "exceeds = 4.0"),
+        (5.0, 2, "exceeds = 5.0"),
+        (5.0, 10, "below = -5.0"),
+        (4.3, 30, "exceeds = 4.3"),
+        (3.7, 7, "below = -3.7"),
+    ] {
+        let exact = phi.cdf(-beta);
+        d.write("l.toml", &linear(dims, 11, event, ""));
+        let o = run(&d, "l.toml", "out", &[]);
+        let s = summary(&d, "out");
+        let r = &s["subset"][0];
+        let (p, lo, hi) =
+            (r["probability"].as_f64().unwrap(), r["ci95"][0].as_f64().unwrap(), r["ci95"][1].as_f64().unwrap());
+        assert!(lo <= exact && exact <= hi, "β {beta} d {dims}: exact {exact:e} outside [{lo:e}, {hi:e}]");
+        assert!((p / exact - 1.0).abs() <= 0.3, "β {beta} d {dims}: {p:e} against {exact:e}");
+        assert!(r["reached"].as_bool().unwrap());
+        // The gate reads the one-sided bound: it passes when the bound is below 1e-3.
+        let upper = r["upper"].as_f64().unwrap();
+        assert!(upper > p && upper < hi);
+        assert_eq!(s["gates"][0]["passed"].as_bool().unwrap(), upper <= 1e-3);
+        assert_eq!(o.status.code(), Some(if upper <= 1e-3 { 0 } else { 1 }), "{}", text(&o.stderr));
+        // The levels fall to the threshold; the launches counted are the rows of subset.csv.
+        let levels = r["runs"][0]["levels"].as_array().unwrap();
+        assert_eq!(levels.last().unwrap()["threshold"].as_f64().unwrap(), 0.0);
+        let rows = d.read("out/subset.csv").lines().count() - 1;
+        assert_eq!(rows as u64, r["evaluations"].as_u64().unwrap());
+    }
+}
+
+#[test]
+fn same_bits_whatever_the_threads_and_the_junit_names_the_method() {
+    let d = Dir::new("rare_threads");
+    d.write("l.toml", &linear(3, 5, "exceeds = 3.5", "[subset]\nsamples_per_level = 500\nreplicates = 3\n"));
+    for (out, threads) in [("one", "1"), ("two", "2")] {
+        run(&d, "l.toml", out, &["--threads", threads]);
+    }
+    for f in ["summary.json", "subset.csv", "junit.xml", "index.html", "subset_levels_0.svg"] {
+        assert_eq!(d.read(&format!("one/{f}")), d.read(&format!("two/{f}")), "{f}");
+    }
+    let junit = d.read("one/junit.xml");
+    assert!(junit.contains("subset simulation"), "{junit}");
+    let s = summary(&d, "one");
+    assert_eq!(s["subset"][0]["runs"].as_array().unwrap().len(), 3);
+    assert_eq!(s["subset"][0]["samples_per_level"].as_u64(), Some(500));
+    // Another seed, other numbers.
+    run(&d, "l.toml", "seed", &["--seed", "6"]);
+    assert_ne!(d.read("one/subset.csv"), d.read("seed/subset.csv"));
+}
+
+/// A launch study with a subset-simulation gate on the engine speed's minimum: `slow` makes the
+/// launches slow enough to be killed mid-run.
+fn launch_study(slow: bool) -> String {
+    let solver = if slow { "\n[solver]\nrtol = 1e-10\n" } else { "" };
+    format!(
+        r#"name = "rare-launch"
+kind = "robustness"
+samples = 8
+seed = 2
+{solver}
+[[uncertain]]
+path = "clutch.mu"
+also = ["clutch.mu_s"]
+dist = {{ kind = "normal", mean = 0.28, sd = 0.02 }}
+
+[[uncertain]]
+path = "driveline.tl"
+dist = {{ kind = "lognormal", mu = 4.0, sigma = 0.4 }}
+
+[[gate]]
+metric = "min_engine_speed_rpm"
+below = 950.0
+probability_at_most = 0.5
+method = "subset-simulation"
+
+[subset]
+samples_per_level = 100
+replicates = 2
+max_levels = 3
+"#
+    )
+}
+
+#[test]
+fn a_killed_launch_run_resumes_to_the_same_bytes_and_shards_are_refused() {
+    let d = Dir::new("rare_resume");
+    d.write("r.toml", &launch_study(true));
+    let o = run(&d, "r.toml", "full", &["--threads", "2"]);
+    assert!(o.status.code().is_some_and(|c| c <= 1), "{}", text(&o.stderr));
+    // Kill once the subset journal holds a level past its header.
+    let journal = d.0.join("killed/samples.journal.subset.csv");
+    let mut child = Command::new(BIN)
+        .args(["run", "r.toml", "--out", "killed", "--quiet", "--threads", "1"])
+        .current_dir(&d.0)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    loop {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+        let rows = std::fs::read_to_string(&journal).map(|t| t.lines().count()).unwrap_or(0);
+        if rows > 1 {
+            break;
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "no subset journal rows after 120 s");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!d.0.join("killed/summary.json").exists());
+    let kept = std::fs::read_to_string(&journal).unwrap().lines().count() - 1;
+    let o = run(&d, "r.toml", "killed", &["--resume", "--threads", "2"]);
+    assert!(o.status.code().is_some_and(|c| c <= 1), "{}", text(&o.stderr));
+    for f in ["summary.json", "subset.csv", "samples.csv", "junit.xml", "index.html"] {
+        assert_eq!(d.read(&format!("killed/{f}")), d.read(&format!("full/{f}")), "{f} after resume");
+    }
+    assert!(!journal.exists(), "the journal stays after a finished run");
+    let total = d.read("full/subset.csv").lines().count() - 1;
+    assert!(kept > 0 && kept < total, "kept {kept} of {total}");
+    // A shard of such a study is refused before anything runs.
+    let o = run(&d, "r.toml", "shard", &["--shard", "0/2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("subset-simulation gates"), "{}", text(&o.stderr));
+    assert!(!d.0.join("shard").exists());
+}
+
+#[test]
+fn the_most_probable_point_replays_with_set() {
+    let d = Dir::new("rare_replay");
+    d.write("r.toml", &launch_study(false));
+    run(&d, "r.toml", "out", &[]);
+    let s = summary(&d, "out");
+    let mp = &s["subset"][0]["most_probable"];
+    let values: Vec<f64> = mp["values"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let html = d.read("out/index.html");
+    assert!(html.contains("Most probable failure point") && html.contains("study replay r.toml --set clutch.mu="));
+    let mu = format!("clutch.mu={}", values[0]);
+    let tl = format!("driveline.tl={}", values[1]);
+    let o = study(&d.0, &["replay", "r.toml", "--set", &mu, "--set", &tl, "--out", "replay"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    // The replayed launch is the evaluation: its metric is the one recorded.
+    let m: serde_json::Value = serde_json::from_str(&d.read("replay/metrics.json")).unwrap();
+    let got = m.to_string();
+    let want = mp["metric"].as_f64().unwrap();
+    assert!(got.contains(&format!("{want}")), "metrics.json has no {want}: {got}");
+    // Every parameter once, known, finite.
+    for (args, says) in [
+        (vec!["--set", &mu], "missing driveline.tl"),
+        (vec!["--set", &mu, "--set", &mu, "--set", &tl], "given twice"),
+        (vec!["--set", "clutch.r0=1", "--set", &mu, "--set", &tl], "not an uncertain parameter"),
+        (vec!["--set", "clutch.mu=x", "--set", &tl], "not a number"),
+    ] {
+        let mut a = vec!["replay", "r.toml", "--out", "bad"];
+        a.extend(args);
+        let o = study(&d.0, &a);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(text(&o.stderr).contains(says), "{}", text(&o.stderr));
+    }
+}
+
+#[test]
+fn the_file_rules_of_subset_gates() {
+    let d = Dir::new("rare_rules");
+    let base = linear(2, 1, "exceeds = 3.0", "");
+    for (from, to, key, says) in [
+        ("method = \"subset-simulation\"\n", "", "gate[0].below", "belongs to gates with method"),
+        ("method = \"subset-simulation\"", "method = \"importance\"", "gate[0].method", "must be sampling"),
+        ("exceeds = 3.0", "exceeds = 3.0\nbelow = 1.0", "gate[0]", "exactly one of exceeds, below"),
+        ("exceeds = 3.0", "statistic = \"p95\"", "gate[0].statistic", "a subset-simulation gate takes"),
+        ("probability_at_most = 1e-3\n", "", "gate[0]", "needs probability_at_most"),
+        ("seed = 1\n", "seed = 1\n[subset]\np0 = 0.3\n", "subset.p0", "must be a whole number of chains"),
+        ("seed = 1\n", "seed = 1\n[subset]\nreplicates = 1\n", "subset.replicates", "[2, 64]"),
+        ("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 50\n", "subset.samples_per_level", "[100"),
+        ("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 1000000\nreplicates = 64\n", "subset", "more than"),
+        ("seed = 1\n", "seed = 1\n[subset]\nlevels = 3\n", "subset", "unknown field"),
+    ] {
+        let mut text_ = base.replace(from, to);
+        if key == "gate[0].below" {
+            text_ = base.replace("exceeds = 3.0", "below = 3.0").replace(from, to);
+        }
+        d.write("bad.toml", &text_);
+        let o = study(&d.0, &["check", "bad.toml"]);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{key}: {err}");
+        assert!(err.contains(key) && err.contains(says), "{key} / {says}: {err}");
+    }
+    // [subset] without a subset-simulation gate.
+    let plain = base.replace("method = \"subset-simulation\"\n", "") + "\n[subset]\np0 = 0.2\n";
+    d.write("bad.toml", &plain);
+    let err = text(&study(&d.0, &["check", "bad.toml"]).stderr);
+    assert!(err.contains("subset") && err.contains("the study has none"), "{err}");
+}
