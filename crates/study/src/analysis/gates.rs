@@ -10,6 +10,7 @@
 use serde::Serialize;
 
 use super::intervals::Method;
+use super::rare::Rare;
 use super::stats;
 use crate::exec::SampleResult;
 use crate::spec::{Gate, Robust, Rule, Statistic};
@@ -34,7 +35,7 @@ pub struct Verdict {
 
 /// Evaluates the gates on a run's results (every run, in index order).
 /// A subset-simulation gate's verdict is its estimate's ([`super::rare`]): `rare` holds them.
-pub fn verdicts(robust: &Robust, all: &[SampleResult], rare: &[super::rare::Rare]) -> Vec<Verdict> {
+pub fn verdicts(robust: &Robust, all: &[SampleResult], rare: &[Rare]) -> Vec<Verdict> {
     let results = crate::exec::results::samples(robust, all);
     let method = Method::of(robust);
     robust
@@ -42,10 +43,47 @@ pub fn verdicts(robust: &Robust, all: &[SampleResult], rare: &[super::rare::Rare
         .iter()
         .enumerate()
         .map(|(i, g)| match rare.iter().find(|r| r.gate == i) {
-            Some(r) => r.verdict(g),
+            Some(r) => subset_verdict(r, g),
             None => verdict(g, &results, robust.metrics, &method),
         })
         .collect()
+}
+
+/// A subset-simulation gate's verdict: the one-sided upper bound of its estimate against the limit.
+fn subset_verdict(rare: &Rare, gate: &Gate) -> Verdict {
+    let Rule::Subset { limit, .. } = gate.rule else { unreachable!("a subset-simulation gate") };
+    let e = &rare.estimate;
+    let short = rare.runs.iter().filter(|r| !r.reached).count();
+    let caveat = if short > 0 {
+        format!(
+            "; {short} of {} runs stopped at max_levels before reaching the threshold, so the estimate over-states the probability",
+            rare.runs.len()
+        )
+    } else {
+        String::new()
+    };
+    Verdict {
+        name: gate.name.clone(),
+        passed: rare.upper <= limit,
+        value: rare.upper,
+        limit,
+        estimate: Some(e.probability),
+        detail: format!(
+            "subset simulation: {} = {} (coefficient of variation {}, 95 % interval [{}, {}]) from {} runs of {} points a level, {} launches ({} failed, counted in the event); one-sided {} % bound {} against the limit {}{caveat}",
+            rare.event,
+            clutch::sig(e.probability),
+            clutch::sig(e.cov),
+            clutch::sig(e.ci95[0]),
+            clutch::sig(e.ci95[1]),
+            rare.replicates,
+            rare.samples_per_level,
+            rare.evaluations,
+            rare.failed,
+            clutch::sig(rare.confidence * 100.0),
+            clutch::sig(rare.upper),
+            clutch::sig(limit)
+        ),
+    }
 }
 
 /// The statistic of `vals` (failed samples already ±∞).

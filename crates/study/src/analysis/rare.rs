@@ -18,9 +18,8 @@
 use serde::Serialize;
 use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
-use super::gates::Verdict;
 use crate::exec::subset::{GateRuns, Level};
-use crate::spec::{Gate, Robust, Rule};
+use crate::spec::{Robust, Rule};
 
 /// How a pooled interval was made (in `summary.json`).
 pub const METHOD: &str = "subset simulation (Au & Beck 2001), independent replicates: mean of their estimates, log-normal Student-t interval from their spread";
@@ -220,45 +219,6 @@ pub fn summaries(robust: &Robust, gates: &[GateRuns]) -> Vec<Rare> {
         .collect()
 }
 
-impl Rare {
-    /// The gate's verdict: the one-sided upper bound against the limit.
-    pub fn verdict(&self, gate: &Gate) -> Verdict {
-        let Rule::Subset { limit, .. } = gate.rule else { unreachable!("a subset-simulation gate") };
-        let e = &self.estimate;
-        let short = self.runs.iter().filter(|r| !r.reached).count();
-        let caveat = if short > 0 {
-            format!(
-                "; {short} of {} runs stopped at max_levels before reaching the threshold, so the estimate over-states the probability",
-                self.runs.len()
-            )
-        } else {
-            String::new()
-        };
-        Verdict {
-            name: gate.name.clone(),
-            passed: self.upper <= limit,
-            value: self.upper,
-            limit,
-            estimate: Some(e.probability),
-            detail: format!(
-                "subset simulation: {} = {} (coefficient of variation {}, 95 % interval [{}, {}]) from {} runs of {} points a level, {} launches ({} failed, counted in the event); one-sided {} % bound {} against the limit {}{caveat}",
-                self.event,
-                clutch::sig(e.probability),
-                clutch::sig(e.cov),
-                clutch::sig(e.ci95[0]),
-                clutch::sig(e.ci95[1]),
-                self.replicates,
-                self.samples_per_level,
-                self.evaluations,
-                self.failed,
-                clutch::sig(self.confidence * 100.0),
-                clutch::sig(self.upper),
-                clutch::sig(limit)
-            ),
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -284,20 +244,24 @@ mod tests {
 
     #[test]
     fn the_interval_covers_linear_limit_states() {
-        // 200 seeds of the defaults' shape at a smaller N (8 replicates of 500 a level): the 95 %
-        // interval's coverage within the binomial spread of 200 trials of 0.95 (±0.03), and the
-        // one-sided 95 % bound at least as often.
-        for (beta, d) in [(3.0, 2), (4.0, 10)] {
+        // 200 seeds at the defaults (4 replicates of 4000 a level): the 95 % interval's coverage
+        // and the one-sided 95 % bound's within the binomial spread of 200 trials of 0.95
+        // (sd 0.015: at least 0.91), the mean estimate within 10 % of exact (the bias of order
+        // 1/N measured 1–4 %).
+        let d = crate::spec::robust::Subset::default();
+        for (beta, dims) in [(3.0, 2), (4.5, 12)] {
             let exact = Normal::standard().cdf(-beta);
-            let (mut two, mut one, seeds) = (0, 0, 200u64);
+            let (mut two, mut one, mut ratio, seeds) = (0, 0, 0.0, 200u64);
             for seed in 0..seeds {
-                let p = pooled(beta, d, 500, 8, seed);
+                let p = pooled(beta, dims, d.samples_per_level as usize, d.replicates, seed);
                 two += usize::from(p.ci95[0] <= exact && exact <= p.ci95[1]);
-                one += usize::from(exact <= p.upper(0.95, 8));
+                one += usize::from(exact <= p.upper(0.95, d.replicates as usize));
+                ratio += p.probability / exact / seeds as f64;
             }
             let (two, one) = (two as f64 / seeds as f64, one as f64 / seeds as f64);
-            assert!(two >= 0.90, "β {beta} d {d}: coverage {two}");
-            assert!(one >= 0.90, "β {beta} d {d}: one-sided {one}");
+            assert!(two >= 0.91, "β {beta} d {dims}: coverage {two}");
+            assert!(one >= 0.91, "β {beta} d {dims}: one-sided {one}");
+            assert!((ratio - 1.0).abs() < 0.1, "β {beta} d {dims}: mean ratio {ratio}");
         }
     }
 
@@ -318,10 +282,10 @@ mod tests {
     #[test]
     #[ignore]
     fn measure_settings() {
-        for (n, r) in [(2000usize, 8u64), (1000, 8), (4000, 4), (1000, 16)] {
+        for (n, r) in [(4000usize, 4u64), (2000, 8), (1000, 8), (1000, 16)] {
             for (beta, d) in [(3.0, 2), (4.0, 10), (5.0, 2), (5.0, 10), (4.5, 20), (3.5, 50)] {
                 let exact = Normal::standard().cdf(-beta);
-                let (mut cov, mut w30, mut ratio, seeds) = (0, 0, 0.0, 60u64);
+                let (mut cov, mut w30, mut ratio, seeds) = (0, 0, 0.0, 200u64);
                 for seed in 0..seeds {
                     let p = pooled(beta, d, n, r, 1000 + seed);
                     cov += usize::from(p.ci95[0] <= exact && exact <= p.ci95[1]);
