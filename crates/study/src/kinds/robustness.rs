@@ -108,6 +108,7 @@ pub fn finish(
     out.write("summary.json", summary.to_json()?)?;
     out.write("junit.xml", junit_xml(&study.name, &summary.gates))?;
     let path = study_path.display().to_string();
+    let rare_html = crate::write::rare::subset_html(study, &path, &summary, subset, out)?;
     // The charts show the distribution's samples (with Sobol' indices, the A rows).
     let samples: std::borrow::Cow<[SampleResult]> = if study.robust.sobol_indices {
         crate::analysis::samples(&study.robust, results).into_iter().cloned().collect::<Vec<_>>().into()
@@ -115,7 +116,7 @@ pub fn finish(
         results.into()
     };
     if study.function.is_some() {
-        report::write(study, &path, &samples, &summary, None, subset, out)?;
+        report::write(study, &path, &samples, &summary, None, &rare_html, out)?;
     } else {
         let mut nominal = Vec::new();
         // Recorded as the samples are, so the nominal line and the bands read the same jerk.
@@ -127,7 +128,7 @@ pub fn finish(
                 crate::write::visible(&o.reason, &[])
             );
         }
-        report::write(study, &path, &samples, &summary, Some((fan, &nominal)), subset, out)?;
+        report::write(study, &path, &samples, &summary, Some((fan, &nominal)), &rare_html, out)?;
     }
     phase::add(&phase::REPORT, t0);
     for v in &summary.gates {

@@ -276,15 +276,15 @@ fn jobs<T: Send>(n: usize, parallel: bool, f: impl Fn(usize) -> T + Sync + Send)
 }
 
 /// Writes every chart and index.html of a robustness study: its results in index order, their
-/// summary, and the fan counts with the nominal launch's recorded signals (none for a merge of
-/// old shards without counts).
+/// summary, the fan counts with the nominal launch's recorded signals (none for a merge of
+/// old shards without counts) and the subset-simulation gates' sections.
 pub fn write(
     study: &Study,
     study_path: &str,
     results: &[SampleResult],
     summary: &Summary,
     fan: Option<(&Fan, &[Sample])>,
-    subset: &[crate::exec::subset::GateRuns],
+    subset_html: &str,
     out: &OutDir,
 ) -> Result<()> {
     // A metric's charts (and the fan charts) are drawn in parallel up to PARALLEL_CHARTS_MAX
@@ -321,7 +321,8 @@ pub fn write(
         }
         body.push_str(&imgs);
     }
-    body.push_str(&super::rare::subset_html(study, study_path, summary, subset, out)?);
+    // The subset-simulation gates' sections ([`super::rare`]), after the samples'.
+    body.push_str(subset_html);
     body.push_str(&super::indices::convergence_html(study, summary, out)?);
     body.push_str(&super::indices::sobol_html(study, summary, out)?);
     body.push_str("<h2>Metrics</h2>\n");
