@@ -262,6 +262,13 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
         Command::Bench { file, samples, threads } => {
             let mut s = robustness_study(&file, "bench")?;
             s.robust.set_samples(samples.unwrap_or(s.robust.samples));
+            // Bench times the samples: a subset-simulation gate's launches would be timed but not
+            // counted.
+            let before = s.robust.gates.len();
+            s.robust.gates.retain(|g| !matches!(g.rule, study::spec::Rule::Subset { .. }));
+            if s.robust.gates.len() < before {
+                eprintln!("bench: the subset-simulation gates are left out (bench times the study's samples)");
+            }
             study::exec::pool(threads)?.install(|| robustness::bench(&s, &file, s.robust.samples))?;
         }
         Command::Compare { file, out, baseline_from, candidate_from, threads, quiet } => {

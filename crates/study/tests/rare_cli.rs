@@ -233,6 +233,13 @@ fn the_file_rules_of_subset_gates() {
         assert_eq!(o.status.code(), Some(2), "{key}: {err}");
         assert!(err.contains(key) && err.contains(says), "{key} / {says}: {err}");
     }
+    // N p0 a whole number to rounding: 700 × 0.14285714285714285 (1/7) is 99.99999999999999.
+    d.write(
+        "ok.toml",
+        &base.replace("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 700\np0 = 0.14285714285714285\n"),
+    );
+    let o = study(&d.0, &["check", "ok.toml"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     // [subset] without a subset-simulation gate.
     let plain = base.replace("method = \"subset-simulation\"\n", "") + "\n[subset]\np0 = 0.2\n";
     d.write("bad.toml", &plain);

@@ -69,7 +69,7 @@ fn subset_verdict(rare: &Rare, gate: &Gate) -> Verdict {
         limit,
         estimate: Some(e.probability),
         detail: format!(
-            "subset simulation: {} = {} (coefficient of variation {}, 95 % interval [{}, {}]) from {} runs of {} points a level, {} launches ({} failed, counted in the event); one-sided {} % bound {} against the limit {}{caveat}",
+            "subset simulation: {} = {} (coefficient of variation {}, 95 % interval [{}, {}]) from {} runs of {} points a level, {} {} ({} of them {}, counted in the event); one-sided {} % bound {} against the limit {}{caveat}",
             rare.event,
             clutch::sig(e.probability),
             clutch::sig(e.cov),
@@ -78,7 +78,9 @@ fn subset_verdict(rare: &Rare, gate: &Gate) -> Verdict {
             rare.replicates,
             rare.samples_per_level,
             rare.evaluations,
+            rare.what.0,
             rare.failed,
+            rare.what.1,
             clutch::sig(rare.confidence * 100.0),
             clutch::sig(rare.upper),
             clutch::sig(limit)
@@ -210,8 +212,9 @@ fn probability_verdict(
         limit,
         estimate: Some(k as f64 / n.max(1) as f64),
         detail: format!(
-            "{k} of {n} samples {what}; upper {} % bound {upper:.5} against {}",
+            "{k} of {n} samples {what}; upper {} % bound {} against {}",
             confidence * 100.0,
+            clutch::sig(upper),
             clutch::sig(limit)
         ),
     }

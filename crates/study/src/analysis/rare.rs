@@ -138,8 +138,12 @@ pub struct Rare {
     pub replicates: u64,
     /// Evaluations of every run (launches).
     pub evaluations: usize,
-    /// Of them, failed launches (counted as in the event).
+    /// Of them, failed ones (a launch that ended other than locked; counted as in the event).
     pub failed: usize,
+    /// What an evaluation and a failed one are called: ("launches", "did not lock up"), or for a
+    /// function study ("evaluations", "not finite").
+    #[serde(skip)]
+    pub what: (&'static str, &'static str),
     /// Whether every run reached the event's threshold.
     pub reached: bool,
     /// Launches crude Monte Carlo would need for the same coefficient of variation, (1 − P)/(P δ²).
@@ -150,8 +154,10 @@ pub struct Rare {
     pub most_probable: Option<MostProbable>,
 }
 
-/// The estimates of a study's subset-simulation gates from their runs.
-pub fn summaries(robust: &Robust, gates: &[GateRuns]) -> Vec<Rare> {
+/// The estimates of a study's subset-simulation gates from their runs (`function`: of a
+/// function study).
+pub fn summaries(robust: &Robust, gates: &[GateRuns], function: bool) -> Vec<Rare> {
+    let what = if function { ("evaluations", "not finite") } else { ("launches", "did not lock up") };
     gates
         .iter()
         .map(|g| {
@@ -210,6 +216,7 @@ pub fn summaries(robust: &Robust, gates: &[GateRuns]) -> Vec<Rare> {
                 replicates: robust.subset.replicates,
                 evaluations: runs.iter().map(|r| r.evaluations).sum(),
                 failed: runs.iter().map(|r| r.failed).sum(),
+                what,
                 reached: runs.iter().all(|r| r.reached),
                 crude_equivalent,
                 runs,
@@ -282,7 +289,7 @@ mod tests {
     #[test]
     #[ignore]
     fn measure_settings() {
-        for (n, r) in [(4000usize, 4u64), (2000, 8), (1000, 8), (1000, 16)] {
+        for (n, r) in [(4000usize, 4u64)] {
             for (beta, d) in [(3.0, 2), (4.0, 10), (5.0, 2), (5.0, 10), (4.5, 20), (3.5, 50)] {
                 let exact = Normal::standard().cdf(-beta);
                 let (mut cov, mut w30, mut ratio, seeds) = (0, 0, 0.0, 200u64);

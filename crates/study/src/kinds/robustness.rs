@@ -100,7 +100,7 @@ pub fn finish(
     out: &OutDir,
 ) -> Result<bool> {
     let t0 = std::time::Instant::now();
-    let rare = crate::analysis::rare::summaries(&study.robust, subset);
+    let rare = crate::analysis::rare::summaries(&study.robust, subset, study.function.is_some());
     let mut summary = Summary::new(&study.name, &study.robust, results, verdicts(&study.robust, results, &rare));
     summary.subset = rare;
     phase::add(&phase::STATISTICS, t0);

@@ -356,8 +356,9 @@ impl SubsetFile {
         if !(p0 >= 0.01 && p0 <= 0.5) {
             return Err(src.error("subset.p0", "must lie in [0.01, 0.5]"));
         }
+        // N p0 to rounding (0.07 × 100 is 7.000000000000001 in binary).
         let seeds = n as f64 * p0;
-        if seeds.fract() != 0.0 || n % seeds as u64 != 0 {
+        if (seeds - seeds.round()).abs() > 1e-9 * seeds || seeds.round() < 1.0 || n % seeds.round() as u64 != 0 {
             return Err(src.error(
                 "subset.p0",
                 format!(
@@ -382,7 +383,7 @@ impl SubsetFile {
 impl Subset {
     /// The most evaluations one run of a gate can take: N, then N − N p0 a level.
     pub fn max_evaluations(&self) -> u64 {
-        let chains = (self.samples_per_level as f64 * self.p0) as u64;
+        let chains = (self.samples_per_level as f64 * self.p0).round() as u64;
         self.samples_per_level + (self.max_levels - 1) * (self.samples_per_level - chains)
     }
 }

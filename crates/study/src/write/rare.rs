@@ -58,13 +58,16 @@ fn levels_chart(study: &Study, rare: &Rare, rule: &Rule, metric: usize) -> Resul
     })
 }
 
-/// The evaluations of every run against parameter j: up to [`MAX_POINTS`] / levels a level (in
-/// run order), coloured by level, and the event's points (up to [`MAX_POINTS`]) in red.
+/// Most points of a subset scatter outside the event (shared by the levels) and in it.
+const SCATTER_POINTS: (usize, usize) = (MAX_POINTS / 2, MAX_POINTS / 4);
+
+/// The evaluations of every run against parameter j: up to [`SCATTER_POINTS`].0 / levels a level
+/// (in run order), coloured by level, and the event's points (up to [`SCATTER_POINTS`].1) in red.
 fn scatter(study: &Study, g: &GateRuns, rule: &Rule, metric: usize, j: usize) -> Result<String> {
     let path = &study.robust.uncertain[j].path;
     let m = &study.robust.metrics[metric];
     let levels = g.runs.iter().map(|r| r.levels.len()).max().unwrap_or(1);
-    let per = MAX_POINTS / levels.max(1);
+    let per = SCATTER_POINTS.0 / levels.max(1);
     let mut by_level: Vec<Vec<(f64, f64)>> = vec![Vec::new(); levels];
     let mut event = Vec::new();
     for run in &g.runs {
@@ -74,7 +77,7 @@ fn scatter(study: &Study, g: &GateRuns, rule: &Rule, metric: usize, j: usize) ->
                 continue;
             }
             if e.g <= 0.0 {
-                if event.len() < MAX_POINTS {
+                if event.len() < SCATTER_POINTS.1 {
                     event.push(p);
                 }
             } else if by_level[e.level].len() < per {
@@ -133,15 +136,16 @@ pub fn subset_html(
         body.push_str(&format!("<h2>Rare event: {} (subset simulation)</h2>\n", esc(&rare.event)));
         let crude = if rare.crude_equivalent.is_finite() {
             format!(
-                " Crude Monte Carlo would need about {} launches for the same coefficient of variation, {} times as many.",
+                " Crude Monte Carlo would need about {} {} for the same coefficient of variation, {} times as many.",
                 number(rare.crude_equivalent),
+                rare.what.0,
                 number(rare.crude_equivalent / rare.evaluations as f64)
             )
         } else {
             String::new()
         };
         body.push_str(&format!(
-            "<p>{} = <b>{}</b>, coefficient of variation {}, 95 % interval [{}, {}]: the mean of {} independent runs of {} points a level (conditional probability p0 = {} a level), {} launches in all ({} failed, counted in the event). The gate reads the one-sided {} % bound {}.{crude} Method: {}{}.</p>\n",
+            "<p>{} = <b>{}</b>, coefficient of variation {}, 95 % interval [{}, {}]: the mean of {} independent runs of {} points a level (conditional probability p0 = {} a level), {} {} in all ({} of them {}, counted in the event). The gate reads the one-sided {} % bound {}.{crude} Method: {}{}.</p>\n",
             esc(&rare.event),
             number(e.probability),
             number(e.cov),
@@ -151,7 +155,9 @@ pub fn subset_html(
             rare.samples_per_level,
             number(rare.p0),
             rare.evaluations,
+            rare.what.0,
             rare.failed,
+            rare.what.1,
             number(rare.confidence * 100.0),
             number(rare.upper),
             esc(rare.method),
@@ -164,7 +170,7 @@ pub fn subset_html(
         let file = format!("subset_levels_{}.svg", g.gate);
         out.write(&file, levels_chart(study, rare, rule, metric)?)?;
         body.push_str(&format!("<img src=\"{file}\" alt=\"thresholds of the subset levels\">\n"));
-        body.push_str("<table><tr><th>run</th><th>level</th><th>threshold</th><th>P(level | previous)</th><th>P(level)</th><th>δ (Au–Beck)</th><th>spread λ</th><th>acceptance</th><th>launches</th></tr>\n");
+        body.push_str("<table><tr><th>run</th><th>level</th><th>threshold</th><th>P(level | previous)</th><th>P(level)</th><th>δ (Au–Beck)</th><th>spread λ</th><th>acceptance</th><th>evaluations</th></tr>\n");
         for (k, r) in rare.runs.iter().enumerate() {
             let mut cumulative = 1.0;
             for (j, l) in r.levels.iter().enumerate() {

@@ -1,0 +1,11 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<testsuites tests="2" failures="0">
+  <testsuite name="rare-stall" tests="2" failures="0">
+    <testcase classname="rare-stall" name="P(failure) at most 1 % at 95 % confidence">
+      <system-out>0 of 2000 samples failed; upper 95 % bound 0.00149674 against 0.01</system-out>
+    </testcase>
+    <testcase classname="rare-stall" name="P(stall) at most 1e-5 (subset simulation)">
+      <system-out>subset simulation: P(min_engine_speed_rpm &lt; 400) = 2.54529e-6 (coefficient of variation 0.0773566, 95 % interval [1.99058e-6, 3.25457e-6]) from 4 runs of 4000 points a level, 88000 launches (2065 of them did not lock up, counted in the event); one-sided 95 % bound 3.05268e-6 against the limit 1e-5</system-out>
+    </testcase>
+  </testsuite>
+</testsuites>
