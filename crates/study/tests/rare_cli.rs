@@ -76,6 +76,26 @@ fn linear_limit_states_are_within_their_intervals_and_30_percent_at_the_defaults
 }
 
 #[test]
+fn the_interval_covers_over_seeds_through_the_function_kind() {
+    // 40 seeds a case at the defaults: coverage at least 0.85 (0.95 less three binomial
+    // standard deviations of 40 trials); the 200-seed measurement is `analysis::rare`'s.
+    let d = Dir::new("rare_coverage");
+    let phi = Normal::standard();
+    for (beta, dims) in [(3.0, 2), (5.0, 10)] {
+        let exact = phi.cdf(-beta);
+        let mut covered = 0;
+        for seed in 0..40 {
+            d.write("l.toml", &linear(dims, 100 + seed, &format!("exceeds = {beta:?}"), ""));
+            run(&d, "l.toml", "out", &[]);
+            let r = &summary(&d, "out")["subset"][0];
+            let (lo, hi) = (r["ci95"][0].as_f64().unwrap(), r["ci95"][1].as_f64().unwrap());
+            covered += usize::from(lo <= exact && exact <= hi);
+        }
+        assert!(covered >= 34, "β {beta} d {dims}: {covered} of 40 intervals hold {exact:e}");
+    }
+}
+
+#[test]
 fn same_bits_whatever_the_threads_and_the_junit_names_the_method() {
     let d = Dir::new("rare_threads");
     d.write("l.toml", &linear(3, 5, "exceeds = 3.5", "[subset]\nsamples_per_level = 500\nreplicates = 3\n"));
