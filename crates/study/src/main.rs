@@ -264,9 +264,7 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
             s.robust.set_samples(samples.unwrap_or(s.robust.samples));
             // Bench times the samples: a subset-simulation gate's launches would be timed but not
             // counted.
-            let before = s.robust.gates.len();
-            s.robust.gates.retain(|g| !matches!(g.rule, study::spec::Rule::Subset { .. }));
-            if s.robust.gates.len() < before {
+            if s.robust.without_subset_gates() {
                 eprintln!("bench: the subset-simulation gates are left out (bench times the study's samples)");
             }
             study::exec::pool(threads)?.install(|| robustness::bench(&s, &file, s.robust.samples))?;

@@ -98,7 +98,7 @@ fn the_interval_covers_over_seeds_through_the_function_kind() {
 #[test]
 fn same_bits_whatever_the_threads_and_the_junit_names_the_method() {
     let d = Dir::new("rare_threads");
-    d.write("l.toml", &linear(3, 5, "exceeds = 3.5", "[subset]\nsamples_per_level = 500\nreplicates = 3\n"));
+    d.write("l.toml", &linear(3, 5, "exceeds = 3.5", "[subset]\nsamples_per_level = 1000\nreplicates = 3\n"));
     for (out, threads) in [("one", "1"), ("two", "2")] {
         run(&d, "l.toml", out, &["--threads", threads]);
     }
@@ -109,7 +109,7 @@ fn same_bits_whatever_the_threads_and_the_junit_names_the_method() {
     assert!(junit.contains("subset simulation"), "{junit}");
     let s = summary(&d, "one");
     assert_eq!(s["subset"][0]["runs"].as_array().unwrap().len(), 3);
-    assert_eq!(s["subset"][0]["samples_per_level"].as_u64(), Some(500));
+    assert_eq!(s["subset"][0]["samples_per_level"].as_u64(), Some(1000));
     // Another seed, other numbers.
     run(&d, "l.toml", "seed", &["--seed", "6"]);
     assert_ne!(d.read("one/subset.csv"), d.read("seed/subset.csv"));
@@ -141,9 +141,9 @@ probability_at_most = 0.5
 method = "subset-simulation"
 
 [subset]
-samples_per_level = 100
+samples_per_level = 1000
 replicates = 2
-max_levels = 3
+max_levels = 2
 "#
     )
 }
@@ -239,7 +239,9 @@ fn the_file_rules_of_subset_gates() {
         ("probability_at_most = 1e-3\n", "", "gate[0]", "needs probability_at_most"),
         ("seed = 1\n", "seed = 1\n[subset]\np0 = 0.3\n", "subset.p0", "must be a whole number of chains"),
         ("seed = 1\n", "seed = 1\n[subset]\nreplicates = 1\n", "subset.replicates", "[2, 64]"),
-        ("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 50\n", "subset.samples_per_level", "[100"),
+        ("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 500\n", "subset.samples_per_level", "[1000"),
+        ("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 1000\np0 = 0.005\n", "subset.p0", "[0.01, 0.5]"),
+        ("exceeds = 3.0\n", "failures = true\n", "gate[0].failures", "a subset-simulation gate takes"),
         ("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 1000000\nreplicates = 64\n", "subset", "more than"),
         ("seed = 1\n", "seed = 1\n[subset]\nlevels = 3\n", "subset", "unknown field"),
     ] {
@@ -253,10 +255,10 @@ fn the_file_rules_of_subset_gates() {
         assert_eq!(o.status.code(), Some(2), "{key}: {err}");
         assert!(err.contains(key) && err.contains(says), "{key} / {says}: {err}");
     }
-    // N p0 a whole number to rounding: 700 × 0.14285714285714285 (1/7) is 99.99999999999999.
+    // N p0 a whole number to rounding (p0 = 1/7 with 7000 a level: 1000 chains of 7).
     d.write(
         "ok.toml",
-        &base.replace("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 700\np0 = 0.14285714285714285\n"),
+        &base.replace("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 7000\np0 = 0.14285714285714285\n"),
     );
     let o = study(&d.0, &["check", "ok.toml"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));

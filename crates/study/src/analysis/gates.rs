@@ -56,7 +56,7 @@ fn subset_verdict(rare: &Rare, gate: &Gate) -> Verdict {
     let short = rare.runs.iter().filter(|r| !r.reached).count();
     let caveat = if short > 0 {
         format!(
-            "; {short} of {} runs stopped at max_levels before reaching the threshold, so the estimate over-states the probability",
+            "; NOT REACHED: {short} of {} runs stopped at max_levels before the threshold, and their number estimates the probability of their last level, which holds the event (the event is at most as probable)",
             rare.runs.len()
         )
     } else {

@@ -52,7 +52,8 @@ impl Pooled {
         let r = runs.len() as f64;
         let m = runs.iter().map(|x| x.0).sum::<f64>() / r;
         let s2 = runs.iter().map(|x| (x.0 - m).powi(2)).sum::<f64>() / (r - 1.0).max(1.0);
-        let from_spread = s2 > 0.0 && runs.len() >= 2;
+        // A spread below rounding (equal estimates whose mean is not exactly one of them) is none.
+        let from_spread = s2.sqrt() > 1e-12 * m.abs() && runs.len() >= 2;
         let cov = if from_spread {
             s2.sqrt() / (m * r.sqrt())
         } else {
@@ -182,7 +183,7 @@ pub fn summaries(robust: &Robust, gates: &[GateRuns], function: bool) -> Vec<Rar
                 .collect();
             let mut best: Option<MostProbable> = None;
             for (rep, r) in g.runs.iter().enumerate() {
-                for e in r.evaluations.iter().filter(|e| e.g <= 0.0) {
+                for e in r.evaluations.iter().filter(|e| crate::exec::subset::in_event(e.g)) {
                     let distance = e.u.iter().map(|x| x * x).sum::<f64>().sqrt();
                     if best.as_ref().is_none_or(|b| distance < b.distance) {
                         best = Some(MostProbable {
@@ -290,7 +291,7 @@ mod tests {
     #[ignore]
     fn measure_settings() {
         for (n, r) in [(4000usize, 4u64)] {
-            for (beta, d) in [(3.0, 2), (4.0, 10), (5.0, 2), (5.0, 10), (4.5, 20), (3.5, 50)] {
+            for (beta, d) in [(3.0, 2), (4.0, 10), (5.0, 2), (5.0, 10), (4.5, 20), (3.5, 50), (6.0, 1), (6.0, 10)] {
                 let exact = Normal::standard().cdf(-beta);
                 let (mut cov, mut w30, mut ratio, seeds) = (0, 0, 0.0, 200u64);
                 for seed in 0..seeds {

@@ -501,6 +501,9 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     let mut done = if opts.resume && journal.rows.exists() {
         journal.resume(plan, &meta, &header, (lo, hi), &mut fan)?
     } else {
+        // A fresh run: an earlier run's subset-simulation journal must not be resumed later.
+        out.remove(SUBSET_JOURNAL);
+        out.remove(SUBSET_JOURNAL_SHA);
         Vec::new()
     };
     // Rewrite the journal with exactly the complete rows, then append.

@@ -11,8 +11,9 @@
 //! 1. Level 0: N independent standard-normal points and their g.
 //! 2. The next threshold is the p0-quantile of the level's g values: b = the mean of the Nc-th and
 //!    (Nc + 1)-th smallest, Nc = p0 N. If b ≤ 0 the event's level is reached: the level's
-//!    conditional probability is the share of its points with g ≤ 0, and the run ends. Else it is
-//!    the share with g ≤ b (p0, or more with ties).
+//!    conditional probability is the share of its points with g < 0 (the event is strict: a
+//!    metric beyond its threshold), and the run ends. Else it is the share with g ≤ b (p0, or
+//!    more with ties).
 //! 3. The Nc points with the smallest g (ties by index) seed Nc Markov chains of N/Nc states each
 //!    (the seed is the first state), which sample the standard normal conditioned on g ≤ b by the
 //!    component-wise (modified) Metropolis algorithm of Au & Beck §3 with the conditional-normal
@@ -23,7 +24,8 @@
 //!    acceptance min(1, φ(ξ_k)/φ(u_k)q(u_k|ξ_k)/q(ξ_k|u_k)) is 1 and every component moves; the
 //!    candidate ξ then replaces u only if g(ξ) ≤ b (one evaluation), else the chain repeats u.
 //! 4. The proposal spread: σ_k = min(1, λ s_k), s_k the sample standard deviation of component k
-//!    over the level's seeds (the conditional distribution's own scale, Papaioannou et al. §4),
+//!    over the level's seeds (the conditional distribution's own scale, Papaioannou et al. §4;
+//!    1 when the seeds all share the component, so that no chain freezes),
 //!    λ = 1 at level 1 and then adapted from the previous level's acceptance rate a (the share of
 //!    candidates taken): λ ← λ exp(a − 0.44), kept in [0.1, 10], which steers towards the 0.44
 //!    that is optimal for one-dimensional random-walk Metropolis (Papaioannou et al. §4). A
@@ -127,6 +129,11 @@ pub struct Run<T> {
     pub reached: bool,
 }
 
+/// Whether g is in the event, g < 0 (a failed evaluation's −∞ included).
+pub fn in_event(g: f64) -> bool {
+    g < 0.0
+}
+
 /// g with a non-number counted as in the event.
 fn value(g: f64) -> f64 {
     if g.is_nan() { f64::NEG_INFINITY } else { g }
@@ -205,7 +212,9 @@ pub fn run<T: Clone + Send + Sync, E>(
     for j in 0..s.max_levels {
         let gs: Vec<f64> = points.iter().map(|p| p.1).collect();
         let b = quantile_threshold(&gs, nc).max(0.0);
-        let hit: Vec<bool> = gs.iter().map(|v| *v <= b).collect();
+        // An intermediate level is g ≤ b; the event's, g < 0 strictly (metric > or < the
+        // threshold, as the gate says: a metric exactly at the threshold is not in it).
+        let hit: Vec<bool> = gs.iter().map(|v| if b > 0.0 { *v <= b } else { in_event(*v) }).collect();
         let k = hit.iter().filter(|h| **h).count();
         let p = k as f64 / n as f64;
         let delta2 = match chain_stats {
@@ -232,7 +241,10 @@ pub fn run<T: Clone + Send + Sync, E>(
                 let m = seeds.iter().map(|&i| points[i].0[k]).sum::<f64>() / nc as f64;
                 let var = seeds.iter().map(|&i| (points[i].0[k] - m).powi(2)).sum::<f64>()
                     / (nc.max(2) - 1) as f64;
-                (lambda * var.sqrt()).min(1.0)
+                // Seeds that all share the component (a chain that never moved, or one seed)
+                // say nothing of its scale: the unit spread then, never 0 (a chain would freeze).
+                let sd = if var > 0.0 { var.sqrt() } else { 1.0 };
+                (lambda * sd).min(1.0)
             })
             .collect();
         let rho: Vec<f64> = sigma.iter().map(|s| (1.0 - s * s).sqrt()).collect();

@@ -32,6 +32,13 @@ fn load(c: &Comparison, role: &str, file: &Path) -> Result<Study> {
     if s.kind != Kind::Robustness {
         refuse!("{}: the {role} of a comparison must be a robustness study", file.display());
     }
+    let mut s = s;
+    if s.robust.without_subset_gates() {
+        eprintln!(
+            "{}: the {role}'s subset-simulation gates are left out (a comparison compares the samples)",
+            write::visible(&file.display().to_string(), &[])
+        );
+    }
     Ok(s)
 }
 

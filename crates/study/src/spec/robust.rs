@@ -338,9 +338,17 @@ pub struct SubsetFile {
     pub max_levels: Option<u64>,
 }
 
-/// Most evaluations the subset-simulation gates of a study may take in all (they are held in
-/// memory: about 300 bytes each).
-pub const MAX_SUBSET_EVALUATIONS: u64 = 10_000_000;
+/// Memory the subset-simulation gates of a study may hold, [bytes]: every evaluation is kept
+/// until the outputs are written (its result, its point), about [`subset_bytes`] each; 2 GB, as
+/// a run's block of samples.
+pub const MAX_SUBSET_BYTES: u64 = 2_000_000_000;
+
+/// Bytes one evaluation of a subset-simulation gate holds with d uncertain parameters: 300
+/// (measured at d = 2: 315) and 24 a parameter (its value, its standard-normal coordinate and the
+/// chain state's copy).
+pub fn subset_bytes(d: usize) -> u64 {
+    300 + 24 * d as u64
+}
 
 impl SubsetFile {
     /// Checks the settings.
@@ -350,15 +358,19 @@ impl SubsetFile {
         let p0 = self.p0.unwrap_or(d.p0);
         let replicates = self.replicates.unwrap_or(d.replicates);
         let max_levels = self.max_levels.unwrap_or(d.max_levels);
-        if !(100..=1_000_000).contains(&n) {
-            return Err(src.error("subset.samples_per_level", "must lie in [100, 1000000]"));
+        if !(1000..=1_000_000).contains(&n) {
+            return Err(src.error(
+                "subset.samples_per_level",
+                "must lie in [1000, 1000000] (below 1000 the levels' bias compounds: a 95 % bound held the exact value in 53-70 % of seeds at 200-500)",
+            ));
         }
         if !(p0 >= 0.01 && p0 <= 0.5) {
             return Err(src.error("subset.p0", "must lie in [0.01, 0.5]"));
         }
         // N p0 to rounding (0.07 × 100 is 7.000000000000001 in binary).
         let seeds = n as f64 * p0;
-        if (seeds - seeds.round()).abs() > 1e-9 * seeds || seeds.round() < 1.0 || n % seeds.round() as u64 != 0 {
+        // N ≥ 1000 and p0 ≥ 0.01: at least 10 chains, whose seeds give a level's spread.
+        if (seeds - seeds.round()).abs() > 1e-9 * seeds || n % seeds.round() as u64 != 0 {
             return Err(src.error(
                 "subset.p0",
                 format!(
@@ -514,13 +526,16 @@ impl RobustFile {
             ));
         }
         let evaluations = subset_gates * subset.replicates * subset.max_evaluations();
-        if evaluations > MAX_SUBSET_EVALUATIONS {
+        let most = MAX_SUBSET_BYTES / subset_bytes(self.uncertain.len());
+        if evaluations > most {
             return Err(src.error(
                 "subset",
                 format!(
-                    "{subset_gates} subset-simulation gates × {} replicates × up to {} evaluations a run (samples_per_level, then samples_per_level × (1 − p0) for each of max_levels − 1 levels) is {evaluations}, more than {MAX_SUBSET_EVALUATIONS}",
+                    "{subset_gates} subset-simulation gates × {} replicates × up to {} evaluations a run (samples_per_level, then samples_per_level × (1 − p0) for each of max_levels − 1 levels) is {evaluations}, more than the {most} that fit in {} GB with {} uncertain parameters (each is held in memory)",
                     subset.replicates,
-                    subset.max_evaluations()
+                    subset.max_evaluations(),
+                    MAX_SUBSET_BYTES / 1_000_000_000,
+                    self.uncertain.len()
                 ),
             ));
         }
@@ -951,9 +966,6 @@ fn subset_rule(
     metric: Option<usize>,
     confidence: f64,
 ) -> Result<Rule, FileError> {
-    let Some(metric) = metric else {
-        return Err(src.error(key, "a subset-simulation gate needs a metric"));
-    };
     for (k, given) in [
         ("statistic", g.statistic.is_some()),
         ("failures", g.failures.is_some()),
@@ -967,6 +979,9 @@ fn subset_rule(
             ));
         }
     }
+    let Some(metric) = metric else {
+        return Err(src.error(key, "a subset-simulation gate needs a metric"));
+    };
     let (threshold, above, tkey) = match (g.exceeds, g.below) {
         (Some(t), None) => (t, true, "exceeds"),
         (None, Some(t)) => (t, false, "below"),
@@ -1095,6 +1110,14 @@ impl Robust {
         if !self.replicates_given {
             self.replicates = DEFAULT_REPLICATES.min(samples.max(1));
         }
+    }
+
+    /// Leaves out the subset-simulation gates (for `bench` and the sides of `study compare`,
+    /// which time or compare the samples); whether there were any.
+    pub fn without_subset_gates(&mut self) -> bool {
+        let before = self.gates.len();
+        self.gates.retain(|g| !matches!(g.rule, Rule::Subset { .. }));
+        self.gates.len() < before
     }
 
     /// The metric index of a name.

@@ -76,7 +76,7 @@ fn scatter(study: &Study, g: &GateRuns, rule: &Rule, metric: usize, j: usize) ->
             if !(drawable(p.0) && drawable(p.1)) {
                 continue;
             }
-            if e.g <= 0.0 {
+            if crate::exec::subset::in_event(e.g) {
                 if event.len() < SCATTER_POINTS.1 {
                     event.push(p);
                 }
@@ -134,7 +134,24 @@ pub fn subset_html(
         let Rule::Subset { metric, .. } = *rule else { continue };
         let e = &rare.estimate;
         body.push_str(&format!("<h2>Rare event: {} (subset simulation)</h2>\n", esc(&rare.event)));
-        let crude = if rare.crude_equivalent.is_finite() {
+        let short = rare.runs.iter().filter(|r| !r.reached).count();
+        if short > 0 {
+            let last: Vec<String> = rare
+                .runs
+                .iter()
+                .filter(|r| !r.reached)
+                .filter_map(|r| r.levels.last())
+                .map(|l| number(metric_at(rule, l.threshold)))
+                .collect();
+            body.push_str(&format!(
+                "<p><b>NOT REACHED:</b> {short} of {} runs stopped after max_levels = {} levels with the metric's threshold at {} instead of {}. The numbers below estimate the probability of those last levels, which hold the event: its probability is at most theirs, not their estimate. Raise max_levels.</p>\n",
+                rare.runs.len(),
+                rare.runs.iter().map(|r| r.levels.len()).max().unwrap_or(0),
+                last.join(", "),
+                number(metric_at(rule, 0.0))
+            ));
+        }
+        let crude = if rare.crude_equivalent.is_finite() && short == 0 {
             format!(
                 " Crude Monte Carlo would need about {} {} for the same coefficient of variation, {} times as many.",
                 number(rare.crude_equivalent),
