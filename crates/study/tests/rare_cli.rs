@@ -108,7 +108,18 @@ fn same_bits_whatever_the_threads_and_the_junit_names_the_method() {
     let junit = d.read("one/junit.xml");
     assert!(junit.contains("subset simulation"), "{junit}");
     let s = summary(&d, "one");
-    assert_eq!(s["subset"][0]["runs"].as_array().unwrap().len(), 3);
+    // The pilot, then the 3 replicates pooled.
+    let runs = s["subset"][0]["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 4);
+    assert!(runs[0]["pilot"].as_bool().unwrap() && runs[1..].iter().all(|r| !r["pilot"].as_bool().unwrap()));
+    // The replicates run at the pilot's thresholds.
+    let thresholds = |r: &serde_json::Value| -> Vec<f64> {
+        r["levels"].as_array().unwrap().iter().map(|l| l["threshold"].as_f64().unwrap()).collect()
+    };
+    for r in &runs[1..] {
+        let (t, p) = (thresholds(r), thresholds(&runs[0]));
+        assert_eq!(t[..], p[..t.len()]);
+    }
     assert_eq!(s["subset"][0]["samples_per_level"].as_u64(), Some(1000));
     // Another seed, other numbers.
     run(&d, "l.toml", "seed", &["--seed", "6"]);

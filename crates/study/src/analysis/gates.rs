@@ -53,11 +53,11 @@ pub fn verdicts(robust: &Robust, all: &[SampleResult], rare: &[Rare]) -> Vec<Ver
 fn subset_verdict(rare: &Rare, gate: &Gate) -> Verdict {
     let Rule::Subset { limit, .. } = gate.rule else { unreachable!("a subset-simulation gate") };
     let e = &rare.estimate;
-    let short = rare.runs.iter().filter(|r| !r.reached).count();
+    let short = rare.runs.iter().filter(|r| !r.pilot && !r.reached).count();
     let caveat = if short > 0 {
         format!(
             "; NOT REACHED: {short} of {} runs stopped at max_levels before the threshold, and their number estimates the probability of their last level, which holds the event (the event is at most as probable)",
-            rare.runs.len()
+            rare.runs.len() - 1
         )
     } else {
         String::new()
@@ -69,7 +69,7 @@ fn subset_verdict(rare: &Rare, gate: &Gate) -> Verdict {
         limit,
         estimate: Some(e.probability),
         detail: format!(
-            "subset simulation: {} = {} (coefficient of variation {}, 95 % interval [{}, {}]) from {} runs of {} points a level, {} {} ({} of them {}, counted in the event); one-sided {} % bound {} against the limit {}{caveat}",
+            "subset simulation: {} = {} (coefficient of variation {}, 95 % interval [{}, {}]) from {} runs of {} points a level at a pilot's levels, {} {} with the pilot's ({} of them {}, counted in the event); one-sided {} % bound {} against the limit {}{caveat}",
             rare.event,
             clutch::sig(e.probability),
             clutch::sig(e.cov),

@@ -1,8 +1,11 @@
 //! Rare-event probabilities from independent runs of subset simulation ([`crate::exec::subset`]).
 //!
-//! A subset-simulation gate runs R independent replicates (their own random streams) of N points
-//! a level. The estimate is the mean P̄ of the replicates' estimates P_r, each consistent with a
-//! bias of order 1/N (Au & Beck 2001, §5); its coefficient of variation is δ = s / (P̄ √R), s
+//! A subset-simulation gate runs a pilot and R independent replicates (their own random streams)
+//! of N points a level ([`crate::exec::subset::replicated`]): the pilot places the levels
+//! adaptively (Au & Beck 2001), the replicates run at the pilot's thresholds, fixed, which makes
+//! each replicate's estimate P_r unbiased (adaptive levels carry a bias of order 1/N, which
+//! compounds over the levels: 3–5 % on the linear limit states at N = 4000, about 10 % on the
+//! launch). The estimate is the mean P̄ of the replicates' P_r; its coefficient of variation is δ = s / (P̄ √R), s
 //! the replicates' sample standard deviation; the interval is log-normal with Student-t
 //! quantiles: P̄ · exp(± t_{R−1}((1 + c)/2) · σ_l), σ_l² = ln(1 + δ²) (a positive interval for a
 //! positive, right-skewed estimator), and a gate reads the one-sided upper bound P̄ · exp(t_{R−1}(c)
@@ -22,7 +25,7 @@ use crate::exec::subset::{GateRuns, Level};
 use crate::spec::{Robust, Rule};
 
 /// How a pooled interval was made (in `summary.json`).
-pub const METHOD: &str = "subset simulation (Au & Beck 2001), independent replicates: mean of their estimates, log-normal Student-t interval from their spread";
+pub const METHOD: &str = "subset simulation (Au & Beck 2001): a pilot run places the levels, independent replicates run at those fixed levels; the mean of their estimates, a log-normal Student-t interval from their spread";
 
 /// A probability pooled from replicates.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -76,9 +79,11 @@ impl Pooled {
     }
 }
 
-/// One replicate's run of a gate.
+/// One run of a gate: the pilot or a replicate.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct RunSummary {
+    /// Whether this is the pilot, whose adaptive levels the replicates take (not pooled).
+    pub pilot: bool,
     /// Its estimate.
     pub probability: f64,
     /// Au & Beck's δ of the run (a diagnostic: it neglects the correlation between levels).
@@ -135,9 +140,9 @@ pub struct Rare {
     pub samples_per_level: u64,
     /// The intermediate levels' conditional probability.
     pub p0: f64,
-    /// Independent runs.
+    /// Independent runs pooled (the pilot besides).
     pub replicates: u64,
-    /// Evaluations of every run (launches).
+    /// Evaluations of every run, the pilot's included (launches).
     pub evaluations: usize,
     /// Of them, failed ones (a launch that ended other than locked; counted as in the event).
     pub failed: usize,
@@ -145,11 +150,11 @@ pub struct Rare {
     /// function study ("evaluations", "not finite").
     #[serde(skip)]
     pub what: (&'static str, &'static str),
-    /// Whether every run reached the event's threshold.
+    /// Whether every pooled run reached the event's threshold.
     pub reached: bool,
     /// Launches crude Monte Carlo would need for the same coefficient of variation, (1 − P)/(P δ²).
     pub crude_equivalent: f64,
-    /// The runs.
+    /// The runs: the pilot, then the replicates.
     pub runs: Vec<RunSummary>,
     /// The most probable failure point found (none if no evaluation was in the event).
     pub most_probable: Option<MostProbable>,
@@ -166,13 +171,16 @@ pub fn summaries(robust: &Robust, gates: &[GateRuns], function: bool) -> Vec<Rar
             let Rule::Subset { confidence, metric, .. } = gate.rule else {
                 unreachable!("GateRuns are made for subset-simulation gates only")
             };
-            let pairs: Vec<(f64, f64)> = g.runs.iter().map(|r| (r.probability, r.cov)).collect();
+            // The pilot (run 0) placed the levels; the estimate pools the runs at them.
+            let pairs: Vec<(f64, f64)> = g.runs[1..].iter().map(|r| (r.probability, r.cov)).collect();
             let estimate = Pooled::new(&pairs);
             let upper = estimate.upper(confidence, g.runs.len());
             let runs: Vec<RunSummary> = g
                 .runs
                 .iter()
-                .map(|r| RunSummary {
+                .enumerate()
+                .map(|(k, r)| RunSummary {
+                    pilot: k == 0,
                     probability: r.probability,
                     cov: r.cov,
                     reached: r.reached,
@@ -218,7 +226,7 @@ pub fn summaries(robust: &Robust, gates: &[GateRuns], function: bool) -> Vec<Rar
                 evaluations: runs.iter().map(|r| r.evaluations).sum(),
                 failed: runs.iter().map(|r| r.failed).sum(),
                 what,
-                reached: runs.iter().all(|r| r.reached),
+                reached: runs[1..].iter().all(|r| r.reached),
                 crude_equivalent,
                 runs,
                 most_probable: best,
@@ -230,24 +238,20 @@ pub fn summaries(robust: &Robust, gates: &[GateRuns], function: bool) -> Vec<Rar
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::exec::subset::{Settings, run};
+    use crate::exec::subset::{Settings, replicated};
 
     /// The linear limit state g(u) = β − Σ u_i/√d: P = Φ(−β) exactly.
     fn linear(beta: f64, d: usize) -> impl Fn(&[f64]) -> (f64, ()) + Sync {
         move |u: &[f64]| (beta - u.iter().sum::<f64>() / (d as f64).sqrt(), ())
     }
 
-    /// R replicates of N a level on the linear limit state, pooled.
+    /// A pilot and R replicates of N a level on the linear limit state, pooled.
     fn pooled(beta: f64, d: usize, n: usize, r: u64, seed: u64) -> Pooled {
-        let runs: Vec<(f64, f64)> = (0..r)
-            .map(|k| {
-                let s = Settings { n, p0: 0.1, max_levels: 40, seed, stream: k };
-                let x = run(d, linear(beta, d), &s, |_| Ok::<(), ()>(())).unwrap();
-                assert!(x.reached);
-                (x.probability, x.cov)
-            })
-            .collect();
-        Pooled::new(&runs)
+        let s = Settings { n, p0: 0.1, max_levels: 40, seed, stream: 0 };
+        let runs = replicated(d, linear(beta, d), &s, r, |_| Ok::<(), ()>(())).unwrap();
+        assert!(runs.iter().all(|x| x.reached));
+        let pairs: Vec<(f64, f64)> = runs[1..].iter().map(|x| (x.probability, x.cov)).collect();
+        Pooled::new(&pairs)
     }
 
     #[test]

@@ -147,23 +147,35 @@ fn quantile_threshold(gs: &[f64], nc: usize) -> f64 {
     if a == b || a.is_infinite() || b.is_infinite() { a } else { 0.5 * (a + b) }
 }
 
-/// γ of Au & Beck (eq. 29) for the indicator `hit` laid out as `chains` chains of `len` states
-/// (chain c's states at c·len .. (c+1)·len), with the level's conditional probability p.
-fn gamma(hit: &[bool], chains: usize, len: usize, p: f64) -> f64 {
-    let n = (chains * len) as f64;
+/// γ of Au & Beck (eq. 29) for the indicator `hit` laid out as chains of the lengths `lens`
+/// (in order), with the level's conditional probability p: 2 Σ_k (1 − k/L) ρ(k), L the chains'
+/// mean length (their common length in an adaptive level), ρ(k) from every pair k apart within a
+/// chain.
+fn gamma(hit: &[bool], lens: &[usize], p: f64) -> f64 {
+    let n = hit.len() as f64;
     let r0 = hit.iter().filter(|h| **h).count() as f64 / n - p * p;
-    if r0 <= 0.0 {
+    let longest = lens.iter().copied().max().unwrap_or(0);
+    if r0 <= 0.0 || longest < 2 {
         return 0.0;
     }
+    let mean_len = n / lens.len() as f64;
     let mut g = 0.0;
-    for k in 1..len {
-        let mut s = 0usize;
-        for c in 0..chains {
-            let chain = &hit[c * len..(c + 1) * len];
-            s += (0..len - k).filter(|&t| chain[t] && chain[t + k]).count();
+    for k in 1..longest {
+        let (mut s, mut pairs, mut at) = (0usize, 0usize, 0usize);
+        for &len in lens {
+            let chain = &hit[at..at + len];
+            at += len;
+            if len > k {
+                s += (0..len - k).filter(|&t| chain[t] && chain[t + k]).count();
+                pairs += len - k;
+            }
         }
-        let rk = s as f64 / (n - (k * chains) as f64) - p * p;
-        g += 2.0 * (1.0 - k as f64 / len as f64) * rk / r0;
+        let w = 1.0 - k as f64 / mean_len;
+        if pairs == 0 || w <= 0.0 {
+            continue;
+        }
+        let rk = s as f64 / pairs as f64 - p * p;
+        g += 2.0 * w * rk / r0;
     }
     g.max(0.0)
 }
@@ -181,11 +193,13 @@ pub fn run<T: Clone + Send + Sync, E>(
     d: usize,
     eval: impl Fn(&[f64]) -> (f64, T) + Sync,
     s: &Settings,
+    fixed: Option<&[f64]>,
     mut on_level: impl FnMut(&mut [Evaluation<T>]) -> Result<(), E>,
 ) -> Result<Run<T>, E> {
     let n = s.n;
     let nc = ((n as f64 * s.p0).round() as usize).clamp(1, n - 1);
-    let len = n / nc;
+    // The lengths of the chains that made the current points (none at level 0).
+    let mut lens: Vec<usize> = Vec::new();
     let stream = |level: u64, i: u64| (s.stream << 40) | (level << 32) | i;
     // Level 0: independent points.
     let mut level0: Vec<Evaluation<T>> = (0..n as u64)
@@ -211,7 +225,10 @@ pub fn run<T: Clone + Send + Sync, E>(
     let mut new = n;
     for j in 0..s.max_levels {
         let gs: Vec<f64> = points.iter().map(|p| p.1).collect();
-        let b = quantile_threshold(&gs, nc).max(0.0);
+        let b = match fixed {
+            Some(t) if j < t.len() => t[j],
+            _ => quantile_threshold(&gs, nc).max(0.0),
+        };
         // An intermediate level is g ≤ b; the event's, g < 0 strictly (metric > or < the
         // threshold, as the gate says: a metric exactly at the threshold is not in it).
         let hit: Vec<bool> = gs.iter().map(|v| if b > 0.0 { *v <= b } else { in_event(*v) }).collect();
@@ -219,23 +236,35 @@ pub fn run<T: Clone + Send + Sync, E>(
         let p = k as f64 / n as f64;
         let delta2 = match chain_stats {
             None => (1.0 - p) / (n as f64 * p),
-            Some(_) => (1.0 - p) / (n as f64 * p) * (1.0 + gamma(&hit, nc, len, p)),
+            Some(_) => (1.0 - p) / (n as f64 * p) * (1.0 + gamma(&hit, &lens, p)),
         };
         let (spread, acceptance) = chain_stats.unwrap_or((0.0, 0.0));
         probability *= p;
         cov2 += delta2;
         levels.push(Level { threshold: b, conditional: p, cov: delta2.sqrt(), spread, acceptance, evaluations: new });
-        if b <= 0.0 || j + 1 == s.max_levels {
-            reached = b <= 0.0;
+        // A fixed level no point reached: the run's estimate is 0 (an unbiased one, as a level's
+        // count can be).
+        if b <= 0.0 || j + 1 == s.max_levels || k == 0 {
+            reached = b <= 0.0 || k == 0;
             break;
         }
-        // Seeds: the nc points with the smallest g (ties by index).
-        let mut order: Vec<usize> = (0..n).collect();
-        order.sort_by(|&a, &c| gs[a].total_cmp(&gs[c]).then(a.cmp(&c)));
+        // Seeds: adaptive, the nc points with the smallest g (ties by index); at a fixed
+        // threshold every point at or below it, in index order.
+        let seeds: Vec<usize> = if fixed.is_some_and(|t| j < t.len()) {
+            (0..n).filter(|&i| hit[i]).collect()
+        } else {
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_by(|&a, &c| gs[a].total_cmp(&gs[c]).then(a.cmp(&c)));
+            order.truncate(nc);
+            order
+        };
+        let nc = seeds.len();
+        // n states from nc chains: the first n mod nc one state longer.
+        lens = (0..nc).map(|c| n / nc + usize::from(c < n % nc)).collect();
         if let Some((_, a)) = chain_stats {
             lambda = (lambda * (a - TARGET_ACCEPTANCE).exp()).clamp(0.1, 10.0);
         }
-        let seeds = &order[..nc];
+        let seeds = &seeds[..];
         let sigma: Vec<f64> = (0..d)
             .map(|k| {
                 let m = seeds.iter().map(|&i| points[i].0[k]).sum::<f64>() / nc as f64;
@@ -253,6 +282,7 @@ pub fn run<T: Clone + Send + Sync, E>(
             .par_iter()
             .enumerate()
             .map(|(c, &seed)| {
+                let len = lens[c];
                 let mut rng = ChaCha8Rng::seed_from_u64(s.seed);
                 rng.set_stream(stream(level, c as u64));
                 let mut state = points[seed].clone();
@@ -294,11 +324,37 @@ pub fn run<T: Clone + Send + Sync, E>(
     Ok(Run { probability, cov: cov2.sqrt(), levels, evaluations, reached })
 }
 
+/// The runs of one gate: a pilot and `r` runs to pool. The pilot (stream `base.stream`) places its
+/// levels adaptively; the others (streams base + 1 ..= base + r) take the pilot's thresholds as
+/// fixed levels, which makes each of their estimates unbiased (a sequential Monte Carlo estimate
+/// of a product of conditional probabilities at levels fixed in advance, whatever the chains'
+/// mixing: P. Del Moral, *Feynman–Kac Formulae*, 2004; F. Cérou, P. Del Moral, T. Furon and A.
+/// Guyader, Stat. Comput. 22, 2012), where adaptive levels carry a bias of order 1/N. A pilot that
+/// did not reach the event leaves the others adaptive too. Returns the pilot first.
+pub fn replicated<T: Clone + Send + Sync, E>(
+    d: usize,
+    eval: impl Fn(&[f64]) -> (f64, T) + Sync,
+    base: &Settings,
+    r: u64,
+    mut on_level: impl FnMut(&mut [Evaluation<T>]) -> Result<(), E>,
+) -> Result<Vec<Run<T>>, E> {
+    let pilot = run(d, &eval, base, None, &mut on_level)?;
+    let levels: Vec<f64> = pilot.levels.iter().map(|l| l.threshold).collect();
+    let fixed = pilot.reached.then_some(&levels[..]);
+    let mut runs = vec![];
+    for k in 1..=r {
+        let s = Settings { stream: base.stream + k, ..*base };
+        runs.push(run(d, &eval, &s, fixed, &mut on_level)?);
+    }
+    runs.insert(0, pilot);
+    Ok(runs)
+}
+
 /// The runs of one subset-simulation gate.
 pub struct GateRuns {
     /// The gate's index among the study's gates.
     pub gate: usize,
-    /// Its replicates, in order.
+    /// Its pilot, then its replicates ([`replicated`]).
     pub runs: Vec<Run<SampleResult>>,
 }
 
@@ -323,7 +379,8 @@ pub fn margin(rule: &Rule, r: &SampleResult) -> f64 {
 }
 
 /// Runs every subset-simulation gate of the plan's study: for gate k (in file order among them)
-/// and replicate r, run `k R + r` of the study seed. Each level's new evaluations are appended
+/// its pilot and R replicates ([`replicated`]), runs `k (R + 1)` to `k (R + 1) + R` of the study
+/// seed. Each level's new evaluations are appended
 /// to the journal `samples.journal.subset.csv` (SHA-256 per level); with `--resume` the
 /// journal's rows stand in for their evaluations (found by their parameter values: an
 /// evaluation is a pure function of them), so the runs retrace the same points and continue
@@ -366,44 +423,40 @@ pub fn run_gates(plan: &Plan, out: &OutDir, opts: &RunOptions, meta: &RunMeta) -
     let cache: HashMap<Vec<u64>, SampleResult> = kept.iter().map(|x| (key(&x.values), x.clone())).collect();
     let mut appender = Appender::open(out, SUBSET_JOURNAL, SUBSET_JOURNAL_SHA, &to_csv(&head, &kept)?)?;
     let s = &r.subset;
-    let total = gates.len() as u64 * s.replicates * s.max_evaluations();
+    let total = gates.len() as u64 * (s.replicates + 1) * s.max_evaluations();
     let bar = super::progress(opts.quiet, total, 0);
     let mut index = 0u64;
     let mut all = Vec::new();
     for (k, &(gate, rule)) in gates.iter().enumerate() {
-        let mut runs = Vec::new();
-        for rep in 0..s.replicates {
-            let settings = Settings {
-                n: s.samples_per_level as usize,
-                p0: s.p0,
-                max_levels: s.max_levels as usize,
-                seed: opts.seed,
-                stream: k as u64 * s.replicates + rep,
+        let settings = Settings {
+            n: s.samples_per_level as usize,
+            p0: s.p0,
+            max_levels: s.max_levels as usize,
+            seed: opts.seed,
+            stream: k as u64 * (s.replicates + 1),
+        };
+        let eval = |u: &[f64]| {
+            let values: Box<[f64]> = r.uncertain.iter().zip(u).map(|(p, &z)| p.dist.at_normal(z)).collect();
+            let res = match cache.get(&key(&values)) {
+                Some(c) => c.clone(),
+                None => super::evaluate(plan, 0, values, 0).0,
             };
-            let eval = |u: &[f64]| {
-                let values: Box<[f64]> = r.uncertain.iter().zip(u).map(|(p, &z)| p.dist.at_normal(z)).collect();
-                let res = match cache.get(&key(&values)) {
-                    Some(c) => c.clone(),
-                    None => super::evaluate(plan, 0, values, 0).0,
-                };
-                (margin(rule, &res), res)
-            };
-            let run = run(r.uncertain.len(), eval, &settings, |level: &mut [Evaluation<SampleResult>]| {
-                let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
-                for e in level.iter_mut() {
-                    e.out.index = index;
-                    index += 1;
-                    if !cache.contains_key(&key(&e.out.values)) {
-                        w.write_record(record(&e.out, r.metrics.len()))?;
-                    }
+            (margin(rule, &res), res)
+        };
+        let runs = replicated(r.uncertain.len(), eval, &settings, s.replicates, |level: &mut [Evaluation<SampleResult>]| {
+            let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+            for e in level.iter_mut() {
+                e.out.index = index;
+                index += 1;
+                if !cache.contains_key(&key(&e.out.values)) {
+                    w.write_record(record(&e.out, r.metrics.len()))?;
                 }
-                let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
-                appender.append(&bytes)?;
-                bar.inc(level.len() as u64);
-                Ok::<(), crate::Error>(())
-            })?;
-            runs.push(run);
-        }
+            }
+            let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
+            appender.append(&bytes)?;
+            bar.inc(level.len() as u64);
+            Ok::<(), crate::Error>(())
+        })?;
         all.push(GateRuns { gate, runs });
     }
     bar.finish_and_clear();
@@ -439,7 +492,7 @@ mod tests {
     }
 
     fn once(d: usize, g: impl Fn(&[f64]) -> (f64, ()) + Sync, s: &Settings) -> Run<()> {
-        run(d, g, s, |_| Ok::<(), ()>(())).unwrap()
+        run(d, g, s, None, |_| Ok::<(), ()>(())).unwrap()
     }
 
     fn settings(seed: u64) -> Settings {
@@ -457,7 +510,7 @@ mod tests {
         assert_ne!(a.probability, once(4, linear(4.0, 4), &Settings { stream: 1, ..s }).probability);
         // The journal sees every evaluation once, level by level.
         let mut seen = 0;
-        let r = run(4, linear(4.0, 4), &s, |e: &mut [Evaluation<()>]| {
+        let r = run(4, linear(4.0, 4), &s, None, |e: &mut [Evaluation<()>]| {
             seen += e.len();
             Ok::<(), ()>(())
         })

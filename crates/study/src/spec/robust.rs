@@ -306,19 +306,20 @@ pub struct Subset {
     pub samples_per_level: u64,
     /// Conditional probability of the intermediate levels.
     pub p0: f64,
-    /// Independent runs per gate.
+    /// Independent runs per gate pooled for the estimate (besides the pilot that places the levels).
     pub replicates: u64,
     /// Most levels of a run, level 0 included.
     pub max_levels: u64,
 }
 
 impl Default for Subset {
-    /// N = 4000 a level and 4 replicates: on linear limit states with P from 1e-3 to 3e-7 in 2 to
-    /// 50 dimensions their mean was within 30 % of the exact value in 97–100 % of seeds with a
-    /// bias of 1–4 % (2000 × 8 costs the same and was biased 5–9 %, 1000 × 16 12–14 %: the level
-    /// estimator's bias falls as 1/N), and the 95 % interval covered 92–98 %. p0 = 0.1 is Au &
-    /// Beck's choice, within the 0.1–0.3 that Zuev et al. (2012) found efficient; 20 levels reach
-    /// 1e-20.
+    /// N = 4000 a level and 4 replicates (and the pilot): on linear limit states with P from
+    /// 1e-3 to 1e-9 in 1 to 50 dimensions their mean was within 30 % of the exact value in
+    /// 89–100 % of 200 seeds and the 95 % interval covered 89–98 % (studies/README.md). N was
+    /// chosen with adaptive levels only, where 2000 × 8 and 1000 × 16 (the same launches) were
+    /// biased 5–9 % and 10–16 % against 1–4 % at 4000 × 4; 4 replicates are the fewest whose
+    /// Student-t quantile (3.18) keeps the interval useful. p0 = 0.1 is Au & Beck's choice,
+    /// within the 0.1–0.3 that Zuev et al. (2012) found efficient; 20 levels reach 1e-20.
     fn default() -> Subset {
         Subset { samples_per_level: 4000, p0: 0.1, replicates: 4, max_levels: 20 }
     }
@@ -525,13 +526,13 @@ impl RobustFile {
                 "the [subset] settings belong to gates with method = \"subset-simulation\"; the study has none",
             ));
         }
-        let evaluations = subset_gates * subset.replicates * subset.max_evaluations();
+        let evaluations = subset_gates * (subset.replicates + 1) * subset.max_evaluations();
         let most = MAX_SUBSET_BYTES / subset_bytes(self.uncertain.len());
         if evaluations > most {
             return Err(src.error(
                 "subset",
                 format!(
-                    "{subset_gates} subset-simulation gates × {} replicates × up to {} evaluations a run (samples_per_level, then samples_per_level × (1 − p0) for each of max_levels − 1 levels) is {evaluations}, more than the {most} that fit in {} GB with {} uncertain parameters (each is held in memory)",
+                    "{subset_gates} subset-simulation gates × ({} replicates + the pilot) × up to {} evaluations a run (samples_per_level, then samples_per_level × (1 − p0) for each of max_levels − 1 levels) is {evaluations}, more than the {most} that fit in {} GB with {} uncertain parameters (each is held in memory)",
                     subset.replicates,
                     subset.max_evaluations(),
                     MAX_SUBSET_BYTES / 1_000_000_000,

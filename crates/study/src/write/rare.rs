@@ -48,7 +48,8 @@ fn levels_chart(study: &Study, rare: &Rare, rule: &Rule, metric: usize) -> Resul
             c.line(line, color, 2.0, false)?;
             c.dots(line, 3.0, color.to_rgba())?;
             if k < 8 {
-                c.entry(format!("run {k}"), Glyph::Line(color.to_rgba(), 2.0, false));
+                let name = if k == 0 { "pilot".to_string() } else { format!("run {k}") };
+                c.entry(name, Glyph::Line(color.to_rgba(), 2.0, false));
             }
         }
         let t = metric_at(rule, 0.0);
@@ -134,18 +135,18 @@ pub fn subset_html(
         let Rule::Subset { metric, .. } = *rule else { continue };
         let e = &rare.estimate;
         body.push_str(&format!("<h2>Rare event: {} (subset simulation)</h2>\n", esc(&rare.event)));
-        let short = rare.runs.iter().filter(|r| !r.reached).count();
+        let short = rare.runs.iter().filter(|r| !r.pilot && !r.reached).count();
         if short > 0 {
             let last: Vec<String> = rare
                 .runs
                 .iter()
-                .filter(|r| !r.reached)
+                .filter(|r| !r.pilot && !r.reached)
                 .filter_map(|r| r.levels.last())
                 .map(|l| number(metric_at(rule, l.threshold)))
                 .collect();
             body.push_str(&format!(
-                "<p><b>NOT REACHED:</b> {short} of {} runs stopped after max_levels = {} levels with the metric's threshold at {} instead of {}. The numbers below estimate the probability of those last levels, which hold the event: its probability is at most theirs, not their estimate. Raise max_levels.</p>\n",
-                rare.runs.len(),
+                "<p><b>NOT REACHED:</b> {short} of {} pooled runs stopped after max_levels = {} levels with the metric's threshold at {} instead of {}. The numbers below estimate the probability of those last levels, which hold the event: its probability is at most theirs, not their estimate. Raise max_levels.</p>\n",
+                rare.runs.len() - 1,
                 rare.runs.iter().map(|r| r.levels.len()).max().unwrap_or(0),
                 last.join(", "),
                 number(metric_at(rule, 0.0))
@@ -162,7 +163,7 @@ pub fn subset_html(
             String::new()
         };
         body.push_str(&format!(
-            "<p>{} = <b>{}</b>, coefficient of variation {}, 95 % interval [{}, {}]: the mean of {} independent runs of {} points a level (conditional probability p0 = {} a level), {} {} in all ({} of them {}, counted in the event). The gate reads the one-sided {} % bound {}.{crude} Method: {}{}.</p>\n",
+            "<p>{} = <b>{}</b>, coefficient of variation {}, 95 % interval [{}, {}]: the mean of {} independent runs of {} points a level at the levels a pilot run placed (conditional probability p0 = {} a level; the pilot is not pooled: levels fixed in advance make each run's estimate unbiased), {} {} in all, the pilot's included ({} of them {}, counted in the event). The gate reads the one-sided {} % bound {}.{crude} Method: {}{}.</p>\n",
             esc(&rare.event),
             number(e.probability),
             number(e.cov),
@@ -190,10 +191,11 @@ pub fn subset_html(
         body.push_str("<table><tr><th>run</th><th>level</th><th>threshold</th><th>P(level | previous)</th><th>P(level)</th><th>δ (Au–Beck)</th><th>spread λ</th><th>acceptance</th><th>evaluations</th></tr>\n");
         for (k, r) in rare.runs.iter().enumerate() {
             let mut cumulative = 1.0;
+            let name = if r.pilot { "pilot".to_string() } else { k.to_string() };
             for (j, l) in r.levels.iter().enumerate() {
                 cumulative *= l.conditional;
                 body.push_str(&format!(
-                    "<tr><td class=\"num\">{k}</td><td class=\"num\">{j}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>\n",
+                    "<tr><td class=\"num\">{name}</td><td class=\"num\">{j}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>\n",
                     number(metric_at(rule, l.threshold)),
                     number(l.conditional),
                     number(cumulative),
