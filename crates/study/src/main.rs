@@ -265,7 +265,9 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
             // Bench times the samples: a subset-simulation gate's launches would be timed but not
             // counted.
             if s.robust.without_subset_gates() {
-                eprintln!("bench: the subset-simulation gates are left out (bench times the study's samples)");
+                eprintln!(
+                    "bench: the subset-simulation gates are left out (bench times the study's samples)"
+                );
             }
             study::exec::pool(threads)?.install(|| robustness::bench(&s, &file, s.robust.samples))?;
         }

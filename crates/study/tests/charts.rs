@@ -117,7 +117,14 @@ fn every_chart_has_units_on_both_axes_and_is_drawn_at_a_higher_resolution() {
     let robust = run("launch-robustness", &t.0.join("robustness"));
     run("paper-launch", &t.0.join("launch"));
     run("paper-static", &t.0.join("static"));
-    study::kinds::robustness::replay(&robust, study::kinds::robustness::Replayed::Sample(3), 64, robust.robust.seed, &t.0.join("replay")).unwrap();
+    study::kinds::robustness::replay(
+        &robust,
+        study::kinds::robustness::Replayed::Sample(3),
+        64,
+        robust.robust.seed,
+        &t.0.join("replay"),
+    )
+    .unwrap();
     let mut bad = Vec::new();
     let mut seen = Vec::new();
     for d in ["robustness", "launch", "static", "replay"] {

@@ -57,8 +57,11 @@ fn linear_limit_states_are_within_their_intervals_and_30_percent_at_the_defaults
         let o = run(&d, "l.toml", "out", &[]);
         let s = summary(&d, "out");
         let r = &s["subset"][0];
-        let (p, lo, hi) =
-            (r["probability"].as_f64().unwrap(), r["ci95"][0].as_f64().unwrap(), r["ci95"][1].as_f64().unwrap());
+        let (p, lo, hi) = (
+            r["probability"].as_f64().unwrap(),
+            r["ci95"][0].as_f64().unwrap(),
+            r["ci95"][1].as_f64().unwrap(),
+        );
         assert!(lo <= exact && exact <= hi, "β {beta} d {dims}: exact {exact:e} outside [{lo:e}, {hi:e}]");
         assert!((p / exact - 1.0).abs() <= 0.3, "β {beta} d {dims}: {p:e} against {exact:e}");
         assert!(r["reached"].as_bool().unwrap());
@@ -213,7 +216,9 @@ fn the_most_probable_point_replays_with_set() {
     let mp = &s["subset"][0]["most_probable"];
     let values: Vec<f64> = mp["values"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     let html = d.read("out/index.html");
-    assert!(html.contains("Most probable failure point") && html.contains("study replay r.toml --set clutch.mu="));
+    assert!(
+        html.contains("Most probable failure point") && html.contains("study replay r.toml --set clutch.mu=")
+    );
     let mu = format!("clutch.mu={}", values[0]);
     let tl = format!("driveline.tl={}", values[1]);
     let o = study(&d.0, &["replay", "r.toml", "--set", &mu, "--set", &tl, "--out", "replay"]);
@@ -251,9 +256,19 @@ fn the_file_rules_of_subset_gates() {
         ("seed = 1\n", "seed = 1\n[subset]\np0 = 0.3\n", "subset.p0", "must be a whole number of chains"),
         ("seed = 1\n", "seed = 1\n[subset]\nreplicates = 1\n", "subset.replicates", "[2, 64]"),
         ("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 500\n", "subset.samples_per_level", "[1000"),
-        ("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 1000\np0 = 0.005\n", "subset.p0", "[0.01, 0.5]"),
+        (
+            "seed = 1\n",
+            "seed = 1\n[subset]\nsamples_per_level = 1000\np0 = 0.005\n",
+            "subset.p0",
+            "[0.01, 0.5]",
+        ),
         ("exceeds = 3.0\n", "failures = true\n", "gate[0].failures", "a subset-simulation gate takes"),
-        ("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 1000000\nreplicates = 64\n", "subset", "more than"),
+        (
+            "seed = 1\n",
+            "seed = 1\n[subset]\nsamples_per_level = 1000000\nreplicates = 64\n",
+            "subset",
+            "more than",
+        ),
         ("seed = 1\n", "seed = 1\n[subset]\nlevels = 3\n", "subset", "unknown field"),
     ] {
         let mut text_ = base.replace(from, to);
@@ -269,7 +284,10 @@ fn the_file_rules_of_subset_gates() {
     // N p0 a whole number to rounding (p0 = 1/7 with 7000 a level: 1000 chains of 7).
     d.write(
         "ok.toml",
-        &base.replace("seed = 1\n", "seed = 1\n[subset]\nsamples_per_level = 7000\np0 = 0.14285714285714285\n"),
+        &base.replace(
+            "seed = 1\n",
+            "seed = 1\n[subset]\nsamples_per_level = 7000\np0 = 0.14285714285714285\n",
+        ),
     );
     let o = study(&d.0, &["check", "ok.toml"]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));

@@ -274,8 +274,11 @@ mod tests {
         let r = results(100, 0);
         let v = verdicts(&robust(vec![stat(P95, 95.05, true), stat(P95, 95.0, true)]), &r, &[]);
         assert!((v[0].value - 95.05).abs() < 1e-12 && v[0].passed && !v[1].passed);
-        let v =
-            verdicts(&robust(vec![stat(Statistic::Mean, 50.5, true), stat(Statistic::Min, 1.0, false)]), &r, &[]);
+        let v = verdicts(
+            &robust(vec![stat(Statistic::Mean, 50.5, true), stat(Statistic::Min, 1.0, false)]),
+            &r,
+            &[],
+        );
         assert!(v[0].passed && v[0].value == 50.5 && v[1].passed && v[1].value == 1.0);
         let v = verdicts(&robust(vec![stat(Statistic::Max, 99.0, true)]), &r, &[]);
         assert!(!v[0].passed && v[0].value == 100.0);

@@ -18,8 +18,8 @@ use serde::{Serialize, Serializer};
 pub mod compare;
 pub mod convergence;
 pub mod gates;
-pub mod rare;
 pub mod intervals;
+pub mod rare;
 pub mod sobol;
 pub mod stats;
 

@@ -295,7 +295,9 @@ mod tests {
     #[ignore]
     fn measure_settings() {
         for (n, r) in [(4000usize, 4u64)] {
-            for (beta, d) in [(3.0, 2), (4.0, 10), (5.0, 2), (5.0, 10), (4.5, 20), (3.5, 50), (6.0, 1), (6.0, 10)] {
+            for (beta, d) in
+                [(3.0, 2), (4.0, 10), (5.0, 2), (5.0, 10), (4.5, 20), (3.5, 50), (6.0, 1), (6.0, 10)]
+            {
                 let exact = Normal::standard().cdf(-beta);
                 let (mut cov, mut w30, mut ratio, seeds) = (0, 0, 0.0, 200u64);
                 for seed in 0..seeds {

@@ -55,7 +55,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::results::{header, record, to_csv};
-use super::{Appender, Journal, OutDir, RunMeta, RunOptions, SUBSET_JOURNAL, SUBSET_JOURNAL_SHA, SampleResult};
+use super::{
+    Appender, Journal, OutDir, RunMeta, RunOptions, SUBSET_JOURNAL, SUBSET_JOURNAL_SHA, SampleResult,
+};
 use crate::plan::Plan;
 use crate::spec::Rule;
 use crate::{Result, refuse};
@@ -241,7 +243,14 @@ pub fn run<T: Clone + Send + Sync, E>(
         let (spread, acceptance) = chain_stats.unwrap_or((0.0, 0.0));
         probability *= p;
         cov2 += delta2;
-        levels.push(Level { threshold: b, conditional: p, cov: delta2.sqrt(), spread, acceptance, evaluations: new });
+        levels.push(Level {
+            threshold: b,
+            conditional: p,
+            cov: delta2.sqrt(),
+            spread,
+            acceptance,
+            evaluations: new,
+        });
         // A fixed level no point reached: the run's estimate is 0 (an unbiased one, as a level's
         // count can be).
         if b <= 0.0 || j + 1 == s.max_levels || k == 0 {
@@ -268,8 +277,8 @@ pub fn run<T: Clone + Send + Sync, E>(
         let sigma: Vec<f64> = (0..d)
             .map(|k| {
                 let m = seeds.iter().map(|&i| points[i].0[k]).sum::<f64>() / nc as f64;
-                let var = seeds.iter().map(|&i| (points[i].0[k] - m).powi(2)).sum::<f64>()
-                    / (nc.max(2) - 1) as f64;
+                let var =
+                    seeds.iter().map(|&i| (points[i].0[k] - m).powi(2)).sum::<f64>() / (nc.max(2) - 1) as f64;
                 // Seeds that all share the component (a chain that never moved, or one seed)
                 // say nothing of its scale: the unit spread then, never 0 (a chain would freeze).
                 let sd = if var > 0.0 { var.sqrt() } else { 1.0 };
@@ -388,8 +397,13 @@ pub fn margin(rule: &Rule, r: &SampleResult) -> f64 {
 pub fn run_gates(plan: &Plan, out: &OutDir, opts: &RunOptions, meta: &RunMeta) -> Result<Vec<GateRuns>> {
     let study = plan.study;
     let r = &study.robust;
-    let gates: Vec<(usize, &Rule)> =
-        r.gates.iter().enumerate().filter(|(_, g)| matches!(g.rule, Rule::Subset { .. })).map(|(i, g)| (i, &g.rule)).collect();
+    let gates: Vec<(usize, &Rule)> = r
+        .gates
+        .iter()
+        .enumerate()
+        .filter(|(_, g)| matches!(g.rule, Rule::Subset { .. }))
+        .map(|(i, g)| (i, &g.rule))
+        .collect();
     if gates.is_empty() {
         // An earlier run's journal would mislead a later resume.
         out.remove(SUBSET_JOURNAL);
@@ -443,20 +457,26 @@ pub fn run_gates(plan: &Plan, out: &OutDir, opts: &RunOptions, meta: &RunMeta) -
             };
             (margin(rule, &res), res)
         };
-        let runs = replicated(r.uncertain.len(), eval, &settings, s.replicates, |level: &mut [Evaluation<SampleResult>]| {
-            let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
-            for e in level.iter_mut() {
-                e.out.index = index;
-                index += 1;
-                if !cache.contains_key(&key(&e.out.values)) {
-                    w.write_record(record(&e.out, r.metrics.len()))?;
+        let runs = replicated(
+            r.uncertain.len(),
+            eval,
+            &settings,
+            s.replicates,
+            |level: &mut [Evaluation<SampleResult>]| {
+                let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+                for e in level.iter_mut() {
+                    e.out.index = index;
+                    index += 1;
+                    if !cache.contains_key(&key(&e.out.values)) {
+                        w.write_record(record(&e.out, r.metrics.len()))?;
+                    }
                 }
-            }
-            let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
-            appender.append(&bytes)?;
-            bar.inc(level.len() as u64);
-            Ok::<(), crate::Error>(())
-        })?;
+                let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
+                appender.append(&bytes)?;
+                bar.inc(level.len() as u64);
+                Ok::<(), crate::Error>(())
+            },
+        )?;
         all.push(GateRuns { gate, runs });
     }
     bar.finish_and_clear();
@@ -469,7 +489,12 @@ pub fn run_gates(plan: &Plan, out: &OutDir, opts: &RunOptions, meta: &RunMeta) -
             for (rep, run) in g.runs.iter().enumerate() {
                 for e in &run.evaluations {
                     let norm = e.u.iter().map(|x| x * x).sum::<f64>().sqrt();
-                    let mut rec = vec![g.gate.to_string(), rep.to_string(), e.level.to_string(), super::results::cell(norm)];
+                    let mut rec = vec![
+                        g.gate.to_string(),
+                        rep.to_string(),
+                        e.level.to_string(),
+                        super::results::cell(norm),
+                    ];
                     rec.extend(record(&e.out, r.metrics.len()));
                     w.write_record(rec)?;
                 }

@@ -101,7 +101,8 @@ pub fn finish(
 ) -> Result<bool> {
     let t0 = std::time::Instant::now();
     let rare = crate::analysis::rare::summaries(&study.robust, subset, study.function.is_some());
-    let mut summary = Summary::new(&study.name, &study.robust, results, verdicts(&study.robust, results, &rare));
+    let mut summary =
+        Summary::new(&study.name, &study.robust, results, verdicts(&study.robust, results, &rare));
     summary.subset = rare;
     phase::add(&phase::STATISTICS, t0);
     let t0 = std::time::Instant::now();
@@ -239,8 +240,7 @@ pub fn replay(study: &Study, which: Replayed, samples: u64, seed: u64, out: &Pat
     }
     let out = OutDir::create(out)?;
     let set: Vec<(String, f64)> = study.robust.parameter_names().into_iter().zip(values).collect();
-    let o =
-        out.transaction(|| crate::kinds::launch::replay(study, &l, &sample, set, &out))?;
+    let o = out.transaction(|| crate::kinds::launch::replay(study, &l, &sample, set, &out))?;
     eprintln!(
         "{sample}: {} {}; wrote {}",
         o.status.name(),

@@ -115,7 +115,10 @@ fn scatter(study: &Study, g: &GateRuns, rule: &Rule, metric: usize, j: usize) ->
 fn replay_command(study: &Study, study_path: &str, values: &[f64], gate: usize) -> String {
     let mut cmd = format!("study replay {}", shell_word(study_path));
     for (u, v) in study.robust.uncertain.iter().zip(values) {
-        cmd.push_str(&format!(" --set {}", shell_word(&format!("{}={}", u.path, crate::exec::results::cell(*v)))));
+        cmd.push_str(&format!(
+            " --set {}",
+            shell_word(&format!("{}={}", u.path, crate::exec::results::cell(*v)))
+        ));
     }
     cmd.push_str(&format!(" --out reports/{}-most-probable-{gate}", study.name));
     cmd
