@@ -192,7 +192,7 @@ pub fn summaries(robust: &Robust, gates: &[GateRuns], function: bool) -> Vec<Rar
             let mut best: Option<MostProbable> = None;
             for (rep, r) in g.runs.iter().enumerate() {
                 for e in r.evaluations.iter().filter(|e| crate::exec::subset::in_event(e.g)) {
-                    let distance = e.u.iter().map(|x| x * x).sum::<f64>().sqrt();
+                    let distance = e.distance();
                     if best.as_ref().is_none_or(|b| distance < b.distance) {
                         best = Some(MostProbable {
                             replicate: rep,

@@ -456,6 +456,20 @@ impl Appender {
         })
     }
 
+    /// Appends results as rows of `metrics` metrics, then their hash line.
+    fn append_rows<'r>(
+        &mut self,
+        rows: impl IntoIterator<Item = &'r SampleResult>,
+        metrics: usize,
+    ) -> Result<()> {
+        let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+        for r in rows {
+            w.write_record(record(r, metrics))?;
+        }
+        let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
+        self.append(&bytes)
+    }
+
     /// Appends a block of rows, then its hash line.
     fn append(&mut self, bytes: &[u8]) -> Result<()> {
         let io = |e| Error::io(&self.path, "cannot append")(e);
@@ -538,13 +552,10 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
                     return Ok(());
                 }
                 let t0 = std::time::Instant::now();
-                let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
-                for (r, grid) in &rows {
-                    w.write_record(record(r, study.robust.metrics.len()))?;
+                for (_, grid) in &rows {
                     fan.add_values(grid);
                 }
-                let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
-                appender.append(&bytes)?;
+                appender.append_rows(rows.iter().map(|(r, _)| r), study.robust.metrics.len())?;
                 bar.inc(rows.len() as u64);
                 done.extend(rows.into_iter().map(|(r, _)| r));
                 phase::add(&phase::JOURNAL, t0);

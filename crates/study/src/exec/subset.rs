@@ -115,6 +115,14 @@ pub struct Evaluation<T> {
     pub out: T,
 }
 
+impl<T> Evaluation<T> {
+    /// ‖u‖, its distance from the origin of the standard-normal space (the most probable point
+    /// of an event is its point nearest the origin).
+    pub fn distance(&self) -> f64 {
+        self.u.iter().map(|x| x * x).sum::<f64>().sqrt()
+    }
+}
+
 /// A run's result.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Run<T> {
@@ -463,16 +471,13 @@ pub fn run_gates(plan: &Plan, out: &OutDir, opts: &RunOptions, meta: &RunMeta) -
             &settings,
             s.replicates,
             |level: &mut [Evaluation<SampleResult>]| {
-                let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
                 for e in level.iter_mut() {
                     e.out.index = index;
                     index += 1;
-                    if !cache.contains_key(&key(&e.out.values)) {
-                        w.write_record(record(&e.out, r.metrics.len()))?;
-                    }
                 }
-                let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
-                appender.append(&bytes)?;
+                // The journal's rows already hold what came from it.
+                let new = level.iter().map(|e| &e.out).filter(|o| !cache.contains_key(&key(&o.values)));
+                appender.append_rows(new, r.metrics.len())?;
                 bar.inc(level.len() as u64);
                 Ok::<(), crate::Error>(())
             },
@@ -488,12 +493,11 @@ pub fn run_gates(plan: &Plan, out: &OutDir, opts: &RunOptions, meta: &RunMeta) -
         for g in &all {
             for (rep, run) in g.runs.iter().enumerate() {
                 for e in &run.evaluations {
-                    let norm = e.u.iter().map(|x| x * x).sum::<f64>().sqrt();
                     let mut rec = vec![
                         g.gate.to_string(),
                         rep.to_string(),
                         e.level.to_string(),
-                        super::results::cell(norm),
+                        super::results::cell(e.distance()),
                     ];
                     rec.extend(record(&e.out, r.metrics.len()));
                     w.write_record(rec)?;
