@@ -54,6 +54,16 @@ fn subset_verdict(rare: &Rare, gate: &Gate) -> Verdict {
     let Rule::Subset { limit, .. } = gate.rule else { unreachable!("a subset-simulation gate") };
     let e = &rare.estimate;
     let short = rare.runs.iter().filter(|r| !r.pilot && !r.reached).count();
+    let levels = if rare.fixed_levels {
+        "at a pilot's levels"
+    } else {
+        "with adaptive levels (the pilot did not reach the event: a bias of order 1/N)"
+    };
+    let none = if rare.estimate.probability == 0.0 {
+        "; no replicate found a point in the event, so nothing bounds the probability below 1"
+    } else {
+        ""
+    };
     let caveat = if short > 0 {
         format!(
             "; NOT REACHED: {short} of {} runs stopped at max_levels before the threshold, and their number estimates the probability of their last level, which holds the event (the event is at most as probable)",
@@ -69,7 +79,7 @@ fn subset_verdict(rare: &Rare, gate: &Gate) -> Verdict {
         limit,
         estimate: Some(e.probability),
         detail: format!(
-            "subset simulation: {} = {} (coefficient of variation {}, 95 % interval [{}, {}]) from {} runs of {} points a level at a pilot's levels, {} {} with the pilot's ({} of them {}, counted in the event); one-sided {} % bound {} against the limit {}{caveat}",
+            "subset simulation: {} = {} (coefficient of variation {}, 95 % interval [{}, {}]) from {} runs of {} points a level {levels}, {} {} with the pilot's ({} of them {}, counted in the event); one-sided {} % bound {} against the limit {}{none}{caveat}",
             rare.event,
             clutch::sig(e.probability),
             clutch::sig(e.cov),

@@ -50,10 +50,15 @@ fn quantile(q: f64, replicates: usize, from_spread: bool) -> f64 {
 }
 
 impl Pooled {
-    /// Pools replicates' (estimate, Au–Beck δ) pairs (at least 2).
+    /// Pools replicates' (estimate, Au–Beck δ) pairs (at least 2). If every replicate estimates
+    /// 0 (none found a point in the event) nothing bounds the probability: the interval is
+    /// [0, 1] and the one-sided bound 1, so a gate fails.
     pub fn new(runs: &[(f64, f64)]) -> Pooled {
         let r = runs.len() as f64;
         let m = runs.iter().map(|x| x.0).sum::<f64>() / r;
+        if m == 0.0 {
+            return Pooled { probability: 0.0, cov: f64::INFINITY, ci95: [0.0, 1.0], from_spread: false };
+        }
         let s2 = runs.iter().map(|x| (x.0 - m).powi(2)).sum::<f64>() / (r - 1.0).max(1.0);
         // A spread below rounding (equal estimates whose mean is not exactly one of them) is none.
         let from_spread = s2.sqrt() > 1e-12 * m.abs() && runs.len() >= 2;
@@ -73,8 +78,12 @@ impl Pooled {
         self.cov.mul_add(self.cov, 1.0).ln().sqrt()
     }
 
-    /// The one-sided upper bound at confidence `conf` of `replicates` replicates.
+    /// The one-sided upper bound at confidence `conf` of `replicates` replicates (1 when every
+    /// replicate estimated 0).
     pub fn upper(&self, conf: f64, replicates: usize) -> f64 {
+        if self.probability == 0.0 {
+            return 1.0;
+        }
         (self.probability * (self.log_sd() * quantile(conf, replicates, self.from_spread)).exp()).min(1.0)
     }
 }
@@ -152,6 +161,9 @@ pub struct Rare {
     pub what: (&'static str, &'static str),
     /// Whether every pooled run reached the event's threshold.
     pub reached: bool,
+    /// Whether the replicates ran at the pilot's levels (false: the pilot did not reach the
+    /// event, and they placed their own, adaptive levels, with their bias of order 1/N).
+    pub fixed_levels: bool,
     /// Launches crude Monte Carlo would need for the same coefficient of variation, (1 − P)/(P δ²).
     pub crude_equivalent: f64,
     /// The runs: the pilot, then the replicates.
@@ -174,7 +186,7 @@ pub fn summaries(robust: &Robust, gates: &[GateRuns], function: bool) -> Vec<Rar
             // The pilot (run 0) placed the levels; the estimate pools the runs at them.
             let pairs: Vec<(f64, f64)> = g.runs[1..].iter().map(|r| (r.probability, r.cov)).collect();
             let estimate = Pooled::new(&pairs);
-            let upper = estimate.upper(confidence, g.runs.len());
+            let upper = estimate.upper(confidence, pairs.len());
             let runs: Vec<RunSummary> = g
                 .runs
                 .iter()
@@ -227,6 +239,7 @@ pub fn summaries(robust: &Robust, gates: &[GateRuns], function: bool) -> Vec<Rar
                 failed: runs.iter().map(|r| r.failed).sum(),
                 what,
                 reached: runs[1..].iter().all(|r| r.reached),
+                fixed_levels: runs[0].reached,
                 crude_equivalent,
                 runs,
                 most_probable: best,
@@ -275,6 +288,15 @@ mod tests {
             assert!(one >= 0.91, "β {beta} d {dims}: one-sided {one}");
             assert!((ratio - 1.0).abs() < 0.1, "β {beta} d {dims}: mean ratio {ratio}");
         }
+    }
+
+    #[test]
+    fn replicates_that_all_estimate_zero_bound_nothing() {
+        let p = Pooled::new(&[(0.0, f64::INFINITY), (0.0, f64::INFINITY)]);
+        assert_eq!((p.probability, p.ci95, p.upper(0.95, 2)), (0.0, [0.0, 1.0], 1.0));
+        // One replicate found the event: a finite bound above the mean.
+        let q = Pooled::new(&[(0.0, f64::INFINITY), (1e-4, 0.3)]);
+        assert!(q.probability == 5e-5 && q.upper(0.95, 2) > 5e-5 && q.upper(0.95, 2) <= 1.0);
     }
 
     #[test]

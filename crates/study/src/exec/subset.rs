@@ -335,7 +335,11 @@ pub fn run<T: Clone + Send + Sync, E>(
         }
         new = evaluations.len() - first;
         on_level(&mut evaluations[first..])?;
-        chain_stats = Some((lambda, taken as f64 / new.max(1) as f64));
+        // A level whose chains had nothing to try (every point already below) says nothing of
+        // the acceptance: the spread stays.
+        if new > 0 {
+            chain_stats = Some((lambda, taken as f64 / new as f64));
+        }
         points = next;
     }
     Ok(Run { probability, cov: cov2.sqrt(), levels, evaluations, reached })

@@ -166,7 +166,7 @@ pub fn subset_html(
             String::new()
         };
         body.push_str(&format!(
-            "<p>{} = <b>{}</b>, coefficient of variation {}, 95 % interval [{}, {}]: the mean of {} independent runs of {} points a level at the levels a pilot run placed (conditional probability p0 = {} a level; the pilot is not pooled: levels fixed in advance make each run's estimate unbiased), {} {} in all, the pilot's included ({} of them {}, counted in the event). The gate reads the one-sided {} % bound {}.{crude} Method: {}{}.</p>\n",
+            "<p>{} = <b>{}</b>, coefficient of variation {}, 95 % interval [{}, {}]: the mean of {} independent runs of {} points a level {} (conditional probability p0 = {} a level), {} {} in all, the pilot's included ({} of them {}, counted in the event). The gate reads the one-sided {} % bound {}.{crude} Method: {}{}.</p>\n",
             esc(&rare.event),
             number(e.probability),
             number(e.cov),
@@ -174,6 +174,11 @@ pub fn subset_html(
             number(e.ci95[1]),
             rare.replicates,
             rare.samples_per_level,
+            if rare.fixed_levels {
+                "at the levels a pilot run placed (the pilot is not pooled: levels fixed in advance make each run's estimate unbiased)"
+            } else {
+                "at levels of their own: the pilot did not reach the event, so these adaptive levels carry a bias of order 1/N"
+            },
             number(rare.p0),
             rare.evaluations,
             rare.what.0,
