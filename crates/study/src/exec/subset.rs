@@ -97,7 +97,7 @@ pub struct Level {
     pub spread: f64,
     /// The share of its chains' candidates taken (0 for level 0).
     pub acceptance: f64,
-    /// Evaluations of g at this level (N at level 0, N − Nc at a chain level).
+    /// Evaluations of g at this level (N at level 0; N less its seeds at a chain level: N − N p0 adaptive, N − k at a fixed level with k seeds).
     pub evaluations: usize,
 }
 

@@ -123,7 +123,7 @@ pub struct Uncertain {
     pub dist: Dist,
 }
 
-/// A gate as written in the file; exactly one of three forms.
+/// A gate as written in the file; exactly one of four forms (statistic, exceedance, failure, subset simulation).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GateFile {
