@@ -212,6 +212,19 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
                 b.robust.samples
             );
         }
+        Command::Check { file } if study::spec::tuning::is_tuning(&file) => {
+            let t = study::spec::tuning::Tuning::load(&file)?;
+            println!(
+                "{}: ok (tuning `{}` of the study `{}`: {} variables, {} gates, {} samples a candidate, budget {} launches)",
+                shown(&file),
+                t.name,
+                t.study.name,
+                t.variables.len(),
+                t.gates().len(),
+                t.study.robust.samples,
+                t.search.budget
+            );
+        }
         Command::Check { file } => {
             let s = load(&file)?;
             println!("{}: ok ({:?} study `{}`)", shown(&file), s.kind, s.name);
@@ -244,6 +257,23 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
         Command::Show { file } => {
             let s = load(&file)?;
             print!("{}", study::write::visible(&s.show(), &['\n']));
+        }
+        Command::Run { file, out, samples, seed, threads, shard, resume, quiet }
+            if study::spec::tuning::is_tuning(&file) =>
+        {
+            if samples.is_some() || seed.is_some() || shard.is_some() {
+                anyhow::bail!(
+                    "{}: a tuning takes its samples and seed from the file (samples, seed, [revalidation]) and runs unsharded",
+                    shown(&file)
+                );
+            }
+            let t = study::spec::tuning::Tuning::load(&file)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("reports").join(&t.name));
+            if !study::kinds::tuning::run(&t, &out, threads, resume, quiet)? {
+                eprintln!("{}: the tuning did not pass; wrote {}", shown(&file), shown(&out));
+                return Ok(Exit::GateFailed);
+            }
+            eprintln!("{}: wrote {}", shown(&file), shown(&out));
         }
         Command::Run { file, out, samples, seed, threads, shard, resume, quiet } => {
             let mut s = load(&file)?;

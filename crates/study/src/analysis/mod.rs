@@ -22,6 +22,7 @@ pub mod intervals;
 pub mod rare;
 pub mod sobol;
 pub mod stats;
+pub mod tuning;
 
 pub use gates::{Verdict, verdicts};
 

@@ -41,13 +41,16 @@ const STAGING: &str = ".study.staging";
 fn runner_owned(name: &str) -> bool {
     name.starts_with('.')
         || name.starts_with("samples.journal")
+        || name == "best.toml"
         || [".svg", ".csv", ".json", ".xml", ".html", ".bin"].iter().any(|e| name.ends_with(e))
 }
 
 /// Whether a name is one of the runner's output files (the only names a stale-file sweep removes).
 fn output_name(name: &str) -> bool {
-    const FIXED: [&str; 12] = [
+    const FIXED: [&str; 14] = [
         "samples.csv",
+        "candidates.csv",
+        "best.toml",
         "subset.csv",
         "fan.csv",
         "summary.json",
@@ -60,9 +63,9 @@ fn output_name(name: &str) -> bool {
         "fan.bin",
         "shard.json",
     ];
-    const CHARTS: [&str; 12] = [
+    const CHARTS: [&str; 13] = [
         "hist_", "ecdf_", "tornado_", "scatter_", "fan_", "fig", "status", "torques", "position", "jerk",
-        "diff_", "subset_",
+        "diff_", "subset_", "tuning_",
     ];
     let plain = !name.contains(['/', '\\']) && !name.starts_with('.');
     plain && (FIXED.contains(&name) || (name.ends_with(".svg") && CHARTS.iter().any(|c| name.starts_with(c))))

@@ -165,6 +165,33 @@ pub fn run(
     quiet: bool,
 ) -> Result<bool> {
     let (b, cand) = studies(c)?;
+    let (compared, ..) = compare_studies(c, b, cand, out, from, threads, quiet)?;
+    Ok(compared.passed())
+}
+
+/// Runs the two sides (already checked to sample the same points) into `<out>/baseline/` and
+/// `<out>/candidate/`, and writes their comparison into `out`. The comparison and the two sides.
+pub fn run_studies(
+    c: &Comparison,
+    baseline: Study,
+    candidate: Study,
+    out: &Path,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<(Compared, Side, Side)> {
+    check_same_samples(&baseline, &candidate)?;
+    compare_studies(c, baseline, candidate, out, (None, None), threads, quiet)
+}
+
+fn compare_studies(
+    c: &Comparison,
+    b: Study,
+    cand: Study,
+    out: &Path,
+    from: (Option<PathBuf>, Option<PathBuf>),
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<(Compared, Side, Side)> {
     // An input folder must not be where this comparison writes: the output folder or the folder
     // it would run a side into (running there would replace the input before it is read).
     let canon = |p: &Path| std::fs::canonicalize(p).ok();
@@ -239,5 +266,5 @@ pub fn run(
         "{} samples compared, {} newly failed, {} fixed",
         compared.samples, compared.newly_failed, compared.fixed
     );
-    Ok(compared.passed())
+    Ok((compared, base, cand))
 }

@@ -7,6 +7,7 @@ pub mod characteristic;
 pub mod compare;
 pub mod launch;
 pub mod robustness;
+pub mod tuning;
 
 use std::path::Path;
 

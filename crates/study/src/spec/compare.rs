@@ -56,7 +56,7 @@ fn default_confidence() -> f64 {
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RegressionFile {
+pub(super) struct RegressionFile {
     name: Option<String>,
     metric: Option<String>,
     statistic: Option<String>,
@@ -174,7 +174,7 @@ impl Comparison {
     }
 }
 
-fn check_regression(
+pub(super) fn check_regression(
     src: &Source,
     i: usize,
     r: &RegressionFile,

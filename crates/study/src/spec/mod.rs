@@ -16,6 +16,7 @@ pub mod params;
 pub mod robust;
 pub mod source;
 pub mod template;
+pub mod tuning;
 
 pub use dist::Dist;
 pub use model::{MODEL_SECTIONS, Model, OverrideError};
@@ -357,6 +358,34 @@ impl Study {
         study.warnings = study.plausibility();
         study.warnings.extend(corner_warnings);
         Ok(study)
+    }
+}
+
+impl Study {
+    /// The study with parameters replaced by path in its model as if the file had written them
+    /// (a calibration: the controller and the plant both take them), named `name`; the rest of
+    /// the study as it is. Its fingerprint is the file's with the values.
+    pub fn calibrated(&self, name: &str, set: &[(String, f64)]) -> Result<Study, OverrideError> {
+        let model = self.model.rebased(set)?;
+        let mut digest = Sha256::new_with_prefix(self.fingerprint.as_bytes());
+        for (path, value) in set {
+            digest.update(format!("\0{path}={:016x}", value.to_bits()));
+        }
+        Ok(Study {
+            source: self.source.clone(),
+            name: name.to_string(),
+            description: self.description.clone(),
+            kind: self.kind,
+            clutch: model.nominal.nominal.clone(),
+            characteristic: self.characteristic.clone(),
+            launch: self.launch.clone(),
+            model,
+            inputs: self.inputs.clone(),
+            fingerprint: hex(&digest.finalize()),
+            robust: self.robust.clone(),
+            function: self.function.clone(),
+            warnings: Vec::new(),
+        })
     }
 }
 

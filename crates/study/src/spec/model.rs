@@ -96,16 +96,7 @@ impl Model {
     /// The launch with parameters replaced by path (`clutch.pad.r0`, `driveline.jw`, ...): the
     /// plant takes them; the controller's nominal model stays the study's nominal one.
     pub fn with_overrides(&self, set: &[(String, f64)]) -> Result<Launch, OverrideError> {
-        let mut table = self.table.clone();
-        for (path, value) in set {
-            set_path(&mut table, path, *value)?;
-        }
-        let file: ModelFile = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-            OverrideError::Schema {
-                key: e.path().to_string(),
-                message: e.inner().message().trim().to_string(),
-            }
-        })?;
+        let file = sections(self.overridden(set)?)?;
         let plant = Clutch::new(file.clutch).map_err(|e| OverrideError::rule("clutch.", e))?;
         let l = Launch {
             plant,
@@ -119,6 +110,34 @@ impl Model {
         l.validate().map_err(|e| OverrideError::rule("", e))?;
         Ok(l)
     }
+
+    /// The model with parameters replaced by path in its sections as if the file had written
+    /// them: the plant and the controller's nominal model both take them (a calibration or a
+    /// design change, which the controller knows; [`Model::with_overrides`] changes the plant
+    /// only).
+    pub fn rebased(&self, set: &[(String, f64)]) -> Result<Model, OverrideError> {
+        let table = self.overridden(set)?;
+        let file = sections(table.clone())?;
+        let clutch = Clutch::new(file.clutch.clone()).map_err(|e| OverrideError::rule("clutch.", e))?;
+        Model::new(table, clutch, file).map_err(|e| OverrideError::rule("", e))
+    }
+
+    /// The sections with `set` written into them.
+    fn overridden(&self, set: &[(String, f64)]) -> Result<toml::Table, OverrideError> {
+        let mut table = self.table.clone();
+        for (path, value) in set {
+            set_path(&mut table, path, *value)?;
+        }
+        Ok(table)
+    }
+}
+
+/// What model sections deserialize to.
+fn sections(table: toml::Table) -> Result<ModelFile, OverrideError> {
+    serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| OverrideError::Schema {
+        key: e.path().to_string(),
+        message: e.inner().message().trim().to_string(),
+    })
 }
 
 /// Sets a float at a dotted path in a TOML table, creating tables on the way. The first segment

@@ -908,7 +908,7 @@ pub(super) fn statistic_at(src: &Source, key: &str, name: &str) -> Result<Statis
 
 /// Checks gate i: exactly one of the three forms, its metric, statistic, limits and confidence;
 /// its name (given, or made from the rule).
-fn check_gate(
+pub(super) fn check_gate(
     src: &Source,
     i: usize,
     g: &GateFile,

@@ -66,6 +66,7 @@ pub enum SpecError {
 }
 
 /// A study file's text, kept for locating keys in error messages.
+#[derive(Clone, Debug)]
 pub struct Source {
     /// Path as given.
     pub path: PathBuf,

@@ -11,6 +11,7 @@ pub mod launch;
 pub mod plot;
 pub mod rare;
 pub mod report;
+pub mod tuning;
 
 /// `s` with every control or text-direction character ([`crate::spec::unsafe_char`]) but those
 /// in `keep`, and the non-characters U+FFFE and U+FFFF, written as `\u{..}`: text that may hold

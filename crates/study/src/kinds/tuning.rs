@@ -1,0 +1,473 @@
+//! The `tuning` kind (`study run TUNING.toml`): which calibration of a robustness study passes
+//! every gate with the required margin and minimises an objective over the uncertainty.
+//!
+//! - **Common random numbers.** Every candidate runs the same `samples` draws of the study's
+//!   design (its seed), so the objective is a deterministic function of the calibration and two
+//!   candidates differ only by the calibration.
+//! - **Search.** Multi-start Nelder–Mead (argmin's `NelderMead`: J. A. Nelder and R. Mead, *A
+//!   simplex method for function minimization*, Comput. J. 7, 1965) in the unit box of the
+//!   decision variables. Start 0 is the study's calibration; starts 1.. are points of a scrambled
+//!   Sobol' design of the box. A point outside the box is evaluated at its projection onto the
+//!   box and costs `penalty` per unit of distance (L1, in box units) beyond it, so the simplex
+//!   returns inside. Each start may spend the launches left divided by the starts left.
+//! - **Infeasible candidates (penalty for the search, filter for the choice).** A gate's slack is
+//!   how far it passes, as a fraction of its limit ([`slack`]); a candidate is feasible when every
+//!   gate's slack is at least `margin`. The search minimises objective / |objective of the
+//!   study's calibration| + penalty × Σ max(0, margin − slack). The best candidate is the
+//!   feasible one with the smallest objective (the first so evaluated, on ties); when none is
+//!   feasible, the one with the smallest violation, reported as infeasible.
+//! - **Journal.** Every candidate's measures are appended to `tuning.journal.csv` (its bits, a
+//!   SHA-256 per row); `--resume` replays the search, which is deterministic, taking journalled
+//!   candidates instead of launching them, so a resumed run ends with the same bytes.
+//! - **Re-validation.** The best candidate and the study's calibration run on fresh samples
+//!   (another seed, by default the study's sample count) through the comparison of
+//!   [`super::compare`], into `revalidation/`: both sides' gates, the regression gates, the
+//!   paired differences and the overlaid fan charts.
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::io::Write;
+use std::path::Path;
+
+use argmin::core::{CostFunction, Executor, State, TerminationReason, TerminationStatus};
+use argmin::solver::neldermead::NelderMead;
+use rayon::prelude::*;
+use sha2::{Digest, Sha256};
+
+use crate::analysis::tuning::{
+    Candidate, Measures, Revalidated, StartRun, Tuned, assess, choose, objective_name,
+};
+use crate::analysis::verdicts;
+use crate::exec::{OutDir, SampleResult, run_sample};
+use crate::plan::Plan;
+use crate::spec::tuning::Tuning;
+use crate::spec::{Gate, Rule, Study};
+use crate::{Error, Result, refuse};
+
+/// The journal of the evaluated candidates.
+pub const JOURNAL: &str = "tuning.journal.csv";
+
+/// Measures a calibration on the common samples: every sample's launch (in parallel, in index
+/// order), then the gates' values, the objective and the Pareto statistic.
+pub fn measure(t: &Tuning, set: &[(String, f64)]) -> Result<Measures> {
+    let n = t.study.robust.samples;
+    let results: Vec<SampleResult> = match t.study.calibrated(&t.study.name, set) {
+        Ok(study) => {
+            let plan = Plan::new(&study, n, study.robust.seed)?;
+            (0..n).into_par_iter().map(|i| run_sample(&plan, i, 0).0).collect()
+        }
+        Err(e) => {
+            // A calibration the model rejects: every sample fails, with the reason.
+            let plan = Plan::new(&t.study, n, t.study.robust.seed)?;
+            (0..n)
+                .map(|i| SampleResult::failure(i, plan.values(i).into(), format!("invalid calibration: {e}")))
+                .collect()
+        }
+    };
+    let mut robust = t.study.robust.clone();
+    let stat = |m: &crate::spec::tuning::Measured, upper: bool| Gate {
+        name: String::new(),
+        rule: Rule::Statistic { metric: m.metric, statistic: m.statistic, limit: f64::INFINITY, upper },
+    };
+    robust.gates.push(stat(&t.objective, !t.maximise));
+    robust.gates.push(stat(&t.pareto, true));
+    let v = verdicts(&robust, &results, &[]);
+    let g = robust.gates.len() - 2;
+    Ok(Measures {
+        objective: v[g].value,
+        gates: v[..g].iter().map(|v| v.value).collect(),
+        pareto: v[g + 1].value,
+        failed: results.iter().filter(|r| r.failed()).count() as u64,
+    })
+}
+
+/// Why an evaluation was refused: the start's budget is spent, or an error (kept aside).
+#[derive(Debug, thiserror::Error)]
+#[error("the start's share of the budget is spent")]
+struct Spent;
+
+/// The search's state, shared by the cost function's calls.
+struct Search<'a> {
+    t: &'a Tuning,
+    out: &'a OutDir,
+    /// Journalled measures of a resumed run, by the candidate's bits.
+    journalled: HashMap<Vec<u64>, Measures>,
+    /// This run's candidates, by their bits.
+    seen: HashMap<Vec<u64>, usize>,
+    candidates: Vec<Candidate>,
+    launches: u64,
+    /// The current start, its launch cap and whether its simplex is still being evaluated.
+    start: usize,
+    cap: u64,
+    initial: usize,
+    error: Option<Error>,
+    scale: f64,
+    quiet: bool,
+}
+
+fn bits(z: &[f64]) -> Vec<u64> {
+    z.iter().map(|v| v.to_bits()).collect()
+}
+
+impl Search<'_> {
+    /// The candidate at a point of the box (evaluated, or found among this run's or the
+    /// journal's).
+    fn candidate(&mut self, z: &[f64]) -> Result<std::result::Result<usize, Spent>> {
+        let key = bits(z);
+        if let Some(&i) = self.seen.get(&key) {
+            return Ok(Ok(i));
+        }
+        let n = self.t.study.robust.samples;
+        let over = self.launches + n > if self.initial > 0 { self.t.search.budget } else { self.cap };
+        if over {
+            return Ok(Err(Spent));
+        }
+        self.initial = self.initial.saturating_sub(1);
+        let m = match self.journalled.get(&key) {
+            Some(m) => m.clone(),
+            None => {
+                let m = measure(self.t, &self.t.values(z))?;
+                append(self.out, &key, &m)?;
+                m
+            }
+        };
+        self.launches += n;
+        let index = self.candidates.len();
+        if index == 0 {
+            self.scale = if m.objective.is_finite() && m.objective != 0.0 { m.objective.abs() } else { 1.0 };
+        }
+        let c = assess(self.t, index, self.start, self.launches, z, m, self.scale);
+        if !self.quiet {
+            eprintln!(
+                "candidate {index} (start {}): {} = {}, {}",
+                self.start,
+                objective_name(self.t),
+                clutch::sig(c.objective),
+                if c.feasible {
+                    "feasible".to_string()
+                } else {
+                    format!("violation {}", clutch::sig(c.violation))
+                }
+            );
+        }
+        self.candidates.push(c);
+        self.seen.insert(key, index);
+        Ok(Ok(index))
+    }
+
+    /// The search's cost at a point (outside the box: its projection's plus the distance).
+    fn cost(&mut self, z: &[f64]) -> std::result::Result<f64, argmin::core::Error> {
+        let inside: Vec<f64> = z.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+        let outside: f64 = z.iter().zip(&inside).map(|(a, b)| (a - b).abs()).sum();
+        if z.iter().any(|v| !v.is_finite()) {
+            return Ok(f64::MAX);
+        }
+        match self.candidate(&inside) {
+            Ok(Ok(i)) => Ok(self.candidates[i].cost + self.t.search.penalty * outside),
+            Ok(Err(spent)) => Err(spent.into()),
+            Err(e) => {
+                self.error = Some(e);
+                Err(Spent.into())
+            }
+        }
+    }
+}
+
+struct Problem<'s, 'a>(&'s RefCell<Search<'a>>);
+
+impl CostFunction for Problem<'_, '_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, z: &Vec<f64>) -> std::result::Result<f64, argmin::core::Error> {
+        self.0.borrow_mut().cost(z)
+    }
+}
+
+/// A journal row: the candidate's bits and its measures' bits, then the SHA-256 of the row so
+/// far (16 hex digits).
+fn row(key: &[u64], m: &Measures) -> String {
+    let mut fields: Vec<String> = key.iter().map(|b| format!("{b:016x}")).collect();
+    fields.push(format!("{:016x}", m.objective.to_bits()));
+    fields.extend(m.gates.iter().map(|v| format!("{:016x}", v.to_bits())));
+    fields.push(format!("{:016x}", m.pareto.to_bits()));
+    fields.push(m.failed.to_string());
+    let text = fields.join(",");
+    let sum = crate::spec::hex(&Sha256::digest(text.as_bytes()));
+    format!("{text},{}\n", &sum[..16])
+}
+
+fn append(out: &OutDir, key: &[u64], m: &Measures) -> Result<()> {
+    let mut f = out.append(JOURNAL)?;
+    f.write_all(row(key, m).as_bytes()).map_err(Error::io(out.file(JOURNAL), "cannot append"))
+}
+
+/// The journal's first line: what its rows were computed from.
+fn journal_header(t: &Tuning) -> String {
+    format!(
+        "tuning journal,{},{} samples,seed {}\n",
+        t.fingerprint, t.study.robust.samples, t.study.robust.seed
+    )
+}
+
+/// Reads a journal: its complete rows by candidate bits, in order. A torn or unhashed last row is
+/// dropped (a kill while writing it); any other bad row, or another header, refuses the resume.
+fn read_journal(t: &Tuning, text: &str, path: &Path) -> Result<Vec<(Vec<u64>, Measures)>> {
+    let shown = path.display();
+    let Some(rest) = text.strip_prefix(journal_header(t).as_str()) else {
+        refuse!(
+            "{shown}: the journal is not this tuning's (another tuning file, study file, sample count or seed): run without --resume"
+        );
+    };
+    let (k, g) = (t.variables.len(), t.gates().len());
+    let lines: Vec<&str> = rest.split_inclusive('\n').collect();
+    let mut rows = Vec::new();
+    for (i, line) in lines.iter().enumerate() {
+        let last = i + 1 == lines.len();
+        let parsed = line.strip_suffix('\n').and_then(|l| {
+            let (text, sum) = l.rsplit_once(',')?;
+            let want = crate::spec::hex(&Sha256::digest(text.as_bytes()));
+            if want[..16] != *sum {
+                return None;
+            }
+            let f: Vec<&str> = text.split(',').collect();
+            if f.len() != k + g + 3 {
+                return None;
+            }
+            let hexes: Option<Vec<u64>> =
+                f[..k + g + 2].iter().map(|h| u64::from_str_radix(h, 16).ok()).collect();
+            let hexes = hexes?;
+            let failed = f[k + g + 2].parse::<u64>().ok()?;
+            let m = Measures {
+                objective: f64::from_bits(hexes[k]),
+                gates: hexes[k + 1..k + 1 + g].iter().map(|b| f64::from_bits(*b)).collect(),
+                pareto: f64::from_bits(hexes[k + 1 + g]),
+                failed,
+            };
+            Some((hexes[..k].to_vec(), m))
+        });
+        match parsed {
+            Some(r) => rows.push(r),
+            None if last => {}
+            None => refuse!("{shown}: row {} is damaged or edited: run without --resume", i + 2),
+        }
+    }
+    Ok(rows)
+}
+
+/// Runs the search into `out` (the journal there). `resume`: take the journal's candidates.
+pub fn search(t: &Tuning, out: &OutDir, resume: bool, quiet: bool) -> Result<Tuned> {
+    let path = out.file(JOURNAL);
+    let mut journalled = HashMap::new();
+    let mut kept = String::new();
+    if resume && path.exists() {
+        let text = std::fs::read_to_string(&path).map_err(Error::io(&path, "cannot read"))?;
+        let rows = read_journal(t, &text, &path)?;
+        // The first row is recomputed: a journal of another build, or edited with a fresh hash,
+        // stops here.
+        if let Some((key, m)) = rows.first() {
+            let z: Vec<f64> = key.iter().map(|b| f64::from_bits(*b)).collect();
+            let again = measure(t, &t.values(&z))?;
+            let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+            let equal = same(again.objective, m.objective)
+                && same(again.pareto, m.pareto)
+                && again.failed == m.failed
+                && again.gates.iter().zip(&m.gates).all(|(a, b)| same(*a, *b));
+            if !equal {
+                refuse!(
+                    "{}: its first candidate recomputes to other values (a journal of another build, or edited): run without --resume",
+                    path.display()
+                );
+            }
+        }
+        for (key, m) in rows {
+            kept.push_str(&row(&key, &m));
+            journalled.insert(key, m);
+        }
+        if !quiet {
+            eprintln!("resume: {} journalled candidates", journalled.len());
+        }
+    }
+    out.write_now(JOURNAL, journal_header(t) + &kept)?;
+    let k = t.variables.len();
+    let state = RefCell::new(Search {
+        t,
+        out,
+        journalled,
+        seen: HashMap::new(),
+        candidates: Vec::new(),
+        launches: 0,
+        start: 0,
+        cap: 0,
+        initial: 0,
+        error: None,
+        scale: 1.0,
+        quiet,
+    });
+    let points = start_points(t);
+    let mut starts = Vec::new();
+    let n = t.study.robust.samples;
+    for (s, z0) in points.iter().enumerate() {
+        let from: Vec<f64> = t.values(z0).into_iter().map(|(_, v)| v).collect();
+        {
+            let mut st = state.borrow_mut();
+            let left = t.search.budget - st.launches;
+            if left < (k as u64 + 1) * n {
+                starts.push(StartRun { start: s, from, candidates: 0, best: None, stopped: "skipped" });
+                continue;
+            }
+            st.start = s;
+            st.cap = st.launches + left / (points.len() - s) as u64;
+            st.initial = k + 1;
+        }
+        let before = state.borrow().candidates.len();
+        let simplex = simplex(z0, t.search.step);
+        let solver = NelderMead::new(simplex)
+            .with_sd_tolerance(t.search.tolerance)
+            .map_err(|e| Error::Refused(format!("search.tolerance: {e}")))?;
+        let ran =
+            Executor::new(Problem(&state), solver).configure(|s| s.max_iters(t.search.max_iterations)).run();
+        let mut st = state.borrow_mut();
+        if let Some(e) = st.error.take() {
+            return Err(e);
+        }
+        let stopped = match &ran {
+            Err(e) if e.downcast_ref::<Spent>().is_some() => "budget",
+            Err(e) => return Err(Error::Refused(format!("the search failed: {e}"))),
+            Ok(r) => match r.state().get_termination_status() {
+                TerminationStatus::Terminated(TerminationReason::SolverConverged) => "converged",
+                TerminationStatus::Terminated(TerminationReason::MaxItersReached) => "iterations",
+                _ => "stopped",
+            },
+        };
+        let mine = &st.candidates[before..];
+        let best = mine.iter().min_by(|a, b| a.cost.total_cmp(&b.cost)).map(|c| c.index);
+        if !quiet {
+            eprintln!("start {s}: {} candidates, {stopped}", mine.len());
+        }
+        starts.push(StartRun { start: s, from, candidates: mine.len(), best, stopped });
+    }
+    let st = state.into_inner();
+    let best = choose(&st.candidates);
+    Ok(Tuned { candidates: st.candidates, starts, best, scale: st.scale, launches: st.launches })
+}
+
+/// Where the starts begin, in the unit box: the study's calibration, then points of a scrambled
+/// Sobol' design (seeded by the search's seed).
+fn start_points(t: &Tuning) -> Vec<Vec<f64>> {
+    let k = t.variables.len();
+    let more = t.search.starts - 1;
+    let mut points = vec![t.start()];
+    if more > 0 {
+        let sampler =
+            crate::plan::design::Sampler::new(crate::spec::Design::Sobol, k, more, t.study.robust.seed, 1);
+        if let Ok(sampler) = sampler {
+            for i in 0..more {
+                let mut u = vec![0.0; k];
+                sampler.point(i, &mut u);
+                points.push(u);
+            }
+        }
+    }
+    points
+}
+
+/// The initial simplex at z0: z0 and, for each variable, z0 moved by `step` towards the box's
+/// inside.
+fn simplex(z0: &[f64], step: f64) -> Vec<Vec<f64>> {
+    let mut s = vec![z0.to_vec()];
+    for j in 0..z0.len() {
+        let mut z = z0.to_vec();
+        z[j] = if z0[j] + step <= 1.0 { z0[j] + step } else { z0[j] - step };
+        s.push(z);
+    }
+    s
+}
+
+/// Runs the study's calibration and the best candidate on fresh samples and compares them, into
+/// `dir`.
+pub fn revalidate(
+    t: &Tuning,
+    tuned: &Tuned,
+    dir: &Path,
+    threads: Option<usize>,
+    quiet: bool,
+) -> Result<Revalidated> {
+    let best = &tuned.candidates[tuned.best];
+    let set: Vec<(String, f64)> =
+        t.variables.iter().zip(&best.values).map(|(v, &x)| (v.path.clone(), x)).collect();
+    let fresh = |mut s: Study| -> Study {
+        s.robust.set_samples(t.revalidation.0);
+        s.robust.seed = t.revalidation.1;
+        s
+    };
+    let refused = |e: crate::spec::OverrideError| Error::Refused(format!("the calibration: {e}"));
+    let mut start = fresh(t.study.calibrated(&format!("{}-start", t.name), &[]).map_err(refused)?);
+    start.description = format!("{} — the study's calibration, on fresh samples.", t.study.description);
+    let mut cand = fresh(t.study.calibrated(&format!("{}-tuned", t.name), &set).map_err(refused)?);
+    let calibration: Vec<String> = set.iter().map(|(p, v)| format!("{p} = {}", clutch::sig(*v))).collect();
+    cand.description = format!(
+        "{} — calibrated by the tuning `{}` ({}), on fresh samples.",
+        t.study.description,
+        t.name,
+        calibration.join(", ")
+    );
+    let c = crate::spec::compare::Comparison {
+        source: t.source.clone(),
+        name: format!("{}-revalidation", t.name),
+        description: format!(
+            "The tuned calibration (candidate) against the study's (baseline), on {} fresh samples (seed {}).",
+            t.revalidation.0, t.revalidation.1
+        ),
+        baseline: t.study_path.clone(),
+        candidate: t.study_path.clone(),
+        seed: t.revalidation.1,
+        resamples: t.resamples,
+        regressions: t.regressions.clone(),
+    };
+    let (compared, base, cand) = super::compare::run_studies(&c, start, cand, dir, threads, quiet)?;
+    Ok(Revalidated {
+        start: verdicts(&base.study.robust, &base.results, &[]),
+        tuned: verdicts(&cand.study.robust, &cand.results, &[]),
+        compared,
+    })
+}
+
+/// `study run TUNING.toml`: the search, the re-validation and the outputs, in `out`. Returns
+/// whether the tuned calibration is feasible and passes every gate and regression gate on the
+/// fresh samples.
+pub fn run(t: &Tuning, out: &Path, threads: Option<usize>, resume: bool, quiet: bool) -> Result<bool> {
+    let pool = crate::exec::pool(threads)?;
+    crate::exec::check_out(&t.study, out)?;
+    if let (Ok(o), Ok(f)) = (std::fs::canonicalize(out), std::fs::canonicalize(&t.source.path))
+        && f.parent() == Some(o.as_path())
+    {
+        refuse!("--out {}: the output folder holds the tuning file; choose another folder", out.display());
+    }
+    let dir = OutDir::create(out)?;
+    dir.transaction(|| {
+        let tuned = pool.install(|| search(t, &dir, resume, quiet))?;
+        let best = &tuned.candidates[tuned.best];
+        let r = revalidate(t, &tuned, &dir.path().join("revalidation"), threads, quiet)?;
+        crate::write::tuning::write(t, &tuned, &r, &dir)?;
+        let passed = best.feasible && r.tuned.iter().all(|v| v.passed) && r.compared.passed();
+        eprintln!(
+            "tuning: {} candidates, {} launches; best candidate {} ({}): {} = {}",
+            tuned.candidates.len(),
+            tuned.launches,
+            best.index,
+            if best.feasible { "feasible" } else { "NO CANDIDATE MET THE MARGINS" },
+            objective_name(t),
+            clutch::sig(best.objective)
+        );
+        for (v, s) in r.tuned.iter().zip(&r.start) {
+            eprintln!(
+                "re-validation {} gate: {} — tuned {}, start {}",
+                if v.passed { "PASS" } else { "FAIL" },
+                crate::write::visible(&v.name, &[]),
+                clutch::sig(v.value),
+                clutch::sig(s.value)
+            );
+        }
+        Ok(passed)
+    })
+}

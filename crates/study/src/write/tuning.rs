@@ -1,0 +1,429 @@
+//! A tuning's outputs: `candidates.csv` (every candidate's values, objective and each gate's
+//! value and slack), `best.toml` (the chosen calibration as a study-file fragment),
+//! `summary.json`, `junit.xml` (the tuned calibration's gates and the regression gates on the
+//! fresh samples), the convergence and Pareto charts and `index.html`.
+
+use plotters::style::Color;
+use serde_json::json;
+
+use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, drawable, extremes};
+use super::{escape as esc, junit_xml, number, page};
+use crate::Result;
+use crate::analysis::Verdict;
+use crate::analysis::tuning::{Candidate, Revalidated, Tuned, objective_name, pareto_front};
+use crate::exec::OutDir;
+use crate::spec::params::{metric_label, param_label, shown};
+use crate::spec::tuning::{Measured, Tuning};
+
+/// `p95 of engine dip [rpm]`.
+fn label(t: &Tuning, m: &Measured) -> String {
+    format!("{} of {}", m.statistic.name(), metric_label(&t.study.robust.metrics[m.metric]))
+}
+
+/// The chosen calibration as a study-file fragment: one table per parameter section, the values
+/// written so that they read back bit for bit.
+pub fn fragment(t: &Tuning, tuned: &Tuned) -> String {
+    let best = &tuned.candidates[tuned.best];
+    let mut text = format!(
+        "# The calibration tuning `{}` chose: candidate {} of {}, {}; {} = {} on its {} common samples.\n# Paste into {} (a key the file already has: change it there).\n",
+        t.name,
+        best.index,
+        tuned.candidates.len(),
+        if best.feasible {
+            format!("every gate passes by at least {} % of its limit", number(t.margin * 100.0))
+        } else {
+            "INFEASIBLE: no candidate passed every gate with the margin (this one misses by least)".into()
+        },
+        objective_name(t),
+        number(best.objective),
+        t.study.robust.samples,
+        t.study_path.display()
+    );
+    let mut tables: Vec<(String, Vec<(String, f64)>)> = Vec::new();
+    for (v, &x) in t.variables.iter().zip(&best.values) {
+        let (table, key) = v.path.rsplit_once('.').unwrap_or(("", &v.path));
+        match tables.iter_mut().find(|(name, _)| name == table) {
+            Some((_, keys)) => keys.push((key.to_string(), x)),
+            None => tables.push((table.to_string(), vec![(key.to_string(), x)])),
+        }
+    }
+    for (table, keys) in tables {
+        text.push_str(&format!("\n[{table}]\n"));
+        for (key, x) in keys {
+            text.push_str(&format!("{key} = {x:?}\n"));
+        }
+    }
+    text
+}
+
+/// candidates.csv: one row per candidate in evaluation order.
+fn candidates_csv(t: &Tuning, tuned: &Tuned) -> Result<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header: Vec<String> = vec!["candidate".into(), "start".into(), "launches".into()];
+    header.extend(t.variables.iter().map(|v| v.path.clone()));
+    header.push(format!("objective: {}", objective_name(t)));
+    header.push(format!(
+        "pareto: {} of {}",
+        t.pareto.statistic.name(),
+        t.study.robust.metrics[t.pareto.metric].name
+    ));
+    for g in t.gates() {
+        header.push(format!("value: {}", g.name));
+        header.push(format!("slack: {}", g.name));
+    }
+    header.extend(["violation", "feasible", "failed", "cost"].map(String::from));
+    w.write_record(&header)?;
+    let cell = crate::exec::results::cell;
+    for c in &tuned.candidates {
+        let mut r = vec![c.index.to_string(), c.start.to_string(), c.launches.to_string()];
+        r.extend(c.values.iter().map(|&v| cell(v)));
+        r.push(cell(c.objective));
+        r.push(cell(c.pareto));
+        for (v, s) in c.gate_values.iter().zip(&c.slack) {
+            r.push(cell(*v));
+            r.push(cell(*s));
+        }
+        r.extend([cell(c.violation), c.feasible.to_string(), c.failed.to_string(), cell(c.cost)]);
+        w.write_record(&r)?;
+    }
+    w.into_inner().map_err(|e| crate::Error::Refused(format!("candidates.csv: {e}")))
+}
+
+/// The objective of every candidate against the launches spent, and the best feasible one so far.
+fn convergence_chart(t: &Tuning, tuned: &Tuned) -> Result<String> {
+    let pt = |c: &Candidate| (c.launches as f64, c.objective);
+    let (feasible, infeasible): (Vec<&Candidate>, Vec<&Candidate>) =
+        tuned.candidates.iter().partition(|c| c.feasible);
+    let keep = |cs: &[&Candidate]| -> Vec<(f64, f64)> {
+        cs.iter().map(|c| pt(c)).filter(|p| drawable(p.0) && drawable(p.1)).collect()
+    };
+    let (f, i) = (keep(&feasible), keep(&infeasible));
+    let mut best: Vec<(f64, f64)> = Vec::new();
+    let better = |a: f64, b: f64| if t.maximise { a > b } else { a < b };
+    for c in tuned.candidates.iter().filter(|c| c.feasible && drawable(c.objective)) {
+        let last = best.last().map(|p| p.1);
+        if last.is_none_or(|b| better(c.objective, b)) {
+            if let Some(b) = last {
+                best.push((c.launches as f64, b));
+            }
+            best.push(pt(c));
+        }
+    }
+    if let Some(&(_, b)) = best.last() {
+        best.push((tuned.launches as f64, b));
+    }
+    let (x0, x1) = extremes(f.iter().chain(&i).map(|p| p.0).chain([0.0]));
+    let (y0, y1) = extremes(f.iter().chain(&i).map(|p| p.1));
+    let frame = Frame {
+        title: format!("Convergence — {}", objective_name(t)),
+        x: Axis::values("launches spent [–]", axis(x0, x1, 0.02)),
+        y: Axis::values(label(t, &t.objective), axis(y0, y1, 0.05)),
+    };
+    draw(&frame, |c| {
+        c.dots(&i, 3.0, Palette::GREY.mix(0.6))?;
+        c.entry("infeasible candidate", Glyph::Fill(Palette::GREY.mix(0.6)));
+        c.dots(&f, 3.0, Palette::BLUE.mix(0.8))?;
+        c.entry("feasible candidate", Glyph::Fill(Palette::BLUE.mix(0.8)));
+        if !best.is_empty() {
+            c.line(&best, Palette::GREEN, 2.0, false)?;
+            c.entry("best feasible so far", Glyph::Line(Palette::GREEN.to_rgba(), 2.0, false));
+        }
+        Ok(())
+    })
+}
+
+/// The objective against the Pareto statistic over every candidate, the feasible front joined.
+fn pareto_chart(t: &Tuning, tuned: &Tuned) -> Result<String> {
+    let pt = |c: &Candidate| (c.pareto, c.objective);
+    let drawn = |c: &&Candidate| drawable(c.pareto) && drawable(c.objective);
+    let all: Vec<&Candidate> = tuned.candidates.iter().filter(drawn).collect();
+    let i: Vec<(f64, f64)> = all.iter().filter(|c| !c.feasible).map(|c| pt(c)).collect();
+    let f: Vec<(f64, f64)> = all.iter().filter(|c| c.feasible).map(|c| pt(c)).collect();
+    let front: Vec<(f64, f64)> =
+        pareto_front(t, &tuned.candidates).iter().map(|&k| pt(&tuned.candidates[k])).collect();
+    let (x0, x1) = extremes(all.iter().map(|c| c.pareto));
+    let (y0, y1) = extremes(all.iter().map(|c| c.objective));
+    let frame = Frame {
+        title: format!(
+            "Candidates — {} against {} of {}",
+            objective_name(t),
+            t.pareto.statistic.name(),
+            t.study.robust.metrics[t.pareto.metric].name
+        ),
+        x: Axis::values(label(t, &t.pareto), axis(x0, x1, 0.05)),
+        y: Axis::values(label(t, &t.objective), axis(y0, y1, 0.05)),
+    };
+    let (start, best) = (&tuned.candidates[0], &tuned.candidates[tuned.best]);
+    draw(&frame, |c| {
+        c.dots(&i, 3.0, Palette::GREY.mix(0.6))?;
+        c.entry("infeasible candidate", Glyph::Fill(Palette::GREY.mix(0.6)));
+        c.dots(&f, 3.0, Palette::BLUE.mix(0.8))?;
+        c.entry("feasible candidate", Glyph::Fill(Palette::BLUE.mix(0.8)));
+        if front.len() > 1 {
+            c.line(&front, Palette::RED, 2.0, false)?;
+        }
+        c.dots(&front, 4.0, Palette::RED.to_rgba())?;
+        c.entry("Pareto front of the feasible", Glyph::Line(Palette::RED.to_rgba(), 2.0, false));
+        for (who, color, name) in
+            [(start, Palette::BLACK, "the study's calibration"), (best, Palette::GREEN, "chosen")]
+        {
+            if drawn(&who) {
+                c.dots(&[pt(who)], 7.0, color.to_rgba())?;
+                c.entry(name, Glyph::Fill(color.to_rgba()));
+            }
+        }
+        Ok(())
+    })
+}
+
+fn verdict_json(v: &Verdict) -> serde_json::Value {
+    json!({ "name": v.name, "passed": v.passed, "value": finite(v.value), "limit": finite(v.limit), "detail": v.detail })
+}
+
+fn finite(v: f64) -> serde_json::Value {
+    if v.is_finite() { json!(v) } else { serde_json::Value::Null }
+}
+
+fn candidate_json(t: &Tuning, c: &Candidate) -> serde_json::Value {
+    let values: serde_json::Map<String, serde_json::Value> =
+        t.variables.iter().zip(&c.values).map(|(v, &x)| (v.path.clone(), json!(x))).collect();
+    let gates: Vec<serde_json::Value> = t
+        .gates()
+        .iter()
+        .zip(c.gate_values.iter().zip(&c.slack))
+        .map(|(g, (v, s))| json!({ "name": g.name, "value": finite(*v), "slack": finite(*s) }))
+        .collect();
+    json!({
+        "candidate": c.index,
+        "start": c.start,
+        "values": values,
+        "objective": finite(c.objective),
+        "pareto": finite(c.pareto),
+        "gates": gates,
+        "violation": finite(c.violation),
+        "feasible": c.feasible,
+        "failed": c.failed,
+    })
+}
+
+/// Writes every output of a finished tuning into `out`.
+pub fn write(t: &Tuning, tuned: &Tuned, r: &Revalidated, out: &OutDir) -> Result<()> {
+    let best = &tuned.candidates[tuned.best];
+    let start = &tuned.candidates[0];
+    let passed = best.feasible && r.tuned.iter().all(|v| v.passed) && r.compared.passed();
+    let summary = json!({
+        "tuning": t.name,
+        "study": t.study.name,
+        "samples": t.study.robust.samples,
+        "seed": t.study.robust.seed,
+        "design": t.study.robust.design.name(),
+        "margin": t.margin,
+        "objective": { "metric": t.study.robust.metrics[t.objective.metric].name, "statistic": t.objective.statistic.name(), "maximise": t.maximise },
+        "variables": t.variables.iter().map(|v| json!({ "path": v.path, "low": v.low, "high": v.high, "start": v.start })).collect::<Vec<_>>(),
+        "search": {
+            "method": "multi-start Nelder-Mead (argmin)",
+            "starts": tuned.starts,
+            "budget": t.search.budget,
+            "launches": tuned.launches,
+            "candidates": tuned.candidates.len(),
+            "penalty": t.search.penalty,
+            "tolerance": t.search.tolerance,
+            "subset_gates_left_out": t.subset_left_out,
+        },
+        "start": candidate_json(t, start),
+        "best": candidate_json(t, best),
+        "pareto_front": pareto_front(t, &tuned.candidates),
+        "revalidation": {
+            "samples": t.revalidation.0,
+            "seed": t.revalidation.1,
+            "start_gates": r.start.iter().map(verdict_json).collect::<Vec<_>>(),
+            "tuned_gates": r.tuned.iter().map(verdict_json).collect::<Vec<_>>(),
+            "regressions": r.compared.regressions.iter().map(verdict_json).collect::<Vec<_>>(),
+            "folder": "revalidation",
+        },
+        "passed": passed,
+    });
+    out.write("summary.json", serde_json::to_string_pretty(&summary)? + "\n")?;
+    let mut verdicts: Vec<Verdict> = r
+        .tuned
+        .iter()
+        .map(|v| Verdict { name: format!("tuned, fresh samples: {}", v.name), ..v.clone() })
+        .collect();
+    verdicts.extend(r.compared.regressions.iter().map(|v| Verdict {
+        name: format!("tuned against the study's calibration: {}", v.name),
+        ..v.clone()
+    }));
+    verdicts.push(Verdict {
+        name: format!(
+            "a candidate passes every gate by {} % on the common samples",
+            number(t.margin * 100.0)
+        ),
+        passed: best.feasible,
+        value: best.violation,
+        limit: 0.0,
+        estimate: None,
+        detail: format!("candidate {}: violation {}", best.index, number(best.violation)),
+    });
+    out.write("junit.xml", junit_xml(&t.name, &verdicts))?;
+    out.write("candidates.csv", candidates_csv(t, tuned)?)?;
+    let fragment = fragment(t, tuned);
+    out.write("best.toml", &fragment)?;
+    out.write("tuning_convergence.svg", convergence_chart(t, tuned)?)?;
+    out.write("tuning_pareto.svg", pareto_chart(t, tuned)?)?;
+    out.write("index.html", page(&format!("tuning {}", t.name), &html(t, tuned, r, &fragment, passed)))?;
+    Ok(())
+}
+
+fn html(t: &Tuning, tuned: &Tuned, r: &Revalidated, fragment: &str, passed: bool) -> String {
+    let best = &tuned.candidates[tuned.best];
+    let start = &tuned.candidates[0];
+    let m = &t.study.robust.metrics[t.objective.metric];
+    let unit = if m.unit.is_empty() { String::new() } else { format!(" {}", m.unit) };
+    let mut b = format!(
+        "<h1>Tuning — {}</h1>\n<p>{}</p>\n<p>Tuning file: <code>{}</code>; robustness study: <code>{}</code>.</p>\n",
+        esc(&t.name),
+        esc(&t.description),
+        esc(&t.source.path.display().to_string()),
+        esc(&t.study_path.display().to_string())
+    );
+    b.push_str(&format!(
+        "<p class=\"note\"><b>{}</b> {} the {} {} {} on {} common samples (seed {}), {} {}: {} candidates from {} starts, {} launches of a budget of {}. Chosen: candidate {}, {} = <b>{}{unit}</b> against {}{unit} at the study's calibration. Re-validated on {} fresh samples (seed {}): {}.</p>\n",
+        if passed { "PASS." } else { "FAIL." },
+        if t.maximise { "Maximise" } else { "Minimise" },
+        esc(&objective_name(t)),
+        "while every gate passes by",
+        format!("{} % of its limit,", number(t.margin * 100.0)),
+        t.study.robust.samples,
+        t.study.robust.seed,
+        "multi-start Nelder–Mead",
+        "(argmin)",
+        tuned.candidates.len(),
+        tuned.starts.len(),
+        tuned.launches,
+        t.search.budget,
+        best.index,
+        esc(&objective_name(t)),
+        number(best.objective),
+        number(start.objective),
+        t.revalidation.0,
+        t.revalidation.1,
+        if passed {
+            "the tuned calibration passes every gate and regression gate"
+        } else if !best.feasible {
+            "NO CANDIDATE passed every gate with the margin on the common samples; the one shown misses by least"
+        } else {
+            "the tuned calibration FAILS a gate or a regression gate on samples the search never saw (below)"
+        }
+    ));
+    b.push_str("<h2>Calibration</h2>\n<table><tr><th>parameter</th><th>range</th><th>study</th><th>tuned</th></tr>\n");
+    for (v, &x) in t.variables.iter().zip(&best.values) {
+        b.push_str(&format!(
+            "<tr><td>{}</td><td class=\"num\">[{}, {}]</td><td class=\"num\">{}</td><td class=\"num\"><b>{}</b></td></tr>\n",
+            esc(&param_label(&v.path)),
+            number(shown(&v.path, v.low)),
+            number(shown(&v.path, v.high)),
+            number(shown(&v.path, v.start)),
+            number(shown(&v.path, x))
+        ));
+    }
+    b.push_str(&format!(
+        "</table>\n<p>As a study-file fragment (<a href=\"best.toml\">best.toml</a>):</p>\n<pre>{}</pre>\n",
+        esc(fragment)
+    ));
+    b.push_str(&format!(
+        "<h2>Re-validation on fresh samples</h2>\n<p>{} samples the search never saw (seed {}), the study's calibration against the tuned one, the same samples on both sides: the full comparison is <a href=\"revalidation/index.html\">revalidation/index.html</a> (each side's report in <code>revalidation/baseline/</code> and <code>revalidation/candidate/</code>, regenerated by the run).</p>\n",
+        t.revalidation.0, t.revalidation.1
+    ));
+    b.push_str("<table><tr><th>gate</th><th>study's calibration</th><th>tuned</th><th>limit</th></tr>\n");
+    for (s, v) in r.start.iter().zip(&r.tuned) {
+        let cell = |v: &Verdict| {
+            format!(
+                "<td class=\"{}\">{} {}</td>",
+                if v.passed { "pass" } else { "fail" },
+                if v.passed { "PASS" } else { "FAIL" },
+                number(v.value)
+            )
+        };
+        b.push_str(&format!(
+            "<tr><td>{}</td>{}{}<td class=\"num\">{}</td></tr>\n",
+            esc(&v.name),
+            cell(s),
+            cell(v),
+            number(v.limit)
+        ));
+    }
+    b.push_str("</table>\n");
+    if r.compared.regressions.is_empty() {
+        b.push_str("<p>No regression gates.</p>\n");
+    } else {
+        b.push_str(
+            "<table><tr><th>regression gate (tuned − study's)</th><th>verdict</th><th>detail</th></tr>\n",
+        );
+        for v in &r.compared.regressions {
+            b.push_str(&format!(
+                "<tr><td>{}</td><td class=\"{}\">{}</td><td>{}</td></tr>\n",
+                esc(&v.name),
+                if v.passed { "pass" } else { "fail" },
+                if v.passed { "PASS" } else { "FAIL" },
+                esc(&v.detail)
+            ));
+        }
+        b.push_str("</table>\n");
+    }
+    b.push_str("<p>Fan charts on the fresh samples, the study's calibration against the tuned one:</p>\n");
+    for (signal, ..) in crate::exec::fan::FAN_SIGNALS {
+        b.push_str(&format!(
+            "<img src=\"revalidation/fan_{signal}.svg\" alt=\"fan chart of {signal}, before and after\">\n"
+        ));
+    }
+    b.push_str(&format!(
+        "<h2>Search</h2>\n<p>Every candidate ran the same {} samples; the cost of a candidate is its objective over |the study's calibration's| ({}{unit}) plus {} × the sum over the gates of max(0, {} − slack), a gate's slack being how far it passes as a fraction of its limit. The chosen candidate is the feasible one with the smallest objective. Every candidate with its gates' values and slacks: <a href=\"candidates.csv\">candidates.csv</a>.</p>\n",
+        t.study.robust.samples,
+        number(tuned.scale),
+        number(t.search.penalty),
+        number(t.margin)
+    ));
+    b.push_str("<img src=\"tuning_convergence.svg\" alt=\"convergence\">\n<img src=\"tuning_pareto.svg\" alt=\"Pareto chart\">\n");
+    b.push_str("<table><tr><th>start</th><th>from</th><th>candidates</th><th>its best candidate</th><th>stopped</th></tr>\n");
+    for s in &tuned.starts {
+        let from: Vec<String> = t
+            .variables
+            .iter()
+            .zip(&s.from)
+            .map(|(v, &x)| format!("{} {}", esc(&param_label(&v.path)), number(shown(&v.path, x))))
+            .collect();
+        let best = s.best.map(|k| &tuned.candidates[k]);
+        b.push_str(&format!(
+            "<tr><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>\n",
+            s.start,
+            from.join(", "),
+            s.candidates,
+            best.map_or("–".into(), |c| format!(
+                "{}: {} {}",
+                c.index,
+                number(c.objective),
+                if c.feasible { "feasible" } else { "infeasible" }
+            )),
+            s.stopped
+        ));
+    }
+    b.push_str("</table>\n");
+    b.push_str("<h2>Gates on the common samples</h2>\n<table><tr><th>gate</th><th>study's calibration</th><th>slack</th><th>tuned</th><th>slack</th></tr>\n");
+    for (k, g) in t.gates().iter().enumerate() {
+        b.push_str(&format!(
+            "<tr><td>{}{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>\n",
+            esc(&g.name),
+            if k >= t.study_gates { " (tuning file)" } else { "" },
+            number(start.gate_values[k]),
+            number(start.slack[k]),
+            number(best.gate_values[k]),
+            number(best.slack[k])
+        ));
+    }
+    b.push_str("</table>\n");
+    if t.subset_left_out {
+        b.push_str("<p>The study's subset-simulation gates are not constraints here (they run launches of their own); run the tuned study to apply them.</p>\n");
+    }
+    b.push_str(&format!("<h2>Tuning file</h2>\n<pre>{}</pre>\n", esc(&t.source.text)));
+    b
+}
