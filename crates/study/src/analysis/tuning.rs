@@ -113,7 +113,7 @@ pub fn assess(
     scale: f64,
 ) -> Candidate {
     let slack: Vec<f64> = t.gates().iter().zip(&m.gates).map(|(g, &v)| slack(&g.rule, v)).collect();
-    let violation: f64 = slack.iter().map(|&s| (t.margin - s).clamp(0.0, MAX_VIOLATION)).sum();
+    let violation = slack.iter().fold(0.0, |v, &s| v + (t.margin - s).clamp(0.0, MAX_VIOLATION));
     let sign = if t.maximise { -1.0 } else { 1.0 };
     let objective = if m.objective.is_finite() { sign * m.objective / scale } else { UNDEFINED_OBJECTIVE };
     Candidate {

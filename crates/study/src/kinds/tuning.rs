@@ -89,6 +89,8 @@ struct Spent;
 /// The search's state, shared by the cost function's calls.
 struct Search<'a> {
     t: &'a Tuning,
+    /// How a calibration is measured ([`measure`]; an analytic stand-in in the tests).
+    measure: &'a dyn Fn(&Tuning, &[(String, f64)]) -> Result<Measures>,
     out: &'a OutDir,
     /// Journalled measures of a resumed run, by the candidate's bits.
     journalled: HashMap<Vec<u64>, Measures>,
@@ -126,7 +128,7 @@ impl Search<'_> {
         let m = match self.journalled.get(&key) {
             Some(m) => m.clone(),
             None => {
-                let m = measure(self.t, &self.t.values(z))?;
+                let m = (self.measure)(self.t, &self.t.values(z))?;
                 append(self.out, &key, &m)?;
                 m
             }
@@ -255,7 +257,14 @@ fn read_journal(t: &Tuning, text: &str, path: &Path) -> Result<Vec<(Vec<u64>, Me
 }
 
 /// Runs the search into `out` (the journal there). `resume`: take the journal's candidates.
-pub fn search(t: &Tuning, out: &OutDir, resume: bool, quiet: bool) -> Result<Tuned> {
+/// `measure` measures a calibration ([`measure`]).
+pub fn search(
+    t: &Tuning,
+    measure: &dyn Fn(&Tuning, &[(String, f64)]) -> Result<Measures>,
+    out: &OutDir,
+    resume: bool,
+    quiet: bool,
+) -> Result<Tuned> {
     let path = out.file(JOURNAL);
     let mut journalled = HashMap::new();
     let mut kept = String::new();
@@ -291,6 +300,7 @@ pub fn search(t: &Tuning, out: &OutDir, resume: bool, quiet: bool) -> Result<Tun
     let k = t.variables.len();
     let state = RefCell::new(Search {
         t,
+        measure,
         out,
         journalled,
         seen: HashMap::new(),
@@ -445,7 +455,7 @@ pub fn run(t: &Tuning, out: &Path, threads: Option<usize>, resume: bool, quiet: 
     }
     let dir = OutDir::create(out)?;
     dir.transaction(|| {
-        let tuned = pool.install(|| search(t, &dir, resume, quiet))?;
+        let tuned = pool.install(|| search(t, &measure, &dir, resume, quiet))?;
         let best = &tuned.candidates[tuned.best];
         let r = revalidate(t, &tuned, &dir.path().join("revalidation"), threads, quiet)?;
         crate::write::tuning::write(t, &tuned, &r, &dir)?;
@@ -470,4 +480,123 @@ pub fn run(t: &Tuning, out: &Path, threads: Option<usize>, resume: bool, quiet: 
         }
         Ok(passed)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::tuning::Tuning;
+
+    /// A tuning of two controller gains over a robustness study without gates of its own, in a
+    /// fresh folder; `extra` is appended to the tuning file.
+    fn tuning(name: &str, extra: &str) -> (Tuning, std::path::PathBuf) {
+        // Top-level keys of `extra` (before its first table) go before the tables.
+        let (top, tables) = extra.split_at(extra.find('[').unwrap_or(extra.len()));
+        let dir = std::env::temp_dir().join(format!("study-tuning-test-{name}-{}", std::process::id()));
+        std::fs::remove_dir_all(&dir).ok();
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join("s.toml"),
+            "name = \"s\"\nkind = \"robustness\"\nsamples = 16\n[[uncertain]]\npath = \"clutch.mu\"\ndist = { kind = \"uniform\", low = 0.26, high = 0.30 }\n",
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("t.toml"),
+            format!(
+                "name = \"t\"\nkind = \"tuning\"\nstudy = \"s.toml\"\nsamples = 8\n{top}[objective]\nmetric = \"slip_time_s\"\nstatistic = \"mean\"\n[[variable]]\npath = \"controller.clutch_kp\"\nlow = 0.0\nhigh = 100.0\n[[variable]]\npath = \"controller.engine_kp\"\nlow = 0.0\nhigh = 100.0\n[pareto]\nmetric = \"engine_dip_rpm\"\nstatistic = \"p95\"\n{tables}"
+            ),
+        )
+        .unwrap();
+        (Tuning::load(&dir.join("t.toml")).unwrap(), dir)
+    }
+
+    /// An analytic stand-in for the launches: x, y are the gains / 100; the objective is
+    /// (x − 0.3)² + (y − 0.7)² and every gate reads x + y.
+    fn analytic(a: f64) -> impl Fn(&Tuning, &[(String, f64)]) -> Result<Measures> {
+        move |t, set| {
+            let (x, y) = (set[0].1 / 100.0, set[1].1 / 100.0);
+            Ok(Measures {
+                objective: (x - a).powi(2) + (y - 0.7).powi(2),
+                gates: vec![x + y; t.gates().len()],
+                pareto: x,
+                failed: 0,
+            })
+        }
+    }
+
+    fn run(t: &Tuning, dir: &Path, a: f64) -> Tuned {
+        let out = OutDir::create(&dir.join("out")).unwrap();
+        search(t, &analytic(a), &out, false, true).unwrap()
+    }
+
+    #[test]
+    fn the_search_finds_an_interior_minimum() {
+        let (t, dir) = tuning("interior", "[search]\nbudget = 4000\ntolerance = 1e-9\n");
+        let r = run(&t, &dir, 0.3);
+        let best = &r.candidates[r.best];
+        assert!(best.feasible && best.objective < 1e-6, "{best:?}");
+        assert!((best.values[0] - 30.0).abs() < 0.2 && (best.values[1] - 70.0).abs() < 0.2, "{best:?}");
+        assert!(r.launches <= t.search.budget);
+    }
+
+    #[test]
+    fn the_search_ends_on_the_bound_when_the_minimum_is_outside_the_box() {
+        let (t, dir) = tuning("bound", "[search]\nbudget = 4000\ntolerance = 1e-9\n");
+        let r = run(&t, &dir, 1.5);
+        let best = &r.candidates[r.best];
+        // The minimum over the box is x = 1 exactly (the projection), y = 0.7.
+        assert_eq!(best.values[0], 100.0, "{best:?}");
+        assert!((best.values[1] - 70.0).abs() < 0.2 && (best.objective - 0.25).abs() < 1e-4, "{best:?}");
+    }
+
+    #[test]
+    fn the_search_finds_the_constrained_minimum_on_the_feasible_side() {
+        // x + y ≤ 0.8: the minimum is the projection of (0.3, 0.7) onto x + y = 0.8, (0.2, 0.6),
+        // objective 0.02.
+        let (t, dir) = tuning(
+            "constrained",
+            "[search]\nbudget = 8000\ntolerance = 1e-9\n[[gate]]\nmetric = \"engine_dip_rpm\"\nstatistic = \"p95\"\nat_most = 0.8\n",
+        );
+        let r = run(&t, &dir, 0.3);
+        let best = &r.candidates[r.best];
+        assert!(best.feasible && best.gate_values[0] <= 0.8, "{best:?}");
+        assert!((best.objective - 0.02).abs() < 1e-3, "{best:?}");
+        assert!((best.values[0] - 20.0).abs() < 2.0 && (best.values[1] - 60.0).abs() < 2.0, "{best:?}");
+        // Every candidate counted as feasible passes the gate, and every other one fails it.
+        for c in &r.candidates {
+            assert_eq!(c.feasible, c.gate_values[0] <= 0.8, "{c:?}");
+        }
+    }
+
+    #[test]
+    fn a_margin_moves_the_optimum_inside() {
+        // With a 10 % margin the gate reads x + y ≤ 0.72: the minimum is (0.16, 0.56), objective
+        // 0.0392.
+        let (t, dir) = tuning(
+            "margin",
+            "margin = 0.1\n[search]\nbudget = 8000\ntolerance = 1e-9\n[[gate]]\nmetric = \"engine_dip_rpm\"\nstatistic = \"p95\"\nat_most = 0.8\n",
+        );
+        let r = run(&t, &dir, 0.3);
+        let best = &r.candidates[r.best];
+        assert!(best.feasible && best.slack[0] >= 0.1 && best.gate_values[0] <= 0.72 + 1e-12, "{best:?}");
+        assert!((best.objective - 0.0392).abs() < 2e-3, "{best:?}");
+    }
+
+    #[test]
+    fn the_budget_is_never_exceeded_and_every_start_runs_its_simplex() {
+        let (t, dir) = tuning("budget", "[search]\nstarts = 3\nbudget = 200\n");
+        let r = run(&t, &dir, 0.3);
+        assert!(r.launches <= 200, "{}", r.launches);
+        // 200 launches of 8 samples: 25 candidates, at least each start's 3 vertices.
+        assert!(r.starts.iter().all(|s| s.candidates >= 3), "{:?}", r.starts);
+        assert_eq!(r.candidates.len() as u64 * 8, r.launches);
+    }
+
+    #[test]
+    fn the_first_candidate_is_the_study_calibration_exactly() {
+        let (t, dir) = tuning("first", "[search]\nbudget = 400\n");
+        let r = run(&t, &dir, 0.3);
+        // The paper's gains: clutch_kp 40, engine_kp 8.
+        assert_eq!(r.candidates[0].values, vec![40.0, 8.0]);
+    }
 }
