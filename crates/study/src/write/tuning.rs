@@ -371,9 +371,9 @@ fn html(t: &Tuning, tuned: &Tuned, r: &Revalidated, fragment: &str, passed: bool
         b.push_str("</table>\n");
     }
     b.push_str("<p>Fan charts on the fresh samples, the study's calibration against the tuned one:</p>\n");
-    for (signal, ..) in crate::exec::fan::FAN_SIGNALS {
+    for (signal, _, stem, ..) in crate::exec::fan::FAN_SIGNALS {
         b.push_str(&format!(
-            "<img src=\"revalidation/fan_{signal}.svg\" alt=\"fan chart of {signal}, before and after\">\n"
+            "<img src=\"revalidation/{stem}.svg\" alt=\"fan chart of the {signal}, before and after\">\n"
         ));
     }
     b.push_str(&format!(

@@ -1,0 +1,8 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<testsuites tests="1" failures="0">
+  <testsuite name="tune-decoupling-revalidation" tests="1" failures="0">
+    <testcase classname="tune-decoupling-revalidation" name="change of p95 of engine_dip_rpm: at most -100 rpm at 95 % confidence">
+      <system-out>p95 of engine_dip_rpm: baseline 293.155, candidate 140.267 rpm; change -152.888 rpm, paired bootstrap bounds at 95 %: [-161.486, -140.693]</system-out>
+    </testcase>
+  </testsuite>
+</testsuites>
