@@ -323,7 +323,7 @@ fn html(t: &Tuning, tuned: &Tuned, r: &Revalidated, fragment: &str, passed: bool
             number(shown(&v.path, v.low)),
             number(shown(&v.path, v.high)),
             number(shown(&v.path, v.start)),
-            number(shown(&v.path, x))
+            number(shown(&v.path, x)) + if x == v.low || x == v.high { " (at its bound)" } else { "" }
         ));
     }
     b.push_str(&format!(
