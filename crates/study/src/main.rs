@@ -172,6 +172,12 @@ fn load(file: &std::path::Path) -> anyhow::Result<Study> {
 /// The study of a file, refused unless it is a robustness study (or, for `bench`, a function
 /// study).
 fn robustness_study(file: &std::path::Path, command: &str) -> anyhow::Result<Study> {
+    if study::spec::tuning::is_tuning(file) {
+        anyhow::bail!(
+            "{}: a tuning file; {command} takes its robustness study (the file's `study` key), and `study run` runs the tuning",
+            file.display()
+        );
+    }
     let s = load(file)?;
     let ok = s.kind == Kind::Robustness || (command == "bench" && s.kind == Kind::Function);
     if !ok {
@@ -255,7 +261,10 @@ fn run(cli: Cli) -> anyhow::Result<Exit> {
             println!("wrote {}; next: study check {word}, study show {word}, study run {word}", shown(&out));
         }
         Command::Show { file } => {
-            let s = load(&file)?;
+            let s = match study::spec::tuning::is_tuning(&file) {
+                true => study::spec::tuning::Tuning::load(&file)?.study,
+                false => load(&file)?,
+            };
             print!("{}", study::write::visible(&s.show(), &['\n']));
         }
         Command::Run { file, out, samples, seed, threads, shard, resume, quiet }
