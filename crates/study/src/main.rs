@@ -23,7 +23,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a study file and write its outputs.
+    /// Run a study file (or a tuning file: kind = "tuning") and write its outputs.
     Run {
         /// The study file (TOML).
         file: PathBuf,
@@ -61,7 +61,8 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
-    /// Check a study file (or a comparison file and its two studies) without running it.
+    /// Check a study file (or a comparison file and its two studies, or a tuning file and its
+    /// study) without running it.
     Check {
         /// The study file (TOML).
         file: PathBuf,

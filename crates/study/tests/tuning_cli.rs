@@ -17,9 +17,13 @@ fn study_file(solver: &str) -> String {
 kind = "robustness"
 samples = 64
 seed = 5
+replicates = 8
 {solver}
 [driveline]
 model = "full"
+
+[manoeuvre]
+final_rpm = 1000.0
 
 [[uncertain]]
 path = "clutch.mu"
@@ -122,14 +126,12 @@ fn the_tuned_calibration_reproduces_from_best_toml_and_passes_on_fresh_samples()
     // The study's calibration breaks the dip gate; the chosen one passes it by the margin.
     let gate = |c: &serde_json::Value| c["gates"][1]["value"].as_f64().unwrap();
     assert!(gate(&s["start"]) > 150.0 && gate(best) <= 150.0 * 0.99, "{} {}", gate(&s["start"]), gate(best));
-    // best.toml pasted into the study file gives, on the search's samples, the candidate's
-    // numbers exactly: the p95 slip time and dip of an ordinary robustness run.
-    let fragment = d.read("out/best.toml");
-    assert!(fragment.contains("[manoeuvre]\nduration = "), "{fragment}");
-    d.write(
-        "tuned.toml",
-        &format!("{}\n{fragment}", study_file("").replace("name = \"s\"", "name = \"tuned\"")),
-    );
+    // best.toml, the study file with the tuned value in place (its [manoeuvre] table existed),
+    // gives on the search's samples the candidate's numbers exactly: the p95 slip time and dip of
+    // an ordinary robustness run.
+    let tuned = d.read("out/best.toml");
+    assert!(tuned.contains("[manoeuvre]\nfinal_rpm = 1000.0\nduration = "), "{tuned}");
+    d.write("tuned.toml", &tuned);
     let o =
         study(&d.0, &["run", "tuned.toml", "--out", "tuned", "--quiet", "--samples", "32", "--seed", "3"]);
     assert!(o.status.code().is_some_and(|c| c <= 1), "{}", text(&o.stderr));
@@ -263,7 +265,7 @@ fn bad_tuning_files_name_the_file_the_key_and_the_rule() {
     let base = tuning_file("");
     for (edit, key, rule) in [
         (base.replace("low = 1.8", "low = 2.5"), "variable[0].low", "lies outside [2.5, 2.8]"),
-        (base.replace("high = 2.8", "high = 1.0"), "variable[0].low", "low < high"),
+        (base.replace("high = 2.8", "high = 1.0"), "variable[0].high", "must be greater than low"),
         (base.replace("manoeuvre.duration", "clutch.mu"), "variable[0].path", "uncertain parameter"),
         (base.replace("manoeuvre.duration", "manoeuvre.nothing"), "variable[0].path", "not a numeric parameter"),
         (base.replace("low = 1.8", "low = -1.0"), "variable[0].low", "the model rejects it"),
@@ -274,6 +276,12 @@ fn bad_tuning_files_name_the_file_the_key_and_the_rule() {
         (base.replace("statistic = \"p95\"\nat_most = 150.0", "below = 150.0\nprobability_at_most = 0.1\nmethod = \"subset-simulation\""), "gate[0].method", "subset simulation"),
         (base.replace("starts = 2", "starts = 0"), "search.starts", "must lie in [1, 64]"),
         (base.replace("samples = 32", "samples = 32\nturbo = true"), "turbo", "unknown field"),
+        (base.replace("manoeuvre.duration", "solver.rtol").replace("low = 1.8", "low = 1e-7").replace("high = 2.8", "high = 1e-3"), "variable[0].path", "not a calibration"),
+        (base.replace("manoeuvre.duration", "manoeuvre.horizon").replace("high = 2.8", "high = 4.0").replace("low = 1.8", "low = 2.5"), "variable[0].path", "not a calibration"),
+        (base.replace("low = 1.8", "low = -1e308").replace("high = 2.8", "high = 1.7e308"), "variable[0].high", "high − low finite"),
+        (base.replace("low = 1.8", "low = -inf"), "variable[0].low", "must be finite"),
+        (base.replace("manoeuvre.duration", "clutch.pad.faces").replace("low = 1.8", "low = 1.0").replace("high = 2.8", "high = 3.0"), "variable[0].path", "inside it"),
+        (base.replace("samples = 64\nseed = 4", "samples = 4\nseed = 4"), "revalidation.samples", "replicates"),
         (base.replace("study = \"s.toml\"", "study = \"missing.toml\""), "study", "cannot read the study file"),
         (
             base.replace("[[gate]]", "[[gate]]\nmetric = \"jerk_peak_m_s3\"\nexceeds = 10.0\nprobability_at_most = 0.01\n\n[[gate]]"),
@@ -300,4 +308,18 @@ fn bad_tuning_files_name_the_file_the_key_and_the_rule() {
     let o = study(&d.0, &["run", "t.toml", "--out", "out", "--seed", "2"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("takes its samples and seed from the file"), "{}", text(&o.stderr));
+}
+
+#[test]
+fn a_link_where_the_revalidation_goes_is_refused() {
+    let d = Dir::new("tuning_link");
+    d.write("s.toml", &study_file(""));
+    d.write("t.toml", &tuning_file(""));
+    std::fs::create_dir_all(d.0.join("out")).unwrap();
+    std::fs::create_dir_all(d.0.join("elsewhere")).unwrap();
+    std::os::unix::fs::symlink(d.0.join("elsewhere"), d.0.join("out/revalidation")).unwrap();
+    let o = run(&d, "out", &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("never through a link"), "{}", text(&o.stderr));
+    assert_eq!(std::fs::read_dir(d.0.join("elsewhere")).unwrap().count(), 0);
 }

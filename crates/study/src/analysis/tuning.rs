@@ -128,7 +128,12 @@ pub fn assess(
         violation,
         pareto: m.pareto,
         failed: m.failed,
-        cost: objective + t.search.penalty * violation,
+        // An infeasible candidate's failed samples add to its cost: a plateau of undefined gates
+        // (each at most MAX_VIOLATION) still slopes towards fewer failures.
+        cost: objective
+            + t.search.penalty
+                * (violation
+                    + if violation > 0.0 { m.failed as f64 / t.study.robust.samples as f64 } else { 0.0 }),
     }
 }
 
@@ -160,11 +165,11 @@ pub struct Revalidated {
     pub compared: Compared,
 }
 
-/// The feasible candidates not dominated in (Pareto statistic, objective), both minimised (the
-/// objective maximised when the file says so), sorted by the Pareto statistic.
+/// The feasible candidates not dominated in (Pareto statistic, objective), each minimised or
+/// maximised as the file says, sorted by the Pareto statistic.
 pub fn pareto_front(t: &Tuning, candidates: &[Candidate]) -> Vec<usize> {
-    let sign = if t.maximise { -1.0 } else { 1.0 };
-    let key = |c: &Candidate| (c.pareto, sign * c.objective);
+    let sign = |max: bool| if max { -1.0 } else { 1.0 };
+    let key = |c: &Candidate| (sign(t.pareto_maximise) * c.pareto, sign(t.maximise) * c.objective);
     let ok: Vec<&Candidate> =
         candidates.iter().filter(|c| c.feasible && c.pareto.is_finite() && c.objective.is_finite()).collect();
     let mut front: Vec<&Candidate> = ok
@@ -181,4 +186,27 @@ pub fn pareto_front(t: &Tuning, candidates: &[Candidate]) -> Vec<usize> {
     front.sort_by(|a, b| a.pareto.total_cmp(&b.pareto).then(a.index.cmp(&b.index)));
     front.dedup_by(|a, b| a.pareto == b.pareto && a.objective == b.objective);
     front.iter().map(|c| c.index).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::{Statistic, robust::QuantileName};
+
+    fn stat(limit: f64, upper: bool) -> Rule {
+        Rule::Statistic { metric: 0, statistic: Statistic::Quantile(QuantileName::P95), limit, upper }
+    }
+
+    #[test]
+    fn slack_is_the_fraction_of_the_limit_a_gate_passes_by() {
+        assert_eq!(slack(&stat(200.0, true), 150.0), 0.25);
+        assert_eq!(slack(&stat(200.0, true), 250.0), -0.25);
+        assert_eq!(slack(&stat(-200.0, true), -250.0), 0.25);
+        assert_eq!(slack(&stat(800.0, false), 1000.0), 0.25);
+        assert_eq!(slack(&stat(0.0, true), -0.5), 0.5);
+        let p = Rule::Failure { limit: 0.01, confidence: 0.95 };
+        assert_eq!(slack(&p, 0.0025), 0.75);
+        assert_eq!(slack(&stat(200.0, true), f64::NAN), f64::NEG_INFINITY);
+        assert_eq!(slack(&stat(200.0, true), f64::INFINITY), f64::NEG_INFINITY);
+    }
 }

@@ -186,7 +186,9 @@ impl OutDir {
         if let Ok(entries) = std::fs::read_dir(&self.dir) {
             for e in entries.flatten() {
                 let name = e.file_name().to_string_lossy().into_owned();
-                if name.starts_with(".samples.journal") && name.contains(".tmp") {
+                if (name.starts_with(".samples.journal") || name.starts_with(".tuning.journal"))
+                    && name.contains(".tmp")
+                {
                     std::fs::remove_file(e.path()).ok();
                 }
             }

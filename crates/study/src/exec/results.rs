@@ -5,8 +5,7 @@
 
 use clutch::{Metrics, Status};
 
-/// Most results one process holds (a run's block, a merge's whole run): 10^7, about 2 GB.
-pub const MAX_IN_MEMORY: u64 = 10_000_000;
+pub use crate::spec::robust::MAX_IN_MEMORY;
 
 /// Room for a sample's metrics: the launch's [`Metrics::COUNT`]; a study's metric table
 /// (`Robust::metrics`) says how many are used (a function study: one) and what they are.

@@ -165,29 +165,30 @@ pub fn run(
     quiet: bool,
 ) -> Result<bool> {
     let (b, cand) = studies(c)?;
-    let (compared, ..) = compare_studies(c, b, cand, out, from, threads, quiet)?;
+    let (compared, ..) = compare_studies(c, b, cand, (out, out), from, threads, quiet)?;
     Ok(compared.passed())
 }
 
-/// Runs the two sides (already checked to sample the same points) into `<out>/baseline/` and
-/// `<out>/candidate/`, and writes their comparison into `out`. The comparison and the two sides.
+/// Runs the two sides (checked to sample the same points) into `<out>/baseline/` and
+/// `<out>/candidate/`, and writes their comparison into `out`; the report names the sides'
+/// folders as in `shown` (where `out` will be moved). The comparison and the two sides.
 pub fn run_studies(
     c: &Comparison,
     baseline: Study,
     candidate: Study,
-    out: &Path,
+    (out, shown): (&Path, &Path),
     threads: Option<usize>,
     quiet: bool,
 ) -> Result<(Compared, Side, Side)> {
     check_same_samples(&baseline, &candidate)?;
-    compare_studies(c, baseline, candidate, out, (None, None), threads, quiet)
+    compare_studies(c, baseline, candidate, (out, shown), (None, None), threads, quiet)
 }
 
 fn compare_studies(
     c: &Comparison,
     b: Study,
     cand: Study,
-    out: &Path,
+    (out, shown): (&Path, &Path),
     from: (Option<PathBuf>, Option<PathBuf>),
     threads: Option<usize>,
     quiet: bool,
@@ -242,7 +243,8 @@ fn compare_studies(
             let opts = RunOptions { samples: r.samples, seed: r.seed, shard: None, resume: false, quiet };
             eprintln!("{role}: {}", file.display());
             super::run(&study, file, &d, threads, &opts)?;
-            read_side(role, file.to_path_buf(), study, d)
+            // Read where it ran; named where it will be.
+            Ok(Side { dir: shown.join(role), ..read_side(role, file.to_path_buf(), study, d)? })
         };
     let base = run_side("baseline", &c.baseline, base)?;
     let cand = run_side("candidate", &c.candidate, cand)?;

@@ -13,12 +13,15 @@
 //! - **Infeasible candidates (penalty for the search, filter for the choice).** A gate's slack is
 //!   how far it passes, as a fraction of its limit ([`slack`]); a candidate is feasible when every
 //!   gate's slack is at least `margin`. The search minimises objective / |objective of the
-//!   study's calibration| + penalty × Σ max(0, margin − slack). The best candidate is the
-//!   feasible one with the smallest objective (the first so evaluated, on ties); when none is
-//!   feasible, the one with the smallest violation, reported as infeasible.
+//!   study's calibration| (negated when maximised) + penalty × (Σ max(0, margin − slack) and,
+//!   when that is not 0, the share of failed samples). The best candidate is the feasible one with
+//!   the best objective (the first so evaluated, on ties); when none is feasible, the one with the
+//!   smallest violation, reported as infeasible.
 //! - **Journal.** Every candidate's measures are appended to `tuning.journal.csv` (its bits, a
 //!   SHA-256 per row); `--resume` replays the search, which is deterministic, taking journalled
-//!   candidates instead of launching them, so a resumed run ends with the same bytes.
+//!   candidates instead of launching them, so a resumed run ends with the same bytes. The first
+//!   journalled candidate and the chosen one, if journalled, are measured again and must agree
+//!   bit for bit.
 //! - **Re-validation.** The best candidate and the study's calibration run on fresh samples
 //!   (another seed, by default the study's sample count) through the comparison of
 //!   [`super::compare`], into `revalidation/`: both sides' gates, the regression gates, the
@@ -70,7 +73,7 @@ pub fn measure(t: &Tuning, set: &[(String, f64)]) -> Result<Measures> {
         rule: Rule::Statistic { metric: m.metric, statistic: m.statistic, limit: f64::INFINITY, upper },
     };
     robust.gates.push(stat(&t.objective, !t.maximise));
-    robust.gates.push(stat(&t.pareto, true));
+    robust.gates.push(stat(&t.pareto, !t.pareto_maximise));
     let v = verdicts(&robust, &results, &[]);
     let g = robust.gates.len() - 2;
     Ok(Measures {
@@ -98,10 +101,11 @@ struct Search<'a> {
     seen: HashMap<Vec<u64>, usize>,
     candidates: Vec<Candidate>,
     launches: u64,
-    /// The current start, its launch cap and whether its simplex is still being evaluated.
+    /// The current start and its launch cap.
     start: usize,
     cap: u64,
-    initial: usize,
+    /// Candidates taken from the journal (not launched by this run).
+    from_journal: std::collections::HashSet<usize>,
     error: Option<Error>,
     scale: f64,
     quiet: bool,
@@ -120,13 +124,15 @@ impl Search<'_> {
             return Ok(Ok(i));
         }
         let n = self.t.study.robust.samples;
-        let over = self.launches + n > if self.initial > 0 { self.t.search.budget } else { self.cap };
-        if over {
+        if self.launches + n > self.cap {
             return Ok(Err(Spent));
         }
-        self.initial = self.initial.saturating_sub(1);
+        let index = self.candidates.len();
         let m = match self.journalled.get(&key) {
-            Some(m) => m.clone(),
+            Some(m) => {
+                self.from_journal.insert(index);
+                m.clone()
+            }
             None => {
                 let m = (self.measure)(self.t, &self.t.values(z))?;
                 append(self.out, &key, &m)?;
@@ -134,7 +140,6 @@ impl Search<'_> {
             }
         };
         self.launches += n;
-        let index = self.candidates.len();
         if index == 0 {
             self.scale = if m.objective.is_finite() && m.objective != 0.0 { m.objective.abs() } else { 1.0 };
         }
@@ -271,8 +276,8 @@ pub fn search(
     if resume && path.exists() {
         let text = std::fs::read_to_string(&path).map_err(Error::io(&path, "cannot read"))?;
         let rows = read_journal(t, &text, &path)?;
-        // The first row is recomputed: a journal of another build, or edited with a fresh hash,
-        // stops here.
+        // The first row is recomputed (a journal of another build stops here), and the chosen
+        // candidate once the search is done.
         if let Some((key, m)) = rows.first() {
             let z: Vec<f64> = key.iter().map(|b| f64::from_bits(*b)).collect();
             let again = measure(t, &t.values(&z))?;
@@ -308,7 +313,7 @@ pub fn search(
         launches: 0,
         start: 0,
         cap: 0,
-        initial: 0,
+        from_journal: Default::default(),
         error: None,
         scale: 1.0,
         quiet,
@@ -327,10 +332,23 @@ pub fn search(
             }
             st.start = s;
             st.cap = st.launches + left / (points.len() - s) as u64;
-            st.initial = k + 1;
         }
         let before = state.borrow().candidates.len();
         let simplex = simplex(z0, t.search.step);
+        // The simplex's vertices are evaluated here, within the whole budget (which the check
+        // above leaves room for): argmin's `init` evaluates them again, from the cache, and
+        // cannot meet an error or a spent budget (it unwraps).
+        {
+            let mut st = state.borrow_mut();
+            let cap = std::mem::replace(&mut st.cap, t.search.budget);
+            for v in &simplex {
+                let inside: Vec<f64> = v.iter().map(|x| x.clamp(0.0, 1.0)).collect();
+                if st.candidate(&inside)?.is_err() {
+                    return Err(Error::Refused("the budget left does not hold a start's simplex".into()));
+                }
+            }
+            st.cap = cap.max(st.launches);
+        }
         let solver = NelderMead::new(simplex)
             .with_sd_tolerance(t.search.tolerance)
             .map_err(|e| Error::Refused(format!("search.tolerance: {e}")))?;
@@ -358,6 +376,24 @@ pub fn search(
     }
     let st = state.into_inner();
     let best = choose(&st.candidates);
+    // The chosen candidate, if the journal gave it, is measured again: a journal row edited with
+    // a fresh hash must not choose the calibration.
+    if st.from_journal.contains(&best) {
+        let c = &st.candidates[best];
+        let again = measure(
+            t,
+            &t.variables.iter().map(|v| v.path.clone()).zip(c.values.iter().copied()).collect::<Vec<_>>(),
+        )?;
+        let same = again.objective.to_bits() == c.objective.to_bits()
+            && again.failed == c.failed
+            && again.gates.iter().zip(&c.gate_values).all(|(a, b)| a.to_bits() == b.to_bits());
+        if !same {
+            refuse!(
+                "{}: the chosen candidate {best} recomputes to other values than its journal row (an edited journal, or another build): run without --resume",
+                out.file(JOURNAL).display()
+            );
+        }
+    }
     Ok(Tuned { candidates: st.candidates, starts, best, scale: st.scale, launches: st.launches })
 }
 
@@ -394,11 +430,12 @@ fn simplex(z0: &[f64], step: f64) -> Vec<Vec<f64>> {
 }
 
 /// Runs the study's calibration and the best candidate on fresh samples and compares them, into
-/// `dir`.
+/// `dir.0` (its report naming the folder `dir.1`, where it is moved once the tuning's outputs are
+/// in place).
 pub fn revalidate(
     t: &Tuning,
     tuned: &Tuned,
-    dir: &Path,
+    dir: (&Path, &Path),
     threads: Option<usize>,
     quiet: bool,
 ) -> Result<Revalidated> {
@@ -453,11 +490,24 @@ pub fn run(t: &Tuning, out: &Path, threads: Option<usize>, resume: bool, quiet: 
     {
         refuse!("--out {}: the output folder holds the tuning file; choose another folder", out.display());
     }
+    // The re-validation runs into a folder of its own and takes the name `revalidation` only
+    // once every other output is in place, so a failed run leaves the earlier run's outputs
+    // unmixed; never through a link.
+    let (staged, final_dir) = (out.join(REVALIDATION_STAGING), out.join(REVALIDATION));
+    for p in [&staged, &final_dir] {
+        if std::fs::symlink_metadata(p).is_ok_and(|m| !m.is_dir()) {
+            refuse!(
+                "{}: not a folder (a link, or a file); a tuning writes its re-validation there and never through a link: remove it or choose another --out",
+                p.display()
+            );
+        }
+    }
     let dir = OutDir::create(out)?;
-    dir.transaction(|| {
+    let ran = dir.transaction(|| {
+        std::fs::remove_dir_all(&staged).ok();
         let tuned = pool.install(|| search(t, &measure, &dir, resume, quiet))?;
         let best = &tuned.candidates[tuned.best];
-        let r = revalidate(t, &tuned, &dir.path().join("revalidation"), threads, quiet)?;
+        let r = revalidate(t, &tuned, (&staged, &final_dir), threads, quiet)?;
         crate::write::tuning::write(t, &tuned, &r, &dir)?;
         let passed = best.feasible && r.tuned.iter().all(|v| v.passed) && r.compared.passed();
         eprintln!(
@@ -479,8 +529,20 @@ pub fn run(t: &Tuning, out: &Path, threads: Option<usize>, resume: bool, quiet: 
             );
         }
         Ok(passed)
-    })
+    });
+    if ran.is_ok() {
+        std::fs::remove_dir_all(&final_dir).ok();
+        std::fs::rename(&staged, &final_dir).map_err(Error::io(&final_dir, "cannot rename into place"))?;
+    } else {
+        std::fs::remove_dir_all(&staged).ok();
+    }
+    ran
 }
+
+/// Where the re-validation goes.
+pub const REVALIDATION: &str = "revalidation";
+/// Where it runs until the tuning's other outputs are in place.
+const REVALIDATION_STAGING: &str = ".revalidation.staging";
 
 #[cfg(test)]
 mod tests {

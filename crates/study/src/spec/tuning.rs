@@ -21,7 +21,7 @@
 //! at_most = 150.0
 //! ```
 //!
-//! Every key, its unit, default and reason: `studies/README.md` ("Robust tuning").
+//! Every key, its unit, default and reason: `studies/README.md` ("Tuning files").
 
 use std::path::{Path, PathBuf};
 
@@ -36,7 +36,7 @@ use super::{Kind, Study};
 pub const MAX_VARIABLES: usize = 16;
 /// Most launches a tuning may spend.
 pub const MAX_BUDGET: u64 = 1_000_000_000;
-/// Most samples of the common set (each candidate holds their results).
+/// Most samples of the common set (a candidate's results are held while it is measured).
 pub const MAX_TUNING_SAMPLES: u64 = 1_000_000;
 
 #[derive(Deserialize)]
@@ -80,6 +80,7 @@ struct ObjectiveFile {
 struct StatisticFile {
     metric: String,
     statistic: String,
+    maximise: Option<bool>,
 }
 
 #[derive(Deserialize)]
@@ -194,6 +195,8 @@ pub struct Tuning {
     pub regressions: Vec<Regression>,
     /// The Pareto chart's second axis (the first is the objective).
     pub pareto: Measured,
+    /// Whether the Pareto chart's statistic is better higher (its front maximises it).
+    pub pareto_maximise: bool,
     /// SHA-256 of the tuning file's text and the study's fingerprint.
     pub fingerprint: String,
 }
@@ -293,8 +296,20 @@ impl Tuning {
                     ),
                 ));
             };
-            if !(v.low.is_finite() && v.high.is_finite() && v.low < v.high) {
-                return Err(src.error(&format!("{key}.low"), "low and high must be finite with low < high"));
+            for (end, x) in [("low", v.low), ("high", v.high)] {
+                if !x.is_finite() {
+                    return Err(src.error(&format!("{key}.{end}"), "must be finite"));
+                }
+            }
+            if !(v.low < v.high && (v.high - v.low).is_finite()) {
+                return Err(src.error(
+                    &format!("{key}.high"),
+                    "must be greater than low, with high − low finite (a range the search can divide)",
+                ));
+            }
+            if let Some(what) = not_a_calibration(&v.path) {
+                return Err(src
+                    .error(&format!("{key}.path"), format!("`{}` {what}: it is not a calibration", v.path)));
             }
             if !(v.low <= start && start <= v.high) {
                 return Err(src.error(
@@ -310,6 +325,19 @@ impl Tuning {
             for (end, x) in [("low", v.low), ("high", v.high)] {
                 if let Err(e) = study.model.rebased(&[(v.path.clone(), x)]) {
                     return Err(src.error(&format!("{key}.{end}"), format!("the model rejects it: {e}")));
+                }
+            }
+            // Inside the range too (a whole-number parameter passes at whole ends only).
+            for j in 1..=INTERIOR_POINTS {
+                let x = v.low + (v.high - v.low) * j as f64 / (INTERIOR_POINTS + 1) as f64;
+                if let Err(e) = study.model.rebased(&[(v.path.clone(), x)]) {
+                    return Err(src.error(
+                        &format!("{key}.path"),
+                        format!(
+                            "the range's ends pass, but the model rejects {} inside it ({j} of {INTERIOR_POINTS} evenly spaced points checked, the other parameters the study's): {e}",
+                            clutch::sig(x)
+                        ),
+                    ));
                 }
             }
             variables.push(Variable { path: v.path.clone(), low: v.low, high: v.high, start });
@@ -346,7 +374,7 @@ impl Tuning {
         let k = variables.len() as u64;
         let search = Search {
             starts: s.starts.unwrap_or(d.starts),
-            budget: s.budget.unwrap_or(samples.saturating_mul(50 * (k + 1)).min(MAX_BUDGET)),
+            budget: s.budget.unwrap_or(0),
             penalty: s.penalty.unwrap_or(d.penalty),
             tolerance: s.tolerance.unwrap_or(d.tolerance),
             max_iterations: s.max_iterations.unwrap_or(d.max_iterations),
@@ -357,6 +385,10 @@ impl Tuning {
         }
         // Every start evaluates its initial simplex: k + 1 candidates of `samples` launches.
         let least = search.starts.saturating_mul(k + 1).saturating_mul(samples);
+        let mut search = search;
+        if s.budget.is_none() {
+            search.budget = samples.saturating_mul(50 * (k + 1)).max(least).min(MAX_BUDGET);
+        }
         if search.budget < least || search.budget > MAX_BUDGET {
             return Err(src.error(
                 "search.budget",
@@ -406,16 +438,17 @@ impl Tuning {
             .enumerate()
             .map(|(i, r)| check_regression(src, i, r, 0.95))
             .collect::<Result<Vec<_>, _>>()?;
-        let pareto = match &f.pareto {
-            Some(p) => measured("pareto", &p.metric, &p.statistic)?,
+        let (pareto, pareto_maximise) = match &f.pareto {
+            Some(p) => (measured("pareto", &p.metric, &p.statistic)?, p.maximise.unwrap_or(false)),
             None => study
                 .robust
                 .gates
                 .iter()
                 .rev()
                 .find_map(|g| match g.rule {
-                    Rule::Statistic { metric, statistic, .. } if metric != objective.metric => {
-                        Some(Measured { metric, statistic })
+                    // The gate's direction: an at_least gate's metric is better higher.
+                    Rule::Statistic { metric, statistic, upper, .. } if metric != objective.metric => {
+                        Some((Measured { metric, statistic }, !upper))
                     }
                     _ => None,
                 })
@@ -442,10 +475,17 @@ impl Tuning {
                 let need = limit * (1.0 - f.margin);
                 if bound > need {
                     let least = ((1.0 - confidence).ln() / (1.0 - need).ln()).ceil();
+                    let least = if least <= MAX_TUNING_SAMPLES as f64 {
+                        format!("use samples ≥ {least}")
+                    } else {
+                        format!(
+                            "no sample count up to {MAX_TUNING_SAMPLES} can (it needs {least}): raise the gate's limit or lower its confidence"
+                        )
+                    };
                     return Err(src.error(
                         "samples",
                         format!(
-                            "{samples} samples cannot show the gate `{}` passing by the margin: with no event at all its one-sided {} % bound is {} > {} (limit × (1 − margin)), so every candidate would be infeasible; use samples ≥ {}",
+                            "{samples} samples cannot show the gate `{}` passing by the margin: with no event at all its one-sided {} % bound is {} > {} (limit × (1 − margin)), so every candidate would be infeasible; {}",
                             g.name,
                             clutch::sig(confidence * 100.0),
                             clutch::sig(bound),
@@ -453,6 +493,51 @@ impl Tuning {
                             least
                         ),
                     ));
+                }
+            }
+        }
+        // The re-validation's runs must be runs the study could make, and its probability gates
+        // able to pass at all (no margin there) on its samples.
+        {
+            let mut r = study.robust.clone();
+            r.set_samples(revalidation.0);
+            let qmc = r.design != super::Design::MonteCarlo;
+            if revalidation.0 > super::robust::MAX_IN_MEMORY {
+                return Err(src.error(
+                    "revalidation.samples",
+                    format!(
+                        "must be at most {} (a run holds its samples' results in memory)",
+                        super::robust::MAX_IN_MEMORY
+                    ),
+                ));
+            }
+            if (qmc && r.replicates < 2) || r.replicates > revalidation.0 {
+                return Err(src.error(
+                    "revalidation.samples",
+                    format!("the study has replicates = {}: a {} design needs at least 2 replicates and a sample for each", r.replicates, r.design.name()),
+                ));
+            }
+            r.design
+                .check_replicated(r.design_dims(), revalidation.0, r.replicates)
+                .map_err(|e| src.error("revalidation.samples", e.to_string()))?;
+            for g in &r.gates {
+                if let Rule::Exceedance { limit, confidence, .. } | Rule::Failure { limit, confidence } =
+                    g.rule
+                {
+                    let bound = 1.0 - (1.0 - confidence).powf(1.0 / revalidation.0 as f64);
+                    if bound > limit {
+                        return Err(src.error(
+                            "revalidation.samples",
+                            format!(
+                                "{} samples cannot show the gate `{}` passing: with no event at all its one-sided {} % bound is {} > {}",
+                                revalidation.0,
+                                g.name,
+                                clutch::sig(confidence * 100.0),
+                                clutch::sig(bound),
+                                clutch::sig(limit)
+                            ),
+                        ));
+                    }
                 }
             }
         }
@@ -475,6 +560,7 @@ impl Tuning {
             resamples,
             regressions,
             pareto,
+            pareto_maximise,
             fingerprint,
             source,
         })
@@ -490,7 +576,15 @@ impl Tuning {
             .zip(z)
             .zip(start)
             .map(|((v, &z), s)| {
-                let x = if z.to_bits() == s.to_bits() { v.start } else { v.low + (v.high - v.low) * z };
+                let x = if z.to_bits() == s.to_bits() {
+                    v.start
+                } else if z <= 0.0 {
+                    v.low
+                } else if z >= 1.0 {
+                    v.high
+                } else {
+                    (v.low + (v.high - v.low) * z).clamp(v.low, v.high)
+                };
                 (v.path.clone(), x)
             })
             .collect()
@@ -504,5 +598,27 @@ impl Tuning {
     /// The gates the candidates are held to: the study's and the file's.
     pub fn gates(&self) -> &[Gate] {
         &self.study.robust.gates
+    }
+}
+
+/// Points inside each variable's range that `check` evaluates the model's rules at.
+const INTERIOR_POINTS: usize = 16;
+
+/// Why a path is not a calibration (it defines how a launch is measured or integrated), if it is
+/// one of those.
+fn not_a_calibration(path: &str) -> Option<&'static str> {
+    if path.starts_with("solver.") {
+        return Some(
+            "sets the integrator's tolerances and limits, which decide how exactly a launch is computed",
+        );
+    }
+    match path {
+        "manoeuvre.horizon" | "manoeuvre.settle" | "manoeuvre.stall_rpm" | "manoeuvre.max_switches" => Some(
+            "defines how a launch is measured (its horizon, settling window, stall speed or switch guard)",
+        ),
+        "manoeuvre.engine_start_rpm" | "manoeuvre.clutch_start_rpm" | "manoeuvre.x_start" => {
+            Some("is the launch's initial state")
+        }
+        _ => None,
     }
 }

@@ -20,40 +20,52 @@ fn label(t: &Tuning, m: &Measured) -> String {
     format!("{} of {}", m.statistic.name(), metric_label(&t.study.robust.metrics[m.metric]))
 }
 
-/// The chosen calibration as a study-file fragment: one table per parameter section, the values
-/// written so that they read back bit for bit.
-pub fn fragment(t: &Tuning, tuned: &Tuned) -> String {
+/// The chosen calibration as a study file: the study's text with the tuned values in place
+/// (its comments and layout kept; a table it lacks is added), the values written so that they read
+/// back bit for bit, under a header that lists them.
+pub fn tuned_study(t: &Tuning, tuned: &Tuned) -> Result<String> {
     let best = &tuned.candidates[tuned.best];
-    let mut text = format!(
-        "# The calibration tuning `{}` chose: candidate {} of {}, {}; {} = {} on its {} common samples.\n# Paste into {} (a key the file already has: change it there).\n",
+    let refused = |why: String| crate::Error::Refused(format!("best.toml: {why}"));
+    let mut doc: toml_edit::DocumentMut = t
+        .study
+        .source
+        .text
+        .parse()
+        .map_err(|e| refused(format!("the study file does not parse again: {e}")))?;
+    let mut lines = Vec::new();
+    for (v, &x) in t.variables.iter().zip(&best.values) {
+        let segs: Vec<&str> = v.path.split('.').collect();
+        let mut table: &mut dyn toml_edit::TableLike = doc.as_table_mut();
+        for seg in &segs[..segs.len() - 1] {
+            let item = table.entry(seg).or_insert_with(|| {
+                let mut t = toml_edit::Table::new();
+                t.set_implicit(true);
+                toml_edit::Item::Table(t)
+            });
+            table = item
+                .as_table_like_mut()
+                .ok_or_else(|| refused(format!("`{}`: `{seg}` is not a table", v.path)))?;
+        }
+        table.insert(segs[segs.len() - 1], toml_edit::value(x));
+        lines.push(format!("#   {} = {x:?}", v.path));
+    }
+    Ok(format!(
+        "# The calibration tuning `{}` chose (candidate {} of {}; {}; {} = {} on its {} common samples):\n{}\n# in place in the study file {}, the rest of it unchanged. Save this file beside it (its\n# relative paths are the study's) and run it, or copy these values into the study.\n{}",
         t.name,
         best.index,
         tuned.candidates.len(),
         if best.feasible {
             format!("every gate passes by at least {} % of its limit", number(t.margin * 100.0))
         } else {
-            "INFEASIBLE: no candidate passed every gate with the margin (this one misses by least)".into()
+            "INFEASIBLE: no candidate passed every gate with the margin; this one misses by least".into()
         },
         objective_name(t),
         number(best.objective),
         t.study.robust.samples,
-        t.study_path.display()
-    );
-    let mut tables: Vec<(String, Vec<(String, f64)>)> = Vec::new();
-    for (v, &x) in t.variables.iter().zip(&best.values) {
-        let (table, key) = v.path.rsplit_once('.').unwrap_or(("", &v.path));
-        match tables.iter_mut().find(|(name, _)| name == table) {
-            Some((_, keys)) => keys.push((key.to_string(), x)),
-            None => tables.push((table.to_string(), vec![(key.to_string(), x)])),
-        }
-    }
-    for (table, keys) in tables {
-        text.push_str(&format!("\n[{table}]\n"));
-        for (key, x) in keys {
-            text.push_str(&format!("{key} = {x:?}\n"));
-        }
-    }
-    text
+        lines.join("\n"),
+        t.study_path.display(),
+        doc
+    ))
 }
 
 /// candidates.csv: one row per candidate in evaluation order.
@@ -266,7 +278,7 @@ pub fn write(t: &Tuning, tuned: &Tuned, r: &Revalidated, out: &OutDir) -> Result
     });
     out.write("junit.xml", junit_xml(&t.name, &verdicts))?;
     out.write("candidates.csv", candidates_csv(t, tuned)?)?;
-    let fragment = fragment(t, tuned);
+    let fragment = tuned_study(t, tuned)?;
     out.write("best.toml", &fragment)?;
     out.write("tuning_convergence.svg", convergence_chart(t, tuned)?)?;
     out.write("tuning_pareto.svg", pareto_chart(t, tuned)?)?;
@@ -315,6 +327,12 @@ fn html(t: &Tuning, tuned: &Tuned, r: &Revalidated, fragment: &str, passed: bool
             "the tuned calibration FAILS a gate or a regression gate on samples the search never saw (below)"
         }
     ));
+    if best.failed > 0 {
+        b.push_str(&format!(
+            "<p class=\"note\">{} of the {} common samples failed at the chosen calibration (they count as the worst value in every gate and the objective; a gate's statistic can still pass with them).</p>\n",
+            best.failed, t.study.robust.samples
+        ));
+    }
     b.push_str("<h2>Calibration</h2>\n<table><tr><th>parameter</th><th>range</th><th>study</th><th>tuned</th></tr>\n");
     for (v, &x) in t.variables.iter().zip(&best.values) {
         b.push_str(&format!(
@@ -327,8 +345,8 @@ fn html(t: &Tuning, tuned: &Tuned, r: &Revalidated, fragment: &str, passed: bool
         ));
     }
     b.push_str(&format!(
-        "</table>\n<p>As a study-file fragment (<a href=\"best.toml\">best.toml</a>):</p>\n<pre>{}</pre>\n",
-        esc(fragment)
+        "</table>\n<p>The study file with these values in place: <a href=\"best.toml\">best.toml</a> (its first lines):</p>\n<pre>{}</pre>\n",
+        esc(fragment.split_inclusive('\n').take(t.variables.len() + 3).collect::<String>().trim_end())
     ));
     b.push_str(&format!(
         "<h2>Re-validation on fresh samples</h2>\n<p>{} samples the search never saw (seed {}), the study's calibration against the tuned one, the same samples on both sides: the full comparison is <a href=\"revalidation/index.html\">revalidation/index.html</a> (each side's report in <code>revalidation/baseline/</code> and <code>revalidation/candidate/</code>, regenerated by the run).</p>\n",
@@ -377,7 +395,7 @@ fn html(t: &Tuning, tuned: &Tuned, r: &Revalidated, fragment: &str, passed: bool
         ));
     }
     b.push_str(&format!(
-        "<h2>Search</h2>\n<p>Every candidate ran the same {} samples; the cost of a candidate is its objective over |the study's calibration's| ({}{unit}) plus {} × the sum over the gates of max(0, {} − slack), a gate's slack being how far it passes as a fraction of its limit. The chosen candidate is the feasible one with the smallest objective. Every candidate with its gates' values and slacks: <a href=\"candidates.csv\">candidates.csv</a>.</p>\n",
+        "<h2>Search</h2>\n<p>Every candidate ran the same {} samples; the cost of a candidate is its objective over |the study's calibration's| ({}{unit}; negated when maximised) plus {} × the sum over the gates of max(0, {} − slack) (and, for an infeasible candidate, its share of failed samples), a gate's slack being how far it passes as a fraction of its limit. The chosen candidate is the feasible one with the best objective. Every candidate with its gates' values and slacks: <a href=\"candidates.csv\">candidates.csv</a>.</p>\n",
         t.study.robust.samples,
         number(tuned.scale),
         number(t.search.penalty),
