@@ -5,10 +5,7 @@
 
 mod common;
 
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
-
-use common::{BIN, Dir, study, text};
+use common::{Dir, study, text};
 use statrs::distribution::{ContinuousCDF, Normal};
 
 /// A linear function study of d standard-normal inputs, y = Σ x_i/√d, with a subset-simulation
@@ -170,26 +167,12 @@ fn a_killed_launch_run_resumes_to_the_same_bytes_and_shards_are_refused() {
     assert!(o.status.code().is_some_and(|c| c <= 1), "{}", text(&o.stderr));
     // Kill once the subset journal holds a level past its header.
     let journal = d.0.join("killed/samples.journal.subset.csv");
-    let mut child = Command::new(BIN)
-        .args(["run", "r.toml", "--out", "killed", "--quiet", "--threads", "1"])
-        .current_dir(&d.0)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    loop {
-        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
-        let rows = std::fs::read_to_string(&journal).map(|t| t.lines().count()).unwrap_or(0);
-        if rows > 1 {
-            break;
-        }
-        assert!(start.elapsed() < Duration::from_secs(120), "no subset journal rows after 120 s");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
+    common::kill_when_journal_has(
+        &d.0,
+        &["run", "r.toml", "--out", "killed", "--quiet", "--threads", "1"],
+        &journal,
+        1,
+    );
     assert!(!d.0.join("killed/summary.json").exists());
     let kept = std::fs::read_to_string(&journal).unwrap().lines().count() - 1;
     let o = run(&d, "r.toml", "killed", &["--resume", "--threads", "2"]);

@@ -5,10 +5,7 @@
 
 mod common;
 
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
-
-use common::{BIN, Dir, study, text};
+use common::{Dir, study, text};
 
 /// A robustness study on the friction coefficient (the dip's driver), `solver` text added.
 fn study_file(solver: &str) -> String {
@@ -180,26 +177,12 @@ fn a_tuning_is_the_same_bytes_on_one_thread_and_after_kill_and_resume() {
     std::fs::remove_dir_all(d.0.join("out")).unwrap();
     // Killed once the journal holds 4 candidates.
     let journal = d.0.join("out/tuning.journal.csv");
-    let mut child = Command::new(BIN)
-        .args(["run", "t.toml", "--out", "out", "--quiet", "--threads", "1"])
-        .current_dir(&d.0)
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let start = Instant::now();
-    loop {
-        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
-        let rows = std::fs::read_to_string(&journal).map(|t| t.lines().count()).unwrap_or(0);
-        if rows > 4 {
-            break;
-        }
-        assert!(start.elapsed() < Duration::from_secs(120), "no journal rows after 120 s");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
+    common::kill_when_journal_has(
+        &d.0,
+        &["run", "t.toml", "--out", "out", "--quiet", "--threads", "1"],
+        &journal,
+        4,
+    );
     assert!(!d.0.join("out/summary.json").exists());
     // A torn last row (a kill while writing) is dropped and recomputed.
     let mut j = std::fs::read_to_string(&journal).unwrap();
@@ -227,28 +210,14 @@ fn an_edited_journal_or_another_tunings_is_refused() {
     let header = {
         let o = study(&d.0, &["check", "t.toml"]);
         assert!(o.status.success(), "{}", text(&o.stderr));
-        // The header is the first line a run writes: take it from a short run's journal.
-        let mut child = Command::new(BIN)
-            .args(["run", "t.toml", "--out", "probe", "--quiet", "--threads", "1"])
-            .current_dir(&d.0)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
+        // The header is the first line a run writes: take it from a killed run's journal.
         let journal = d.0.join("probe/tuning.journal.csv");
-        let start = Instant::now();
-        let text = loop {
-            let t = std::fs::read_to_string(&journal).unwrap_or_default();
-            if t.lines().count() > 3 {
-                break t;
-            }
-            assert!(start.elapsed() < Duration::from_secs(120));
-            std::thread::sleep(Duration::from_millis(5));
-        };
-        child.kill().unwrap();
-        child.wait().unwrap();
-        text
+        common::kill_when_journal_has(
+            &d.0,
+            &["run", "t.toml", "--out", "probe", "--quiet", "--threads", "1"],
+            &journal,
+            3,
+        )
     };
     let mut lines: Vec<String> = header.lines().map(String::from).collect();
     lines[1] = lines[1].replacen('4', "5", 1);

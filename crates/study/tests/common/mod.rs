@@ -51,3 +51,29 @@ pub fn study(cwd: &Path, args: &[&str]) -> Output {
 pub fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
 }
+
+/// Runs the binary in `cwd` with `args` and kills it (SIGKILL) once `journal` holds more than
+/// `rows` lines; fails if the run ends first or nothing comes within 120 s. Returns the journal's
+/// text at the kill.
+pub fn kill_when_journal_has(cwd: &Path, args: &[&str], journal: &Path, rows: usize) -> String {
+    let mut child = std::process::Command::new(BIN)
+        .args(args)
+        .current_dir(cwd)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn study");
+    let start = std::time::Instant::now();
+    loop {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be killed");
+        let text = std::fs::read_to_string(journal).unwrap_or_default();
+        if text.lines().count() > rows {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            return std::fs::read_to_string(journal).unwrap_or(text);
+        }
+        assert!(start.elapsed() < std::time::Duration::from_secs(120), "no journal rows after 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+}
