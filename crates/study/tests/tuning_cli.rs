@@ -149,9 +149,18 @@ fn the_tuned_calibration_reproduces_from_best_toml_and_passes_on_fresh_samples()
         "fan_engine_speed.svg",
         "baseline/samples.csv",
         "candidate/samples.csv",
+        "start.toml",
+        "tuned.toml",
+        "revalidation.toml",
     ] {
         assert!(d.0.join("out/revalidation").join(f).exists(), "revalidation/{f}");
     }
+    // The re-validation is a comparison file of its two study files: `study compare` of it gives
+    // the same comparison.
+    let o = study(&d.0, &["compare", "out/revalidation/revalidation.toml", "--out", "again", "--quiet"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    assert_eq!(d.read("again/summary.json"), d.read("out/revalidation/summary.json"));
+    assert!(!d.0.join("out/.revalidation.staging").exists() && !d.0.join("out/.revalidation.old").exists());
     let cand = json(&d, "out/revalidation/candidate/summary.json");
     assert_eq!(cand["samples"], 64);
     assert_eq!(cand["seed"], 4);
@@ -291,4 +300,12 @@ fn a_link_where_the_revalidation_goes_is_refused() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
     assert!(text(&o.stderr).contains("never through a link"), "{}", text(&o.stderr));
     assert_eq!(std::fs::read_dir(d.0.join("elsewhere")).unwrap().count(), 0);
+    // A `revalidation` folder the runner did not write is not replaced.
+    std::fs::remove_file(d.0.join("out/revalidation")).unwrap();
+    std::fs::create_dir(d.0.join("out/revalidation")).unwrap();
+    d.write("out/revalidation/notes.txt", "mine");
+    let o = run(&d, "out", &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("the runner did not write"), "{}", text(&o.stderr));
+    assert_eq!(d.read("out/revalidation/notes.txt"), "mine");
 }

@@ -143,14 +143,14 @@ pub fn objective_name(t: &Tuning) -> String {
 }
 
 /// The chosen candidate: the feasible one with the smallest objective (the first on ties), else
-/// the one with the smallest violation.
+/// the one with the smallest violation (and share of failed samples).
 pub fn choose(candidates: &[Candidate]) -> usize {
-    let key = |c: &Candidate| if c.feasible { (0.0f64, c.cost) } else { (1.0f64, c.violation) };
+    let key = |c: &Candidate| if c.feasible { (0, c.cost, 0) } else { (1, c.violation, c.failed) };
     candidates
         .iter()
         .min_by(|a, b| {
             let (x, y) = (key(a), key(b));
-            x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)).then(a.index.cmp(&b.index))
+            x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)).then(x.2.cmp(&y.2)).then(a.index.cmp(&b.index))
         })
         .map_or(0, |c| c.index)
 }

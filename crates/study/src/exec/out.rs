@@ -302,6 +302,14 @@ impl OutDir {
             .map_err(Error::io(&path, "cannot open"))
     }
 
+    /// Keeps the journal file `name` if the run fails after this (a failed run otherwise removes
+    /// the journal files it created); a finished run removes it as every journal.
+    pub fn keep(&self, name: &str) {
+        if let Some(new) = locked(&self.in_place).get_mut(name) {
+            *new = false;
+        }
+    }
+
     /// Removes a journal file (an earlier run's, that this run replaces).
     pub fn remove(&self, name: &str) {
         std::fs::remove_file(self.file(name)).ok();

@@ -44,7 +44,7 @@ use crate::analysis::verdicts;
 use crate::exec::{OutDir, SampleResult, run_sample};
 use crate::plan::Plan;
 use crate::spec::tuning::Tuning;
-use crate::spec::{Gate, Rule, Study};
+use crate::spec::{Gate, Rule};
 use crate::{Error, Result, refuse};
 
 /// The journal of the evaluated candidates.
@@ -429,49 +429,61 @@ fn simplex(z0: &[f64], step: f64) -> Vec<Vec<f64>> {
     s
 }
 
-/// Runs the study's calibration and the best candidate on fresh samples and compares them, into
-/// `dir.0` (its report naming the folder `dir.1`, where it is moved once the tuning's outputs are
-/// in place).
+/// Runs the study's calibration and the best candidate on fresh samples and compares them: writes
+/// their study files `start.toml` and `tuned.toml` and the comparison file `revalidation.toml` into
+/// `staging` and runs that comparison there, its reports naming the files and folders as in
+/// `final_dir`, where the folder is moved once the tuning's other outputs are in place.
 pub fn revalidate(
     t: &Tuning,
     tuned: &Tuned,
-    dir: (&Path, &Path),
+    (staging, final_dir): (&Path, &Path),
     threads: Option<usize>,
     quiet: bool,
 ) -> Result<Revalidated> {
+    std::fs::create_dir(staging).map_err(Error::io(staging, "cannot create the folder"))?;
     let best = &tuned.candidates[tuned.best];
     let set: Vec<(String, f64)> =
         t.variables.iter().zip(&best.values).map(|(v, &x)| (v.path.clone(), x)).collect();
-    let fresh = |mut s: Study| -> Study {
-        s.robust.set_samples(t.revalidation.0);
-        s.robust.seed = t.revalidation.1;
-        s
-    };
-    let refused = |e: crate::spec::OverrideError| Error::Refused(format!("the calibration: {e}"));
-    let mut start = fresh(t.study.calibrated(&format!("{}-start", t.name), &[]).map_err(refused)?);
-    start.description = format!("{} — the study's calibration, on fresh samples.", t.study.description);
-    let mut cand = fresh(t.study.calibrated(&format!("{}-tuned", t.name), &set).map_err(refused)?);
     let calibration: Vec<String> = set.iter().map(|(p, v)| format!("{p} = {}", clutch::sig(*v))).collect();
-    cand.description = format!(
-        "{} — calibrated by the tuning `{}` ({}), on fresh samples.",
-        t.study.description,
-        t.name,
-        calibration.join(", ")
-    );
-    let c = crate::spec::compare::Comparison {
-        source: t.source.clone(),
-        name: format!("{}-revalidation", t.name),
-        description: format!(
-            "The tuned calibration (candidate) against the study's (baseline), on {} fresh samples (seed {}).",
-            t.revalidation.0, t.revalidation.1
+    let (n, seed) = (t.revalidation.0 as i64, t.revalidation.1 as i64);
+    for (file, name, set, what) in [
+        ("start.toml", format!("{}-start", t.name), &[][..], "the study's calibration".to_string()),
+        (
+            "tuned.toml",
+            format!("{}-tuned", t.name),
+            &set[..],
+            format!("calibrated by the tuning `{}` ({})", t.name, calibration.join(", ")),
         ),
-        baseline: t.study_path.clone(),
-        candidate: t.study_path.clone(),
-        seed: t.revalidation.1,
-        resamples: t.resamples,
-        regressions: t.regressions.clone(),
+    ] {
+        let top = [
+            ("name", toml_edit::value(name)),
+            (
+                "description",
+                toml_edit::value(format!(
+                    "{} — {what}, on samples the search never saw.",
+                    t.study.description
+                )),
+            ),
+            ("samples", toml_edit::value(n)),
+            ("seed", toml_edit::value(seed)),
+            ("sobol_indices", toml_edit::value(false)),
+        ];
+        let text = crate::write::tuning::study_text(t, set, &top, staging)?;
+        std::fs::write(staging.join(file), text).map_err(Error::io(staging.join(file), "cannot write"))?;
+    }
+    let file = staging.join("revalidation.toml");
+    std::fs::write(&file, crate::write::tuning::revalidation_text(t)?)
+        .map_err(Error::io(&file, "cannot write"))?;
+    let c = crate::spec::compare::Comparison::load(&file)?;
+    let (start, cand) = super::compare::studies(&c)?;
+    // Run from the staging folder, named where they will be.
+    let c = crate::spec::compare::Comparison {
+        baseline: final_dir.join("start.toml"),
+        candidate: final_dir.join("tuned.toml"),
+        ..c
     };
-    let (compared, base, cand) = super::compare::run_studies(&c, start, cand, dir, threads, quiet)?;
+    let (compared, base, cand) =
+        super::compare::run_studies(&c, start, cand, (staging, final_dir), threads, quiet)?;
     Ok(Revalidated {
         start: verdicts(&base.study.robust, &base.results, &[]),
         tuned: verdicts(&cand.study.robust, &cand.results, &[]),
@@ -490,11 +502,12 @@ pub fn run(t: &Tuning, out: &Path, threads: Option<usize>, resume: bool, quiet: 
     {
         refuse!("--out {}: the output folder holds the tuning file; choose another folder", out.display());
     }
-    // The re-validation runs into a folder of its own and takes the name `revalidation` only
-    // once every other output is in place, so a failed run leaves the earlier run's outputs
-    // unmixed; never through a link.
-    let (staged, final_dir) = (out.join(REVALIDATION_STAGING), out.join(REVALIDATION));
-    for p in [&staged, &final_dir] {
+    // The re-validation runs into a folder of its own and takes the name `revalidation` when the
+    // other outputs do, under the lock; never through a link, and an earlier `revalidation` is
+    // replaced only if a run wrote it (it holds the runner's list of files).
+    let (staged, final_dir, old) =
+        (out.join(REVALIDATION_STAGING), out.join(REVALIDATION), out.join(REVALIDATION_OLD));
+    for p in [&staged, &final_dir, &old] {
         if std::fs::symlink_metadata(p).is_ok_and(|m| !m.is_dir()) {
             refuse!(
                 "{}: not a folder (a link, or a file); a tuning writes its re-validation there and never through a link: remove it or choose another --out",
@@ -502,14 +515,33 @@ pub fn run(t: &Tuning, out: &Path, threads: Option<usize>, resume: bool, quiet: 
             );
         }
     }
+    if final_dir.is_dir() && !final_dir.join(".study.files").is_file() {
+        refuse!(
+            "{}: a folder the runner did not write (no .study.files); a tuning replaces it with its re-validation: move it or choose another --out",
+            final_dir.display()
+        );
+    }
     let dir = OutDir::create(out)?;
+    let swapped = std::cell::Cell::new(false);
     let ran = dir.transaction(|| {
+        // A swap a killed run left half done is undone first.
+        if old.is_dir() && !final_dir.exists() {
+            std::fs::rename(&old, &final_dir).map_err(Error::io(&final_dir, "cannot rename into place"))?;
+        }
+        std::fs::remove_dir_all(&old).ok();
         std::fs::remove_dir_all(&staged).ok();
         let tuned = pool.install(|| search(t, &measure, &dir, resume, quiet))?;
+        // From here on a failure keeps the journal: `--resume` skips the search.
+        dir.keep(JOURNAL);
         let best = &tuned.candidates[tuned.best];
         let r = revalidate(t, &tuned, (&staged, &final_dir), threads, quiet)?;
         crate::write::tuning::write(t, &tuned, &r, &dir)?;
         let passed = best.feasible && r.tuned.iter().all(|v| v.passed) && r.compared.passed();
+        if final_dir.exists() {
+            std::fs::rename(&final_dir, &old).map_err(Error::io(&old, "cannot rename"))?;
+        }
+        std::fs::rename(&staged, &final_dir).map_err(Error::io(&final_dir, "cannot rename into place"))?;
+        swapped.set(true);
         eprintln!(
             "tuning: {} candidates, {} launches; best candidate {} ({}): {} = {}",
             tuned.candidates.len(),
@@ -530,11 +562,20 @@ pub fn run(t: &Tuning, out: &Path, threads: Option<usize>, resume: bool, quiet: 
         }
         Ok(passed)
     });
-    if ran.is_ok() {
-        std::fs::remove_dir_all(&final_dir).ok();
-        std::fs::rename(&staged, &final_dir).map_err(Error::io(&final_dir, "cannot rename into place"))?;
-    } else {
-        std::fs::remove_dir_all(&staged).ok();
+    match &ran {
+        Ok(_) => {
+            std::fs::remove_dir_all(&old).ok();
+        }
+        Err(_) => {
+            // The earlier re-validation back in place, this run's removed.
+            if swapped.get() {
+                std::fs::remove_dir_all(&final_dir).ok();
+                if old.is_dir() {
+                    std::fs::rename(&old, &final_dir).ok();
+                }
+            }
+            std::fs::remove_dir_all(&staged).ok();
+        }
     }
     ran
 }
@@ -543,6 +584,8 @@ pub fn run(t: &Tuning, out: &Path, threads: Option<usize>, resume: bool, quiet: 
 pub const REVALIDATION: &str = "revalidation";
 /// Where it runs until the tuning's other outputs are in place.
 const REVALIDATION_STAGING: &str = ".revalidation.staging";
+/// Where the earlier run's re-validation waits while the new one takes its name.
+const REVALIDATION_OLD: &str = ".revalidation.old";
 
 #[cfg(test)]
 mod tests {

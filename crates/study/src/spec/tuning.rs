@@ -216,6 +216,17 @@ impl Tuning {
         let table = source.table()?;
         let f: TuningFile = source.deserialize("", toml::Value::Table(table))?;
         let study_path = source.dir().join(&f.study);
+        if is_tuning(&study_path) || super::compare::is_comparison(&study_path) {
+            return Err(source
+                .error(
+                    "study",
+                    format!(
+                        "{} is a tuning or comparison file; tuning needs a robustness study",
+                        study_path.display()
+                    ),
+                )
+                .into());
+        }
         let study = match Study::load(&study_path) {
             Err(SpecError::Read { err, .. }) => {
                 return Err(source
@@ -329,12 +340,15 @@ impl Tuning {
             }
             // Inside the range too (a whole-number parameter passes at whole ends only).
             for j in 1..=INTERIOR_POINTS {
-                let x = v.low + (v.high - v.low) * j as f64 / (INTERIOR_POINTS + 1) as f64;
+                // Spread by the golden ratio's fractional part, never at a simple fraction of the
+                // range (whole numbers between whole ends would all pass).
+                let frac = (j as f64 * 0.618_033_988_749_895).fract();
+                let x = v.low + (v.high - v.low) * frac;
                 if let Err(e) = study.model.rebased(&[(v.path.clone(), x)]) {
                     return Err(src.error(
                         &format!("{key}.path"),
                         format!(
-                            "the range's ends pass, but the model rejects {} inside it ({j} of {INTERIOR_POINTS} evenly spaced points checked, the other parameters the study's): {e}",
+                            "the range's ends pass, but the model rejects {} inside it (point {j} of {INTERIOR_POINTS} checked, the other parameters the study's): {e}",
                             clutch::sig(x)
                         ),
                     ));
@@ -389,6 +403,12 @@ impl Tuning {
         if s.budget.is_none() {
             search.budget = samples.saturating_mul(50 * (k + 1)).max(least).min(MAX_BUDGET);
         }
+        if s.budget.is_none() && least > MAX_BUDGET {
+            return Err(src.error(
+                "search.starts",
+                format!("{} starts of {} candidates × {samples} samples need {least} launches for their simplices alone, more than the most a tuning may spend, {MAX_BUDGET}", search.starts, k + 1),
+            ));
+        }
         if search.budget < least || search.budget > MAX_BUDGET {
             return Err(src.error(
                 "search.budget",
@@ -418,6 +438,12 @@ impl Tuning {
             return Err(
                 src.error("revalidation.samples", format!("must lie in [2, {}]", super::robust::MAX_SAMPLES))
             );
+        }
+        if revalidation.1 > i64::MAX as u64 {
+            return Err(src.error(
+                "revalidation.seed",
+                "must be at most 2^63 − 1 (the re-validation's study files write it as a TOML integer)",
+            ));
         }
         if revalidation.1 == seed {
             return Err(src.error(

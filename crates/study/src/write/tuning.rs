@@ -3,6 +3,8 @@
 //! `summary.json`, `junit.xml` (the tuned calibration's gates and the regression gates on the
 //! fresh samples), the convergence and Pareto charts and `index.html`.
 
+use std::path::{Path, PathBuf};
+
 use plotters::style::Color;
 use serde_json::json;
 
@@ -20,21 +22,62 @@ fn label(t: &Tuning, m: &Measured) -> String {
     format!("{} of {}", m.statistic.name(), metric_label(&t.study.robust.metrics[m.metric]))
 }
 
-/// The chosen calibration as a study file: the study's text with the tuned values in place
-/// (its comments and layout kept; a table it lacks is added), the values written so that they read
-/// back bit for bit, under a header that lists them.
-pub fn tuned_study(t: &Tuning, tuned: &Tuned) -> Result<String> {
-    let best = &tuned.candidates[tuned.best];
-    let refused = |why: String| crate::Error::Refused(format!("best.toml: {why}"));
+/// The largest table position of a TOML text (0 if it has none): tables added after it are
+/// written after every table it has.
+fn doc_last_position(text: &str) -> isize {
+    fn walk(t: &toml_edit::Table, most: &mut isize) {
+        *most = (*most).max(t.position().unwrap_or(0));
+        for (_, item) in t.iter() {
+            match item {
+                toml_edit::Item::Table(t) => walk(t, most),
+                toml_edit::Item::ArrayOfTables(a) => a.iter().for_each(|t| walk(t, most)),
+                _ => {}
+            }
+        }
+    }
+    let mut most = 0;
+    if let Ok(doc) = text.parse::<toml_edit::DocumentMut>() {
+        walk(doc.as_table(), &mut most);
+    }
+    most
+}
+
+/// `target` as a path relative to the folder `dir` (both existing), else `target` as it is.
+fn relative(target: &Path, dir: &Path) -> PathBuf {
+    let (Ok(t), Ok(d)) = (std::fs::canonicalize(target), std::fs::canonicalize(dir)) else {
+        return target.to_path_buf();
+    };
+    let (t, d): (Vec<_>, Vec<_>) = (t.components().collect(), d.components().collect());
+    let common = t.iter().zip(&d).take_while(|(a, b)| a == b).count();
+    let mut out = PathBuf::new();
+    for _ in common..d.len() {
+        out.push("..");
+    }
+    for c in &t[common..] {
+        out.push(c);
+    }
+    out
+}
+
+/// A study file of the tuning's study for the folder `dir`: the study's text (its comments and
+/// layout kept) with `set` in place (a table it lacks is added), the top-level keys `top`
+/// replaced or added, the tuning file's `[[gate]]` tables appended, and its Belleville CSV path
+/// made relative to `dir`. The values are written so that they read back bit for bit.
+pub fn study_text(
+    t: &Tuning,
+    set: &[(String, f64)],
+    top: &[(&str, toml_edit::Item)],
+    dir: &Path,
+) -> Result<String> {
+    let refused = |why: String| crate::Error::Refused(format!("{}: {why}", t.study_path.display()));
     let mut doc: toml_edit::DocumentMut = t
         .study
         .source
         .text
         .parse()
         .map_err(|e| refused(format!("the study file does not parse again: {e}")))?;
-    let mut lines = Vec::new();
-    for (v, &x) in t.variables.iter().zip(&best.values) {
-        let segs: Vec<&str> = v.path.split('.').collect();
+    for (path, x) in set {
+        let segs: Vec<&str> = path.split('.').collect();
         let mut table: &mut dyn toml_edit::TableLike = doc.as_table_mut();
         for seg in &segs[..segs.len() - 1] {
             let item = table.entry(seg).or_insert_with(|| {
@@ -44,13 +87,68 @@ pub fn tuned_study(t: &Tuning, tuned: &Tuned) -> Result<String> {
             });
             table = item
                 .as_table_like_mut()
-                .ok_or_else(|| refused(format!("`{}`: `{seg}` is not a table", v.path)))?;
+                .ok_or_else(|| refused(format!("`{path}`: `{seg}` is not a table")))?;
         }
-        table.insert(segs[segs.len() - 1], toml_edit::value(x));
-        lines.push(format!("#   {} = {x:?}", v.path));
+        // An existing key keeps its place and the comments above it.
+        let key = segs[segs.len() - 1];
+        match table.get_mut(key) {
+            Some(v) => *v = toml_edit::value(*x),
+            None => {
+                table.insert(key, toml_edit::value(*x));
+            }
+        }
     }
+    for (key, item) in top {
+        match doc.get_mut(key) {
+            Some(v) => *v = item.clone(),
+            None => {
+                doc.insert(key, item.clone());
+            }
+        }
+    }
+    let tuning: toml_edit::DocumentMut =
+        t.source.text.parse().map_err(|e| refused(format!("the tuning file does not parse again: {e}")))?;
+    if let Some(gates) = tuning.get("gate").and_then(|g| g.as_array_of_tables()) {
+        let all = doc
+            .entry("gate")
+            .or_insert(toml_edit::Item::ArrayOfTables(Default::default()))
+            .as_array_of_tables_mut()
+            .ok_or_else(|| refused("`gate` is not an array of tables".into()))?;
+        // After every table of the study file, in the tuning file's order (a table without a
+        // position would be written first).
+        let last = doc_last_position(&t.study.source.text);
+        for (i, g) in gates.iter().enumerate() {
+            let mut g = g.clone();
+            g.set_position(last + 1 + i as isize);
+            all.push(g);
+        }
+    }
+    let csv = doc
+        .get_mut("clutch")
+        .and_then(|c| c.get_mut("spring"))
+        .and_then(|s| s.get_mut("bearing"))
+        .and_then(|b| b.get_mut("csv"));
+    if let Some(csv) = csv
+        && let Some(rel) = csv.as_str()
+    {
+        let moved = relative(&t.study.source.dir().join(rel), dir);
+        *csv = toml_edit::value(moved.display().to_string());
+    }
+    Ok(doc.to_string())
+}
+
+/// The chosen calibration as a study file (`best.toml`, in `dir`): the study named
+/// `<study>-tuned`, the tuned values in place and the tuning's gates added, under a header that
+/// lists the values and the command that reproduces the candidate's numbers.
+pub fn tuned_study(t: &Tuning, tuned: &Tuned, dir: &Path) -> Result<String> {
+    let best = &tuned.candidates[tuned.best];
+    let set: Vec<(String, f64)> =
+        t.variables.iter().map(|v| v.path.clone()).zip(best.values.iter().copied()).collect();
+    let name = format!("{}-tuned", t.study.name);
+    let text = study_text(t, &set, &[("name", toml_edit::value(name.clone()))], dir)?;
+    let lines: Vec<String> = set.iter().map(|(p, x)| format!("#   {p} = {x:?}")).collect();
     Ok(format!(
-        "# The calibration tuning `{}` chose (candidate {} of {}; {}; {} = {} on its {} common samples):\n{}\n# in place in the study file {}, the rest of it unchanged. Save this file beside it (its\n# relative paths are the study's) and run it, or copy these values into the study.\n{}",
+        "# The calibration tuning `{}` chose (candidate {} of {}; {}; {} = {} on its {} common samples):\n{}\n# in place in {}, named `{name}`, with the tuning's gates added. `study run best.toml --samples {} --seed {}` runs the\n# search's samples; or copy the values into the study.\n{text}",
         t.name,
         best.index,
         tuned.candidates.len(),
@@ -64,7 +162,36 @@ pub fn tuned_study(t: &Tuning, tuned: &Tuned) -> Result<String> {
         t.study.robust.samples,
         lines.join("\n"),
         t.study_path.display(),
-        doc
+        t.study.robust.samples,
+        t.study.robust.seed,
+    ))
+}
+
+/// The re-validation's comparison file (in its folder, beside `start.toml` and `tuned.toml`):
+/// the tuning's regression gates, resamples and the fresh samples' seed.
+pub fn revalidation_text(t: &Tuning) -> Result<String> {
+    let tuning: toml_edit::DocumentMut = t.source.text.parse().map_err(|e| {
+        crate::Error::Refused(format!("{}: does not parse again: {e}", t.source.path.display()))
+    })?;
+    let mut doc = toml_edit::DocumentMut::new();
+    doc.insert("name", toml_edit::value(format!("{}-revalidation", t.name)));
+    doc.insert(
+        "description",
+        toml_edit::value(format!(
+            "The calibration tuning `{}` chose (candidate) against the study's (baseline), on {} samples the search never saw (seed {}).",
+            t.name, t.revalidation.0, t.revalidation.1
+        )),
+    );
+    doc.insert("baseline", toml_edit::value("start.toml"));
+    doc.insert("candidate", toml_edit::value("tuned.toml"));
+    doc.insert("resamples", toml_edit::value(t.resamples as i64));
+    doc.insert("seed", toml_edit::value(t.revalidation.1 as i64));
+    if let Some(r) = tuning.get("regression").and_then(|g| g.as_array_of_tables()) {
+        doc.insert("regression", toml_edit::Item::ArrayOfTables(r.clone()));
+    }
+    Ok(format!(
+        "# Written by the tuning `{}`: `study compare` of this file runs its re-validation again.\n{doc}",
+        t.name
     ))
 }
 
@@ -278,15 +405,21 @@ pub fn write(t: &Tuning, tuned: &Tuned, r: &Revalidated, out: &OutDir) -> Result
     });
     out.write("junit.xml", junit_xml(&t.name, &verdicts))?;
     out.write("candidates.csv", candidates_csv(t, tuned)?)?;
-    let fragment = tuned_study(t, tuned)?;
+    let fragment = tuned_study(t, tuned, out.path())?;
     out.write("best.toml", &fragment)?;
     out.write("tuning_convergence.svg", convergence_chart(t, tuned)?)?;
     out.write("tuning_pareto.svg", pareto_chart(t, tuned)?)?;
-    out.write("index.html", page(&format!("tuning {}", t.name), &html(t, tuned, r, &fragment, passed)))?;
+    out.write(
+        "index.html",
+        page(
+            &format!("tuning {}", t.name),
+            &html(t, tuned, r, &fragment, passed, &out.path().display().to_string()),
+        ),
+    )?;
     Ok(())
 }
 
-fn html(t: &Tuning, tuned: &Tuned, r: &Revalidated, fragment: &str, passed: bool) -> String {
+fn html(t: &Tuning, tuned: &Tuned, r: &Revalidated, fragment: &str, passed: bool, out_shown: &str) -> String {
     let best = &tuned.candidates[tuned.best];
     let start = &tuned.candidates[0];
     let m = &t.study.robust.metrics[t.objective.metric];
@@ -345,12 +478,14 @@ fn html(t: &Tuning, tuned: &Tuned, r: &Revalidated, fragment: &str, passed: bool
         ));
     }
     b.push_str(&format!(
-        "</table>\n<p>The study file with these values in place: <a href=\"best.toml\">best.toml</a> (its first lines):</p>\n<pre>{}</pre>\n",
+        "</table>\n<p>The study file with these values in place and the tuning's gates added: <a href=\"best.toml\">best.toml</a> (its first lines):</p>\n<pre>{}</pre>\n",
         esc(fragment.split_inclusive('\n').take(t.variables.len() + 3).collect::<String>().trim_end())
     ));
     b.push_str(&format!(
-        "<h2>Re-validation on fresh samples</h2>\n<p>{} samples the search never saw (seed {}), the study's calibration against the tuned one, the same samples on both sides: the full comparison is <a href=\"revalidation/index.html\">revalidation/index.html</a> (each side's report in <code>revalidation/baseline/</code> and <code>revalidation/candidate/</code>, regenerated by the run).</p>\n",
-        t.revalidation.0, t.revalidation.1
+        "<h2>Re-validation on fresh samples</h2>\n<p>{} samples the search never saw (seed {}), the study's calibration against the tuned one, the same samples on both sides: the full comparison is <a href=\"revalidation/index.html\">revalidation/index.html</a> (each side's report in <code>revalidation/baseline/</code> and <code>revalidation/candidate/</code>, regenerated by the run). The two sides are the study files <a href=\"revalidation/start.toml\">revalidation/start.toml</a> and <a href=\"revalidation/tuned.toml\">revalidation/tuned.toml</a>; <code>study compare {}/revalidation/revalidation.toml</code> runs the comparison again. Subset-simulation gates of the study are left out here as in the search.</p>\n",
+        t.revalidation.0,
+        t.revalidation.1,
+        esc(&out_shown)
     ));
     b.push_str("<table><tr><th>gate</th><th>study's calibration</th><th>tuned</th><th>limit</th></tr>\n");
     for (s, v) in r.start.iter().zip(&r.tuned) {
