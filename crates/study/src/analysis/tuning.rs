@@ -22,6 +22,30 @@ pub struct Measures {
     pub failed: u64,
 }
 
+impl Measures {
+    /// Whether two measures are the same bit for bit (NaN included).
+    pub fn same_bits(&self, other: &Measures) -> bool {
+        let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
+        same(self.objective, other.objective)
+            && same(self.pareto, other.pareto)
+            && self.failed == other.failed
+            && self.gates.len() == other.gates.len()
+            && self.gates.iter().zip(&other.gates).all(|(a, b)| same(*a, *b))
+    }
+}
+
+impl Candidate {
+    /// What its evaluation measured.
+    pub fn measures(&self) -> Measures {
+        Measures {
+            objective: self.objective,
+            gates: self.gate_values.clone(),
+            pareto: self.pareto,
+            failed: self.failed,
+        }
+    }
+}
+
 /// An evaluated candidate.
 #[derive(Clone, Debug, Serialize)]
 pub struct Candidate {

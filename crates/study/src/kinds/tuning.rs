@@ -281,11 +281,7 @@ pub fn search(
         if let Some((key, m)) = rows.first() {
             let z: Vec<f64> = key.iter().map(|b| f64::from_bits(*b)).collect();
             let again = measure(t, &t.values(&z))?;
-            let same = |a: f64, b: f64| a.to_bits() == b.to_bits();
-            let equal = same(again.objective, m.objective)
-                && same(again.pareto, m.pareto)
-                && again.failed == m.failed
-                && again.gates.iter().zip(&m.gates).all(|(a, b)| same(*a, *b));
+            let equal = again.same_bits(m);
             if !equal {
                 refuse!(
                     "{}: its first candidate recomputes to other values (a journal of another build, or edited): run without --resume",
@@ -384,9 +380,7 @@ pub fn search(
             t,
             &t.variables.iter().map(|v| v.path.clone()).zip(c.values.iter().copied()).collect::<Vec<_>>(),
         )?;
-        let same = again.objective.to_bits() == c.objective.to_bits()
-            && again.failed == c.failed
-            && again.gates.iter().zip(&c.gate_values).all(|(a, b)| a.to_bits() == b.to_bits());
+        let same = again.same_bits(&c.measures());
         if !same {
             refuse!(
                 "{}: the chosen candidate {best} recomputes to other values than its journal row (an edited journal, or another build): run without --resume",

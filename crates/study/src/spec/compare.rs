@@ -144,9 +144,7 @@ impl Comparison {
     pub fn check(source: Source) -> Result<Comparison, FileError> {
         let table = source.table()?;
         let f: ComparisonFile = source.deserialize("", toml::Value::Table(table))?;
-        if f.name.is_empty() || !f.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-            return Err(source.error("name", "must be non-empty and use only letters, digits, '-' and '_'"));
-        }
+        super::check_name(&source, &f.name)?;
         if !(1..=MAX_RESAMPLES).contains(&f.resamples) {
             return Err(source.error("resamples", format!("must lie in [1, {MAX_RESAMPLES}]")));
         }

@@ -231,11 +231,7 @@ impl Study {
             .map(|(k, v)| (k.clone(), v.clone()))
             .collect();
         let file: StudyFile = source.deserialize("", toml::Value::Table(root))?;
-        if file.name.is_empty()
-            || !file.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-        {
-            return Err(source.error("name", "must be non-empty and use only letters, digits, '-' and '_'"));
-        }
+        check_name(&source, &file.name)?;
         let clutch = Clutch::new(file.clutch.clone()).map_err(|e| {
             let rule = format!("{} (got {})", e.rule, source::number(e.value));
             match &csv_table {
@@ -686,6 +682,15 @@ pub fn unsafe_char(c: char) -> bool {
                 | '\u{1d173}'..='\u{1d17a}'
                 | '\u{e0000}'..='\u{e007f}'
         )
+}
+
+/// A study's, comparison's or tuning's `name` (its default output folder `reports/<name>/`):
+/// non-empty, letters, digits, '-' and '_' only.
+fn check_name(source: &Source, name: &str) -> Result<(), FileError> {
+    if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
+        return Err(source.error("name", "must be non-empty and use only letters, digits, '-' and '_'"));
+    }
+    Ok(())
 }
 
 /// Free text from the file (names, descriptions), shown in reports, JUnit and the terminal, must

@@ -245,9 +245,7 @@ impl Tuning {
         mut study: Study,
     ) -> Result<Tuning, FileError> {
         let src = &source;
-        if f.name.is_empty() || !f.name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
-            return Err(src.error("name", "must be non-empty and use only letters, digits, '-' and '_'"));
-        }
+        super::check_name(src, &f.name)?;
         super::plain_text(src, "description", &f.description, true)?;
         if study.kind != Kind::Robustness {
             return Err(src.error(
@@ -493,50 +491,13 @@ impl Tuning {
             .map_err(|e| {
                 src.error("samples", format!("{e} (the study has replicates = {})", study.robust.replicates))
             })?;
-        // A probability gate read on n samples passes by the margin only if its bound with no
-        // event at all does: (1 − c)^(1/n) ≥ 1 − limit (1 − margin), Clopper–Pearson at k = 0.
-        for g in &study.robust.gates {
-            if let Rule::Exceedance { limit, confidence, .. } | Rule::Failure { limit, confidence } = g.rule {
-                let bound = 1.0 - (1.0 - confidence).powf(1.0 / samples as f64);
-                let need = limit * (1.0 - f.margin);
-                if bound > need {
-                    let least = ((1.0 - confidence).ln() / (1.0 - need).ln()).ceil();
-                    let least = if least <= MAX_TUNING_SAMPLES as f64 {
-                        format!("use samples ≥ {least}")
-                    } else {
-                        format!(
-                            "no sample count up to {MAX_TUNING_SAMPLES} can (it needs {least}): raise the gate's limit or lower its confidence"
-                        )
-                    };
-                    return Err(src.error(
-                        "samples",
-                        format!(
-                            "{samples} samples cannot show the gate `{}` passing by the margin: with no event at all its one-sided {} % bound is {} > {} (limit × (1 − margin)), so every candidate would be infeasible; {}",
-                            g.name,
-                            clutch::sig(confidence * 100.0),
-                            clutch::sig(bound),
-                            clutch::sig(need),
-                            least
-                        ),
-                    ));
-                }
-            }
-        }
+        passable(src, "samples", &study.robust.gates, samples, f.margin)?;
         // The re-validation's runs must be runs the study could make, and its probability gates
         // able to pass at all (no margin there) on its samples.
         {
             let mut r = study.robust.clone();
             r.set_samples(revalidation.0);
             let qmc = r.design != super::Design::MonteCarlo;
-            if revalidation.0 > super::robust::MAX_IN_MEMORY {
-                return Err(src.error(
-                    "revalidation.samples",
-                    format!(
-                        "must be at most {} (a run holds its samples' results in memory)",
-                        super::robust::MAX_IN_MEMORY
-                    ),
-                ));
-            }
             if (qmc && r.replicates < 2) || r.replicates > revalidation.0 {
                 return Err(src.error(
                     "revalidation.samples",
@@ -546,26 +507,7 @@ impl Tuning {
             r.design
                 .check_replicated(r.design_dims(), revalidation.0, r.replicates)
                 .map_err(|e| src.error("revalidation.samples", e.to_string()))?;
-            for g in &r.gates {
-                if let Rule::Exceedance { limit, confidence, .. } | Rule::Failure { limit, confidence } =
-                    g.rule
-                {
-                    let bound = 1.0 - (1.0 - confidence).powf(1.0 / revalidation.0 as f64);
-                    if bound > limit {
-                        return Err(src.error(
-                            "revalidation.samples",
-                            format!(
-                                "{} samples cannot show the gate `{}` passing: with no event at all its one-sided {} % bound is {} > {}",
-                                revalidation.0,
-                                g.name,
-                                clutch::sig(confidence * 100.0),
-                                clutch::sig(bound),
-                                clutch::sig(limit)
-                            ),
-                        ));
-                    }
-                }
-            }
+            passable(src, "revalidation.samples", &r.gates, revalidation.0, 0.0)?;
         }
         let mut digest = <sha2::Sha256 as sha2::Digest>::new_with_prefix(source.text.as_bytes());
         sha2::Digest::update(&mut digest, study.fingerprint.as_bytes());
@@ -647,4 +589,39 @@ fn not_a_calibration(path: &str) -> Option<&'static str> {
         }
         _ => None,
     }
+}
+
+/// A probability gate read on n samples passes by `margin` only if its bound with no event at all
+/// does: (1 − c)^(1/n) ≥ 1 − limit (1 − margin), Clopper–Pearson at k = 0. Refuses a count for
+/// which some gate cannot, at `key`, with the least count that works.
+fn passable(src: &Source, key: &str, gates: &[Gate], n: u64, margin: f64) -> Result<(), FileError> {
+    for g in gates {
+        if let Rule::Exceedance { limit, confidence, .. } | Rule::Failure { limit, confidence } = g.rule {
+            let bound = 1.0 - (1.0 - confidence).powf(1.0 / n as f64);
+            let need = limit * (1.0 - margin);
+            if bound > need {
+                let least = ((1.0 - confidence).ln() / (1.0 - need).ln()).ceil();
+                let advice = if least <= MAX_TUNING_SAMPLES as f64 {
+                    format!("use {key} ≥ {least}")
+                } else {
+                    format!(
+                        "no sample count up to {MAX_TUNING_SAMPLES} can (it needs {least}): raise the gate's limit or lower its confidence"
+                    )
+                };
+                let by = if margin > 0.0 { " by the margin" } else { "" };
+                return Err(src.error(
+                    key,
+                    format!(
+                        "{n} samples cannot show the gate `{}` passing{by}: with no event at all its one-sided {} % bound is {} > {}{}, so it fails whatever the calibration; {advice}",
+                        g.name,
+                        clutch::sig(confidence * 100.0),
+                        clutch::sig(bound),
+                        clutch::sig(need),
+                        if margin > 0.0 { " (limit × (1 − margin))" } else { " (its limit)" },
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
