@@ -111,6 +111,11 @@ struct Search<'a> {
     quiet: bool,
 }
 
+/// A point's projection onto the unit box, where it is evaluated.
+fn inside(z: &[f64]) -> Vec<f64> {
+    z.iter().map(|v| v.clamp(0.0, 1.0)).collect()
+}
+
 fn bits(z: &[f64]) -> Vec<u64> {
     z.iter().map(|v| v.to_bits()).collect()
 }
@@ -164,12 +169,12 @@ impl Search<'_> {
 
     /// The search's cost at a point (outside the box: its projection's plus the distance).
     fn cost(&mut self, z: &[f64]) -> std::result::Result<f64, argmin::core::Error> {
-        let inside: Vec<f64> = z.iter().map(|v| v.clamp(0.0, 1.0)).collect();
-        let outside: f64 = z.iter().zip(&inside).map(|(a, b)| (a - b).abs()).sum();
+        let projected = inside(z);
+        let outside: f64 = z.iter().zip(&projected).map(|(a, b)| (a - b).abs()).sum();
         if z.iter().any(|v| !v.is_finite()) {
             return Ok(f64::MAX);
         }
-        match self.candidate(&inside) {
+        match self.candidate(&projected) {
             Ok(Ok(i)) => Ok(self.candidates[i].cost + self.t.search.penalty * outside),
             Ok(Err(spent)) => Err(spent.into()),
             Err(e) => {
@@ -338,8 +343,7 @@ pub fn search(
             let mut st = state.borrow_mut();
             let cap = std::mem::replace(&mut st.cap, t.search.budget);
             for v in &simplex {
-                let inside: Vec<f64> = v.iter().map(|x| x.clamp(0.0, 1.0)).collect();
-                if st.candidate(&inside)?.is_err() {
+                if st.candidate(&inside(v))?.is_err() {
                     return Err(Error::Refused("the budget left does not hold a start's simplex".into()));
                 }
             }
@@ -376,10 +380,7 @@ pub fn search(
     // a fresh hash must not choose the calibration.
     if st.from_journal.contains(&best) {
         let c = &st.candidates[best];
-        let again = measure(
-            t,
-            &t.variables.iter().map(|v| v.path.clone()).zip(c.values.iter().copied()).collect::<Vec<_>>(),
-        )?;
+        let again = measure(t, &t.set(&c.values))?;
         let same = again.same_bits(&c.measures());
         if !same {
             refuse!(
@@ -436,8 +437,7 @@ pub fn revalidate(
 ) -> Result<Revalidated> {
     std::fs::create_dir(staging).map_err(Error::io(staging, "cannot create the folder"))?;
     let best = &tuned.candidates[tuned.best];
-    let set: Vec<(String, f64)> =
-        t.variables.iter().zip(&best.values).map(|(v, &x)| (v.path.clone(), x)).collect();
+    let set = t.set(&best.values);
     let calibration: Vec<String> = set.iter().map(|(p, v)| format!("{p} = {}", clutch::sig(*v))).collect();
     let (n, seed) = (t.revalidation.0 as i64, t.revalidation.1 as i64);
     for (file, name, set, what) in [

@@ -558,6 +558,12 @@ impl Tuning {
             .collect()
     }
 
+    /// The variables' paths with these values (in the variables' order): the parameter set a
+    /// candidate's values stand for.
+    pub fn set(&self, values: &[f64]) -> Vec<(String, f64)> {
+        self.variables.iter().map(|v| v.path.clone()).zip(values.iter().copied()).collect()
+    }
+
     /// The study's calibration in the unit box.
     pub fn start(&self) -> Vec<f64> {
         self.variables.iter().map(|v| (v.start - v.low) / (v.high - v.low)).collect()

@@ -142,8 +142,7 @@ pub fn study_text(
 /// lists the values and the command that reproduces the candidate's numbers.
 pub fn tuned_study(t: &Tuning, tuned: &Tuned, dir: &Path) -> Result<String> {
     let best = &tuned.candidates[tuned.best];
-    let set: Vec<(String, f64)> =
-        t.variables.iter().map(|v| v.path.clone()).zip(best.values.iter().copied()).collect();
+    let set = t.set(&best.values);
     let name = format!("{}-tuned", t.study.name);
     let text = study_text(t, &set, &[("name", toml_edit::value(name.clone()))], dir)?;
     let lines: Vec<String> = set.iter().map(|(p, x)| format!("#   {p} = {x:?}")).collect();
