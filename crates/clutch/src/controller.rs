@@ -433,6 +433,7 @@ impl Manoeuvre {
 
     /// Engine and clutch speed references and their slopes at t: (ωe_ref, ω̇e_ref, ωc_ref, ω̇c_ref),
     /// rad/s and rad/s².
+    #[inline]
     pub fn references(&self, t: f64) -> [f64; 4] {
         let u = (t / self.duration).clamp(0.0, 1.0);
         let (s, ds) = if t <= 0.0 || t >= self.duration {

@@ -9,11 +9,12 @@
 //!   new point and is reused as the first stage of the next step (FSAL): 6 rhs calls per try.
 //! * **Error norm**: `err = sqrt(mean_i (e_i / (atol_i + rtol·max(|y_i|, |y_new_i|)))²)`, the mean
 //!   over the error-controlled components; a step is accepted when `err <= 1`. `atol_i` is
-//!   [`Options::atol`] for every component unless [`Dopri5::set_atol`] gives one per component;
+//!   [`Options::atol`] for every component unless [`Dopri5::with_atol`] gives one per component;
 //!   an infinite `atol_i` leaves component i out of error control (a quadrature whose accuracy
 //!   follows from the steps the others need, as `errconQ = false` in SUNDIALS CVODES).
 //! * **Controller**: Hairer's PI controller, `h_new = h · clamp(0.9 · err^-(0.2-0.75β) ·
-//!   err_prev^β, 0.2, 10)` with β = 0.04, growth capped at 5 right after a rejection. A rejected
+//!   err_prev^β, 0.2, 10)` with β = 0.04 (evaluated as one `exp` of logarithms, `err_prev` kept
+//!   as its `ln`), growth capped at 5 right after a rejection. A rejected
 //!   try shrinks by `max(0.2, 0.9·err^-(0.2-0.75β))`; a non-finite state or error counts as a
 //!   rejection with factor 0.2, so a NaN ends in [`OdeError::StepSizeTooSmall`], never in a loop.
 //!   The automatic initial step is Hairer's `hinit` (one extra rhs call).
@@ -161,6 +162,8 @@ const FAC_MAX: f64 = 10.0;
 const FAC_MAX_AFTER_REJECT: f64 = 5.0;
 const BETA: f64 = 0.04;
 const EXPO1: f64 = 0.2 - 0.75 * BETA;
+/// ln 1e-4: the PI controller's memory of an error never goes below 1e-4 (`dopri5.f`'s `facold`).
+const LN_ERR_MIN: f64 = -9.210340371976182;
 
 /// Dormand–Prince 5(4) integrator state.
 #[derive(Clone, Debug)]
@@ -176,7 +179,9 @@ pub struct Dopri5<const N: usize> {
     h_dense: f64,
     /// Dense-output coefficients `rcont1..5` of `dopri5.f`.
     dense: [SVector<f64, N>; 5],
-    err_prev: f64,
+    /// ln of the last accepted step's error (at least 1e-4): the PI controller's memory, kept as
+    /// a logarithm so a step costs one `ln` and one `exp`, not two `powf`.
+    ln_err_prev: f64,
     counters: Counters,
     opts: Options,
     /// Absolute tolerance per component (infinite: not error-controlled).
@@ -186,8 +191,25 @@ pub struct Dopri5<const N: usize> {
 }
 
 impl<const N: usize> Dopri5<N> {
-    /// Start at (t0, y0): evaluates f(t0, y0) and, if `opts.h_init == 0`, the initial step.
+    /// Start at (t0, y0): evaluates f(t0, y0) and, if `opts.h_init == 0`, the initial step;
+    /// every component has the absolute tolerance `opts.atol`.
     pub fn new(sys: &impl System<N>, t0: f64, y0: SVector<f64, N>, opts: Options) -> Self {
+        Self::with_atol(sys, t0, y0, opts, SVector::repeat(opts.atol))
+    }
+
+    /// [`Dopri5::new`] with an absolute tolerance per component, in the components' units (the
+    /// automatic initial step is chosen with them too). An infinite one takes the component out
+    /// of error control; at least one must stay finite.
+    pub fn with_atol(
+        sys: &impl System<N>,
+        t0: f64,
+        y0: SVector<f64, N>,
+        opts: Options,
+        atol: SVector<f64, N>,
+    ) -> Self {
+        assert!(atol.iter().all(|&a| a > 0.0), "absolute tolerances must be positive");
+        let controlled = atol.iter().filter(|a| a.is_finite()).count();
+        assert!(controlled > 0, "at least one component must be error-controlled");
         let z = SVector::zeros();
         let mut s = Self {
             t: t0,
@@ -198,11 +220,11 @@ impl<const N: usize> Dopri5<N> {
             t_prev: t0,
             h_dense: 0.0,
             dense: [y0, z, z, z, z],
-            err_prev: 1e-4,
+            ln_err_prev: LN_ERR_MIN,
             counters: Counters::default(),
             opts,
-            atol: SVector::repeat(opts.atol),
-            controlled: N,
+            atol,
+            controlled,
         };
         s.eval_k1(sys);
         s.h = if opts.h_init > 0.0 { opts.h_init.min(opts.h_max) } else { s.initial_step(sys) };
@@ -233,8 +255,10 @@ impl<const N: usize> Dopri5<N> {
             let finite = err.is_finite() && all_finite(&y_new) && all_finite(&self.k[6]);
             if finite && err <= 1.0 {
                 let fac_max = if rejected_here { FAC_MAX_AFTER_REJECT } else { FAC_MAX };
-                let fac = (SAFETY * err.powf(-EXPO1) * self.err_prev.powf(BETA)).clamp(FAC_MIN, fac_max);
-                self.err_prev = err.max(1e-4);
+                // err^-EXPO1 · err_prev^BETA = exp(BETA ln err_prev − EXPO1 ln err)
+                let ln_err = err.ln();
+                let fac = (SAFETY * (BETA * self.ln_err_prev - EXPO1 * ln_err).exp()).clamp(FAC_MIN, fac_max);
+                self.ln_err_prev = ln_err.max(LN_ERR_MIN);
                 let mut h_next = (h * fac).min(self.opts.h_max);
                 if clipped && !rejected_here {
                     h_next = h_next.max(h_guess); // a shortened last step says nothing bad about h
@@ -448,16 +472,6 @@ impl<const N: usize> Dopri5<N> {
         }
     }
 
-    /// Absolute tolerances per component, in the components' units, from here on; an infinite
-    /// one takes the component out of error control (at least one must stay finite). The
-    /// automatic initial step of [`Dopri5::new`] was chosen with [`Options::atol`].
-    pub fn set_atol(&mut self, atol: SVector<f64, N>) {
-        assert!(atol.iter().all(|&a| a > 0.0), "absolute tolerances must be positive");
-        self.controlled = atol.iter().filter(|a| a.is_finite()).count();
-        assert!(self.controlled > 0, "at least one component must be error-controlled");
-        self.atol = atol;
-    }
-
     /// Mixed RMS norm of `v` with scale atol_i + rtol·max(|y_i|, |z_i|), over the controlled
     /// components (an infinite atol_i makes a finite term 0; a NaN stays NaN).
     fn norm(&self, v: &SVector<f64, N>, y: &SVector<f64, N>, z: &SVector<f64, N>) -> f64 {
@@ -591,21 +605,28 @@ mod tests {
     }
 
     /// A component with an infinite absolute tolerance is out of error control: y = exp(sin t)
-    /// with the quadrature q = ∫ y² dt beside it takes exactly the steps of y alone (h_init fixed,
-    /// since the automatic first step sees every component), and q is still accurate.
+    /// with the quadrature q = ∫ y² dt beside it takes exactly the steps of y alone, with a given
+    /// first step and with the automatic one (chosen with the per-component tolerances), and q is
+    /// still accurate.
     #[test]
     fn quadrature_out_of_error_control_takes_the_steps_of_the_rest() {
-        let opts = Options { h_init: 1e-3, ..tol(1e-8) };
-        let alone = cos_growth();
-        let mut a = Dopri5::new(&alone, 0.0, V1::new(1.0), opts);
-        run(&mut a, &alone, 10.0).unwrap();
-        let with_q = F(|t: f64, y: &V2| V2::new(y[0] * t.cos(), y[0] * y[0]));
-        let mut b = Dopri5::new(&with_q, 0.0, V2::new(1.0, 0.0), opts);
-        b.set_atol(V2::new(1e-8, f64::INFINITY));
-        run(&mut b, &with_q, 10.0).unwrap();
-        let (ca, cb) = (a.counters(), b.counters());
-        assert_eq!((ca.steps, ca.rejected), (cb.steps, cb.rejected));
-        assert_eq!(a.y()[0], b.y()[0]);
+        for h_init in [1e-3, 0.0] {
+            let opts = Options { h_init, ..tol(1e-8) };
+            let alone = cos_growth();
+            let mut a = Dopri5::new(&alone, 0.0, V1::new(1.0), opts);
+            run(&mut a, &alone, 10.0).unwrap();
+            let with_q = F(|t: f64, y: &V2| V2::new(y[0] * t.cos(), y[0] * y[0]));
+            let atol = V2::new(1e-8, f64::INFINITY);
+            let mut b = Dopri5::with_atol(&with_q, 0.0, V2::new(1.0, 0.0), opts, atol);
+            run(&mut b, &with_q, 10.0).unwrap();
+            let (ca, cb) = (a.counters(), b.counters());
+            assert_eq!((ca.steps, ca.rejected), (cb.steps, cb.rejected), "h_init {h_init}");
+            assert_eq!(a.y()[0], b.y()[0]);
+            check_quadrature(b.y()[1]);
+        }
+    }
+
+    fn check_quadrature(found: f64) {
         // q(10) = ∫0^10 exp(2 sin t) dt, by composite Simpson on 20000 panels (error ~1e-14).
         let n = 20_000;
         let f = |t: f64| (2.0 * t.sin()).exp();
@@ -624,7 +645,7 @@ mod tests {
             .sum::<f64>()
             * h
             / 3.0;
-        assert_relative_eq!(b.y()[1], q, max_relative = 1e-6);
+        assert_relative_eq!(found, q, max_relative = 1e-6);
     }
 
     /// Max error at mid-step (value, derivative) and final error of n fixed steps over [0, 2].

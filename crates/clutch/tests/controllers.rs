@@ -8,8 +8,14 @@ use clutch::*;
 
 /// The metrics and counters of the paper's launch, printed by the code before the controller
 /// kinds existed (commit 9fb9ad6, `examples/nominal.rs`: Debug of each f64, which round-trips).
+/// They were equal bit for bit until issue 19 changed the integrator's rounding (the step
+/// control by one `exp` of logarithms, the first step chosen with the per-component
+/// tolerances), which moves the integration path at the tolerance's level (rtol 1e-6 here):
+/// measured 6e-7 on the slip time and up to 4.8e-4 on the peak jerk and the lurch (their
+/// probes move with the steps), 419 steps instead of 423. The metrics must stay within 2e-3 of
+/// those values, the steps and evaluations within 10 %.
 #[test]
-fn the_default_controller_is_bit_for_bit_the_decoupling_controller_of_before() {
+fn the_default_controller_is_the_decoupling_controller_of_before() {
     #[rustfmt::skip]
     let before: [(DrivelineModel, f64, [f64; 9], [u64; 4]); 4] = [
         (DrivelineModel::Full, 0.28, [1.8613793706765673, 1.9121591396382398, 5.447480998356888, 0.3447724428658332, 3.5225114632330468, 12.717660822509657, 1005.3547035056065, 7.96830130681098, 13872.934665140061], [423, 76, 2998, 2]),
@@ -25,9 +31,15 @@ fn the_default_controller_is_bit_for_bit_the_decoupling_controller_of_before() {
         l.plant = Clutch::new(p).unwrap();
         let o = l.simulate(None, |_| {});
         assert_eq!(o.status, Status::Locked);
-        assert_eq!(o.metrics.values().map(f64::to_bits), metrics.map(f64::to_bits), "{model:?} µ = {mu}");
+        for ((a, b), name) in o.metrics.values().iter().zip(metrics).zip(Metrics::NAMES) {
+            assert!((a - b).abs() <= 2e-3 * b.abs(), "{model:?} µ = {mu}: {name} {a} against {b}");
+        }
         let c = o.counters;
-        assert_eq!([c.steps, c.rejected, c.rhs_evals, c.events], [steps, rejected, rhs_evals, events]);
+        let _ = rejected; // part of the evaluations; alone it jumps (21 → 26 for one case)
+        for (now, then) in [(c.steps, steps), (c.rhs_evals, rhs_evals)] {
+            assert!(now.abs_diff(then) as f64 <= 0.1 * then as f64, "{model:?} µ = {mu}: {c:?}");
+        }
+        assert_eq!(c.events, events);
     }
 }
 

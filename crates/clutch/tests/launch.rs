@@ -1,7 +1,7 @@
 //! Launch simulation against closed forms and invariants.
 
 use clutch::controller::{OpenLoop, RPM};
-use clutch::launch::LaunchState as S;
+use clutch::launch::{LaunchState as S, N, N_METRICS};
 use clutch::*;
 
 fn launch(model: DrivelineModel) -> Launch {
@@ -284,13 +284,17 @@ fn signals_only_recording_matches_the_full_recording() {
         let (mut full, mut light) = (Vec::new(), Vec::new());
         let a = l.simulate(Some(0.01), |s| full.push(*s));
         let b = l.simulate_signals(0.01, |s| light.push(*s));
-        assert_eq!((a.status, a.counters, a.t_end, a.y_end), (b.status, b.counters, b.t_end, b.y_end));
+        // The signals-only run leaves the work integrals out of its state: NaN in its records.
+        assert_eq!((a.status, a.counters, a.t_end), (b.status, b.counters, b.t_end));
+        assert_eq!(a.y_end.rows(0, N_METRICS), b.y_end.rows(0, N_METRICS));
+        assert!(b.y_end.rows(N_METRICS, N - N_METRICS).iter().all(|v| v.is_nan()));
         assert_eq!(a.metrics.values().map(f64::to_bits), b.metrics.values().map(f64::to_bits));
         assert_eq!(full.len(), light.len());
         assert!(full.len() > 250, "{}", full.len());
         let mut worst_jerk = 0.0f64;
         for (f, s) in full.iter().zip(&light).skip(1) {
-            assert_eq!((f.t, f.y, f.mode), (s.t, s.y, s.mode));
+            assert_eq!((f.t, f.y.rows(0, N_METRICS), f.mode), (s.t, s.y.rows(0, N_METRICS), s.mode));
+            assert!(s.y.rows(N_METRICS, N - N_METRICS).iter().all(|v| v.is_nan()));
             assert!((f.tf - s.tf).abs() <= 1e-12 * f.tf.abs().max(1.0), "t {}: tf {} vs {}", f.t, f.tf, s.tf);
             assert_eq!((f.we_ref, f.wc_ref), (s.we_ref, s.wc_ref));
             worst_jerk = worst_jerk.max((f.jerk - s.jerk).abs());

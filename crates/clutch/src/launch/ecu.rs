@@ -12,7 +12,7 @@ use std::collections::VecDeque;
 use nalgebra::SVector;
 
 use super::Launch;
-use super::state::{LaunchState as S, N, controller_states};
+use super::state::{LaunchState as S, controller_states};
 use crate::characteristic::WarmStart;
 use crate::controller::{Command, Discrete, Nominal, Reading, Sampled, States};
 
@@ -49,7 +49,7 @@ pub(super) struct Ecu {
 impl Ecu {
     /// The ECU before t = 0 for the initial state `y0`: no task run, the actuators holding their
     /// initial state (x_ref = x(0), Te_ref = Te(0)).
-    pub(super) fn new(law: Sampled, y0: &SVector<f64, N>) -> Ecu {
+    pub(super) fn new<const M: usize>(law: Sampled, y0: &SVector<f64, M>) -> Ecu {
         // Checked rules (Sampled::validate): at most 2001 commands in flight.
         let in_flight =
             ((law.measurement_delay + law.actuation_delay) / law.period).ceil().min(2000.0) as usize + 2;
@@ -77,10 +77,10 @@ impl Ecu {
     /// Runs every instant up to `t` (within [`INSTANT_TOL`]) with the plant's state `y` there
     /// (before t = 0: the initial state) and whether it had locked up: applications first, then
     /// the tasks that read at t. Returns whether the held command changed.
-    pub(super) fn advance(
+    pub(super) fn advance<const M: usize>(
         &mut self,
         t: f64,
-        y: &SVector<f64, N>,
+        y: &SVector<f64, M>,
         locked: bool,
         l: &Launch,
         warm: &WarmStart,

@@ -4,7 +4,7 @@
 use nalgebra::SVector;
 
 use super::rhs::Rhs;
-use super::state::{LaunchState as S, Mode, N};
+use super::state::{LaunchState as S, Mode};
 use crate::controller::RPM;
 use crate::ode::Dopri5;
 
@@ -34,7 +34,7 @@ pub(super) struct Guards {
 impl Guards {
     /// The guards at state `y` in the mode of `r`.
     #[inline]
-    pub(super) fn at(r: &Rhs<'_>, y: &SVector<f64, N>) -> Guards {
+    pub(super) fn at<const M: usize>(r: &Rhs<'_>, y: &SVector<f64, M>) -> Guards {
         let p = &r.l.plant;
         let mode = match r.mode {
             Mode::SlipForward => y[S::WE] - y[S::WC],
@@ -50,8 +50,8 @@ impl Guards {
 /// and `g1` at t1 in the mode of `r`, located to `tol` \[s\]: the mode guard and the stall falling
 /// through zero, the first transmission (while `first_pending`) rising through it. Of events at
 /// the same time, the first of that list.
-pub(super) fn earliest(
-    ode: &Dopri5<N>,
+pub(super) fn earliest<const M: usize>(
+    ode: &Dopri5<M>,
     r: &Rhs<'_>,
     g0: &Guards,
     g1: &Guards,
@@ -60,7 +60,7 @@ pub(super) fn earliest(
 ) -> Option<(f64, Event)> {
     let mut event: Option<(f64, Event)> = None;
     let mut consider =
-        |which: Event, a: f64, b: f64, rising: bool, f: &dyn Fn(f64, &SVector<f64, N>) -> f64| {
+        |which: Event, a: f64, b: f64, rising: bool, f: &dyn Fn(f64, &SVector<f64, M>) -> f64| {
             let crossed = if rising { a <= 0.0 && b > 0.0 } else { a > 0.0 && b <= 0.0 };
             if crossed
                 && let Some(te) = ode.locate_root(f, a, b, tol)

@@ -55,7 +55,7 @@ use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
 
 pub use metrics::{MetricInfo, Metrics, Status};
-pub use state::{LaunchState, Mode, N, STATE_SCALE, Sample};
+pub use state::{LaunchState, Mode, N, N_METRICS, STATE_SCALE, Sample};
 
 use crate::ParamError;
 use crate::characteristic::Clutch;

@@ -43,7 +43,7 @@ impl Rhs<'_> {
 
     /// What the controller reads at (t, y).
     #[inline]
-    pub(super) fn inputs(&self, t: f64, y: &SVector<f64, N>) -> Inputs {
+    pub(super) fn inputs<const M: usize>(&self, t: f64, y: &SVector<f64, M>) -> Inputs {
         let refs = self.l.controller.references(&self.l.manoeuvre, t);
         Inputs { t, we: y[S::WE], wc: y[S::WC], x: y[S::X], refs, states: controller_states(y) }
     }
@@ -51,7 +51,7 @@ impl Rhs<'_> {
     /// Torque the clutch transmits in the current mode \[N m\]: ±Tf(x, z) while slipping, the
     /// holding torque while locked.
     #[inline]
-    pub(super) fn transmitted(&self, y: &SVector<f64, N>) -> f64 {
+    pub(super) fn transmitted<const M: usize>(&self, y: &SVector<f64, M>) -> f64 {
         let tf = || self.l.plant.torque(y[S::X], y[S::Z]);
         match self.mode {
             Mode::SlipForward => tf(),
@@ -63,16 +63,17 @@ impl Rhs<'_> {
     /// Holding torque needed to keep the clutch locked at engine torque `te` \[N m\]
     /// ([`Driveline::holding_torque`](crate::Driveline::holding_torque)).
     #[inline]
-    pub(super) fn holding(&self, y: &SVector<f64, N>, te: f64) -> f64 {
+    pub(super) fn holding<const M: usize>(&self, y: &SVector<f64, M>, te: f64) -> f64 {
         self.l.driveline.holding_torque(te, y[S::WE], y[S::TH_CM], y[S::WW])
     }
 
     /// The derivative at (t, y) into `dy`: the controller's command (docs/model.md §4; open loop: the
     /// constant inputs, integrators frozen; sampled: the held command), the actuator
     /// `ẋ = (x_ref − x)/τa`, the plant's hysteresis ż and the controller's estimate ẑ, the engine
-    /// lag `Ṫe = (Te_ref − Te)/τe`, the driveline (1)–(4) with Tf of the mode, and the work
-    /// integrals.
-    pub(super) fn eval(&self, t: f64, y: &SVector<f64, N>, dy: &mut SVector<f64, N>) -> Aux {
+    /// lag `Ṫe = (Te_ref − Te)/τe`, the driveline (1)–(4) with Tf of the mode, the friction
+    /// energy, and the four work integrals if the state has them (M = [`N`]; the metrics' state
+    /// of [`N_METRICS`](super::state::N_METRICS) components leaves them out).
+    pub(super) fn eval<const M: usize>(&self, t: f64, y: &SVector<f64, M>, dy: &mut SVector<f64, M>) -> Aux {
         let l = self.l;
         let (d, m) = (&l.driveline, &l.manoeuvre);
         let (we, wc, x, z, te) = (y[S::WE], y[S::WC], y[S::X], y[S::Z], y[S::TE]);
@@ -102,7 +103,6 @@ impl Rhs<'_> {
         dy[S::WM] = r.d.wm;
         dy[S::TH_MW] = r.d.th_mw;
         dy[S::WW] = r.d.ww;
-        dy[S::W_BMW] = r.damping_power;
         dy[S::X] = dx;
         dy[S::Z] = l.plant.params().spring.hysteresis.rate(z, dx);
         dy[S::Z_HAT] = observer.map_or(0.0, |c| c.estimate_rate(y[S::Z_HAT], dx, nominal));
@@ -113,9 +113,12 @@ impl Rhs<'_> {
         // smooth through the slip's zero, so the dense output is exact to order at the lock-up
         // event that ends the mode (abs() would put a kink inside that step).
         dy[S::E_FRIC] = if self.mode == Mode::Locked { 0.0 } else { tf * (we - wc) };
-        dy[S::W_ENG] = te * we;
-        dy[S::W_BE] = d.beta_e * we * we;
-        dy[S::W_LOAD] = r.road_load * ww;
+        if M == N {
+            dy[S::W_ENG] = te * we;
+            dy[S::W_BE] = d.beta_e * we * we;
+            dy[S::W_BMW] = r.damping_power;
+            dy[S::W_LOAD] = r.road_load * ww;
+        }
         Aux { tf, command, we_ref: refs[0], wc_ref: refs[2] }
     }
 
@@ -125,7 +128,11 @@ impl Rhs<'_> {
     /// continuously), the conventional baseline (which reads its own references into `inputs`).
     #[cold]
     #[inline(never)]
-    fn other_law(&self, t: f64, y: &SVector<f64, N>) -> (Command, f64, f64, Option<&Decoupling>, [f64; 4]) {
+    fn other_law<const M: usize>(
+        &self,
+        t: f64,
+        y: &SVector<f64, M>,
+    ) -> (Command, f64, f64, Option<&Decoupling>, [f64; 4]) {
         let (l, nominal) = (self.l, self.nominal());
         let u = self.inputs(t, y);
         let observer = match &l.controller {
@@ -166,8 +173,8 @@ impl Rhs<'_> {
     }
 }
 
-impl System<N> for Rhs<'_> {
-    fn rhs(&self, t: f64, y: &SVector<f64, N>, dy: &mut SVector<f64, N>) {
+impl<const M: usize> System<M> for Rhs<'_> {
+    fn rhs(&self, t: f64, y: &SVector<f64, M>, dy: &mut SVector<f64, M>) {
         self.eval(t, y, dy);
     }
 }

@@ -8,7 +8,7 @@ use super::events::{self, Event, Guards};
 use super::lockup;
 use super::metrics::{Running, Status};
 use super::rhs::Rhs;
-use super::state::{LaunchState as S, Mode, N, STATE_SCALE, Sample, set_controller_states};
+use super::state::{LaunchState as S, Mode, N, N_METRICS, STATE_SCALE, Sample, set_controller_states};
 use super::{Launch, Outcome};
 use crate::characteristic::WarmStart;
 use crate::controller::{ControlLaw, Phase};
@@ -27,13 +27,14 @@ const PROBE_DT: f64 = 0.01 / 3.0;
 /// How the run ended, or will: `Err` ends it early, with the status and the reason.
 pub(super) type RunEnd = Result<Status, (Status, String)>;
 
-/// The running simulation.
-pub(super) struct Sim<'a> {
+/// The running simulation of a state of M components: the full state ([`N`]) or the metrics'
+/// ([`N_METRICS`], without the work integrals).
+pub(super) struct Sim<'a, const M: usize> {
     l: &'a Launch,
     warm: &'a WarmStart,
     /// Warm start of the inverse for probes and recorded points.
     probe_warm: WarmStart,
-    ode: Dopri5<N>,
+    ode: Dopri5<M>,
     mode: Mode,
     phase: Phase,
     switches: u32,
@@ -50,9 +51,15 @@ pub(super) struct Sim<'a> {
     refused: Option<String>,
 }
 
-impl<'a> Sim<'a> {
-    pub(super) fn new(l: &'a Launch, warm: &'a WarmStart, signals_only: bool) -> Sim<'a> {
-        let mut y0 = l.initial_state();
+/// The full state of a state of M ≤ [`N`] components: the work integrals it leaves out are NaN.
+fn widen<const M: usize>(y: &SVector<f64, M>) -> SVector<f64, N> {
+    SVector::from_fn(|i, _| if i < M { y[i] } else { f64::NAN })
+}
+
+impl<'a, const M: usize> Sim<'a, M> {
+    pub(super) fn new(l: &'a Launch, warm: &'a WarmStart, signals_only: bool) -> Sim<'a, M> {
+        let full = l.initial_state();
+        let mut y0 = SVector::<f64, M>::from_fn(|i, _| full[i]);
         // A sampled-data controller runs the tasks that read at t <= 0 (the plant rests in y0
         // before 0) and applies what arrives at 0, before the integrator starts.
         let (mut ecu, mut refused) = (None, None);
@@ -87,11 +94,7 @@ impl<'a> Sim<'a> {
             l,
             warm,
             probe_warm: std::cell::Cell::new(None),
-            ode: {
-                let mut ode = Dopri5::new(&rhs, 0.0, y0, opts);
-                ode.set_atol(SVector::from(STATE_SCALE) * l.solver.atol);
-                ode
-            },
+            ode: Dopri5::with_atol(&rhs, 0.0, y0, opts, SVector::from_fn(|i, _| STATE_SCALE[i] * l.solver.atol)),
             mode,
             phase: Phase::Slip,
             switches: 0,
@@ -213,7 +216,7 @@ impl<'a> Sim<'a> {
     fn switch_mode(
         &mut self,
         te: f64,
-        mut y: SVector<f64, N>,
+        mut y: SVector<f64, M>,
         record: bool,
         observe: &mut impl FnMut(&Sample),
     ) -> Result<Guards, (Status, String)> {
@@ -245,7 +248,7 @@ impl<'a> Sim<'a> {
     /// The clutch locks at t: the speeds jump to their momentum-conserving common value, the
     /// first lock-up turns the controller to its post-lock phase by bumpless transfer (and the
     /// step limit to [`H_MAX_POST_LOCK`]), and the lurch is the jump of ω̇c.
-    fn lock_up(&mut self, t: f64, y: &mut SVector<f64, N>) {
+    fn lock_up(&mut self, t: f64, y: &mut SVector<f64, M>) {
         let before = lockup::accel_c(&self.rhs(), t, y);
         lockup::conserve_momentum(&self.l.driveline, y);
         if self.t_lock.is_none() {
@@ -266,7 +269,7 @@ impl<'a> Sim<'a> {
     fn probe(
         &mut self,
         t: f64,
-        y: &SVector<f64, N>,
+        y: &SVector<f64, M>,
         observe: &mut impl FnMut(&Sample),
         record: bool,
         metrics: bool,
@@ -274,7 +277,7 @@ impl<'a> Sim<'a> {
         // Probes keep their own warm start: the integrator's must not depend on which points are
         // probed or recorded, or the output grid would move the integration path.
         let r = Rhs { warm: &self.probe_warm, ..self.rhs() };
-        let mut dy = SVector::<f64, N>::zeros();
+        let mut dy = SVector::<f64, M>::zeros();
         let aux = r.eval(t, y, &mut dy);
         let (accel, jerk) = r.accel_jerk(|i| y[i], |i| dy[i]);
         if metrics {
@@ -283,7 +286,7 @@ impl<'a> Sim<'a> {
         if record {
             observe(&Sample {
                 t,
-                y: *y,
+                y: widen(y),
                 mode: self.mode,
                 tf: aux.tf,
                 te_ref: aux.command.te_ref,
@@ -297,14 +300,14 @@ impl<'a> Sim<'a> {
     }
 
     /// A grid point of [`Launch::simulate_signals`] at t in the last step, y = y(t).
-    fn signals(&self, t: f64, y: &SVector<f64, N>) -> Sample {
+    fn signals(&self, t: f64, y: &SVector<f64, M>) -> Sample {
         let r = self.rhs();
         let at = self.ode.dense_at(t);
         let (accel, jerk) = r.accel_jerk(|i| y[i], |i| at.derivative(i));
         let tf = r.transmitted(y);
         let [we_ref, _, wc_ref, _] = self.l.controller.references(&self.l.manoeuvre, t);
         let nan = f64::NAN;
-        Sample { t, y: *y, mode: self.mode, tf, te_ref: nan, x_ref: nan, we_ref, wc_ref, accel, jerk }
+        Sample { t, y: widen(y), mode: self.mode, tf, te_ref: nan, x_ref: nan, we_ref, wc_ref, accel, jerk }
     }
 
     /// Probes the dense output at n ≥ 3 equally spaced points of the step ending at `t1`, at
@@ -347,7 +350,7 @@ impl<'a> Sim<'a> {
             Err((s, r)) => (s, r),
         };
         let metrics = self.metrics.metrics(self.t_first, self.t_lock, y[S::E_FRIC]);
-        Outcome { status, reason, metrics, counters: self.ode.counters(), t_end: self.ode.t(), y_end: y }
+        Outcome { status, reason, metrics, counters: self.ode.counters(), t_end: self.ode.t(), y_end: widen(&y) }
     }
 }
 
@@ -357,7 +360,7 @@ impl Launch {
     /// skip all recording.
     pub fn simulate(&self, grid: Option<f64>, mut observe: impl FnMut(&Sample)) -> Outcome {
         let warm = std::cell::Cell::new(None);
-        let mut sim = Sim::new(self, &warm, false);
+        let mut sim = Sim::<N>::new(self, &warm, false);
         let result = sim.run(grid, &mut observe);
         sim.finish(result)
     }
@@ -367,10 +370,13 @@ impl Launch {
     /// acceleration and jerk from the interpolated state and derivative, as the metric probes
     /// take them — and their controller fields `te_ref` and `x_ref` are NaN: no right-hand side,
     /// no inverse characteristic, for studies that keep the speeds, torque and jerk of every
-    /// launch. The run itself, its metrics and the events' records are those of `simulate`.
+    /// launch. The state leaves out the four work integrals of the energy balance, which no
+    /// metric reads ([`N_METRICS`] components; they are NaN in the records and the final state):
+    /// they are outside error control, so the run itself, its metrics, the other components and
+    /// the events' records are those of `simulate`, bit for bit.
     pub fn simulate_signals(&self, grid: f64, mut observe: impl FnMut(&Sample)) -> Outcome {
         let warm = std::cell::Cell::new(None);
-        let mut sim = Sim::new(self, &warm, true);
+        let mut sim = Sim::<N_METRICS>::new(self, &warm, true);
         let result = sim.run(Some(grid), &mut observe);
         sim.finish(result)
     }

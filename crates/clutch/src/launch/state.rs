@@ -7,8 +7,14 @@ use serde::Serialize;
 use crate::controller::States;
 use crate::driveline::Shafts;
 
-/// Length of the state vector.
+/// Length of the full state vector: the dynamic states, the friction energy and the four work
+/// integrals of the energy balance ([`Launch::simulate`](crate::Launch::simulate)).
 pub const N: usize = 17;
+
+/// Length of the state without the four work integrals, which no metric reads
+/// ([`Launch::simulate_signals`](crate::Launch::simulate_signals) integrates only these: the
+/// integrals are outside error control, so the other components come out bit for bit the same).
+pub const N_METRICS: usize = 13;
 
 /// Names of the state slots.
 pub struct LaunchState;
@@ -36,18 +42,18 @@ impl LaunchState {
     pub const IC: usize = 9;
     /// Engine-loop integrator \[N m\].
     pub const IE: usize = 10;
-    /// Friction loss ∫ |Tf (ωe − ωc)| dt \[J\].
-    pub const E_FRIC: usize = 11;
-    /// Engine work ∫ Te ωe dt \[J\].
-    pub const W_ENG: usize = 12;
-    /// Engine friction loss ∫ βe ωe² dt \[J\].
-    pub const W_BE: usize = 13;
-    /// Driveshaft damping loss ∫ βmw (ωm/(ig id) − ωw)² dt \[J\].
-    pub const W_BMW: usize = 14;
-    /// Road-load work ∫ TL ωw dt \[J\].
-    pub const W_LOAD: usize = 15;
     /// The controller's estimate ẑ of the hysteresis state, from the measured x \[-\].
-    pub const Z_HAT: usize = 16;
+    pub const Z_HAT: usize = 11;
+    /// Friction loss ∫ |Tf (ωe − ωc)| dt \[J\] (the friction-energy metric).
+    pub const E_FRIC: usize = 12;
+    /// Engine work ∫ Te ωe dt \[J\] (this and the next three: the full state only).
+    pub const W_ENG: usize = 13;
+    /// Engine friction loss ∫ βe ωe² dt \[J\].
+    pub const W_BE: usize = 14;
+    /// Driveshaft damping loss ∫ βmw (ωm/(ig id) − ωw)² dt \[J\].
+    pub const W_BMW: usize = 15;
+    /// Road-load work ∫ TL ωw dt \[J\].
+    pub const W_LOAD: usize = 16;
 }
 
 use LaunchState as S;
@@ -117,18 +123,18 @@ pub struct Sample {
 
 /// The driveline's states (1) in `y`.
 #[inline]
-pub(super) fn shafts(y: &SVector<f64, N>) -> Shafts {
+pub(super) fn shafts<const M: usize>(y: &SVector<f64, M>) -> Shafts {
     Shafts { we: y[S::WE], wc: y[S::WC], th_cm: y[S::TH_CM], wm: y[S::WM], th_mw: y[S::TH_MW], ww: y[S::WW] }
 }
 
 /// The controller's states in `y`.
 #[inline]
-pub(super) fn controller_states(y: &SVector<f64, N>) -> States {
+pub(super) fn controller_states<const M: usize>(y: &SVector<f64, M>) -> States {
     States { ic: y[S::IC], ie: y[S::IE], z_hat: y[S::Z_HAT] }
 }
 
 /// Writes the controller's states into `y`.
 #[inline]
-pub(super) fn set_controller_states(y: &mut SVector<f64, N>, s: States) {
+pub(super) fn set_controller_states<const M: usize>(y: &mut SVector<f64, M>, s: States) {
     (y[S::IC], y[S::IE], y[S::Z_HAT]) = (s.ic, s.ie, s.z_hat);
 }
