@@ -94,7 +94,13 @@ impl<'a, const M: usize> Sim<'a, M> {
             l,
             warm,
             probe_warm: std::cell::Cell::new(None),
-            ode: Dopri5::with_atol(&rhs, 0.0, y0, opts, SVector::from_fn(|i, _| STATE_SCALE[i] * l.solver.atol)),
+            ode: Dopri5::with_atol(
+                &rhs,
+                0.0,
+                y0,
+                opts,
+                SVector::from_fn(|i, _| STATE_SCALE[i] * l.solver.atol),
+            ),
             mode,
             phase: Phase::Slip,
             switches: 0,
@@ -350,7 +356,14 @@ impl<'a, const M: usize> Sim<'a, M> {
             Err((s, r)) => (s, r),
         };
         let metrics = self.metrics.metrics(self.t_first, self.t_lock, y[S::E_FRIC]);
-        Outcome { status, reason, metrics, counters: self.ode.counters(), t_end: self.ode.t(), y_end: widen(&y) }
+        Outcome {
+            status,
+            reason,
+            metrics,
+            counters: self.ode.counters(),
+            t_end: self.ode.t(),
+            y_end: widen(&y),
+        }
     }
 }
 

@@ -55,6 +55,12 @@ pub mod phase {
     pub static REPORT: AtomicU64 = AtomicU64::new(0);
     /// Right-hand-side evaluations of all launches.
     pub static RHS_EVALS: AtomicU64 = AtomicU64::new(0);
+    /// Accepted integration steps of all launches.
+    pub static STEPS: AtomicU64 = AtomicU64::new(0);
+    /// Rejected step tries of all launches.
+    pub static REJECTED: AtomicU64 = AtomicU64::new(0);
+    /// Time in the samples' simulations and rows, summed over the threads \[ns\]: the parallel work.
+    pub static SAMPLE_WORK: AtomicU64 = AtomicU64::new(0);
     /// Adds the time since `t0` to a phase.
     pub fn add(p: &AtomicU64, t0: std::time::Instant) {
         p.fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
@@ -239,7 +245,10 @@ pub fn evaluate(plan: &Plan, i: u64, values: Box<[f64]>, points: usize) -> (Samp
                 }
             };
             let o = caught(|| l.simulate_signals(fan::FAN_DT, record));
-            phase::RHS_EVALS.fetch_add(o.counters.rhs_evals, std::sync::atomic::Ordering::Relaxed);
+            let relaxed = std::sync::atomic::Ordering::Relaxed;
+            phase::RHS_EVALS.fetch_add(o.counters.rhs_evals, relaxed);
+            phase::STEPS.fetch_add(o.counters.steps, relaxed);
+            phase::REJECTED.fetch_add(o.counters.rejected, relaxed);
             SampleResult {
                 index: i,
                 values,
@@ -462,11 +471,10 @@ impl Appender {
         rows: impl IntoIterator<Item = &'r SampleResult>,
         metrics: usize,
     ) -> Result<()> {
-        let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+        let mut bytes = Vec::new();
         for r in rows {
-            w.write_record(record(r, metrics))?;
+            bytes.extend(results::row_bytes(r, metrics)?);
         }
-        let bytes = w.into_inner().map_err(|e| csv::Error::from(e.into_error()))?;
         self.append(&bytes)
     }
 
@@ -536,12 +544,20 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
         journal.save_fan(&fan, done.len())?;
     }
     let mut last_fan_save = std::time::Instant::now();
-    // The journal work of a chunk (its rows, its fan counts, the append and flush) runs beside
-    // the simulation of the next chunk (rayon::join; first, so that one thread appends before it
-    // simulates), so no core waits on it; a kill loses at most the two chunks in flight.
+    // The journal's rows are samples.csv's, bytes and order, when the rows kept all come before
+    // the rows to compute (always on a fresh run): then samples.csv is a copy of the journal.
+    let journal_is_csv = match (done.last(), todo.first()) {
+        (Some(kept), Some(first)) => kept.index < *first,
+        _ => true,
+    };
+    // The journal work of a chunk (its fan counts, the append of its rows and the flush) runs
+    // beside the simulation of the next chunk (rayon::join; first, so that one thread appends
+    // before it simulates), so no core waits on it; a kill loses at most the two chunks in
+    // flight. Each row's CSV bytes are formatted with its simulation, on the worker threads.
     let points = fan.points;
+    let metrics = study.robust.metrics.len();
     let mut chunks = todo.chunks(CHUNK as usize);
-    let mut pending: Vec<(SampleResult, Vec<Signals>)> = Vec::new();
+    let mut pending: Vec<(SampleResult, Vec<Signals>, Result<Vec<u8>>)> = Vec::new();
     loop {
         let next = chunks.next();
         let t0 = std::time::Instant::now();
@@ -552,12 +568,17 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
                     return Ok(());
                 }
                 let t0 = std::time::Instant::now();
-                for (_, grid) in &rows {
+                let mut bytes = Vec::new();
+                for (_, grid, row) in &rows {
                     fan.add_values(grid);
+                    match row {
+                        Ok(b) => bytes.extend_from_slice(b),
+                        Err(e) => refuse!("cannot format a row of the journal: {e}"),
+                    }
                 }
-                appender.append_rows(rows.iter().map(|(r, _)| r), study.robust.metrics.len())?;
+                appender.append(&bytes)?;
                 bar.inc(rows.len() as u64);
-                done.extend(rows.into_iter().map(|(r, _)| r));
+                done.extend(rows.into_iter().map(|(r, _, _)| r));
                 phase::add(&phase::JOURNAL, t0);
                 Ok(())
             },
@@ -566,7 +587,13 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
                 let k = study.robust.block_runs();
                 next.map(|c| {
                     c.par_iter()
-                        .map(|&i| run_sample(plan, i, if i % k == 0 { points } else { 0 }))
+                        .map(|&i| {
+                            let t0 = std::time::Instant::now();
+                            let (r, grid) = run_sample(plan, i, if i % k == 0 { points } else { 0 });
+                            let row = results::row_bytes(&r, metrics);
+                            phase::add(&phase::SAMPLE_WORK, t0);
+                            (r, grid, row)
+                        })
                         .collect::<Vec<_>>()
                 })
             },
@@ -591,7 +618,17 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     done.sort_by_key(|r| r.index);
 
     let mut csv_sum = Sha256::new();
-    out.write_with("samples.csv", |w| write_csv(Hashing { inner: w, hasher: &mut csv_sum }, &header, &done))?;
+    out.write_with("samples.csv", |w| {
+        let mut w = Hashing { inner: w, hasher: &mut csv_sum };
+        if journal_is_csv {
+            let mut rows =
+                std::fs::File::open(&journal.rows).map_err(Error::io(&journal.rows, "cannot read"))?;
+            std::io::copy(&mut rows, &mut w).map_err(Error::io(&journal.rows, "cannot copy"))?;
+            Ok(())
+        } else {
+            write_csv(w, &header, &done)
+        }
+    })?;
     if opts.shard.is_some() {
         // The shard's data files with their SHA-256, which a merge checks.
         let fan_bytes = fan.to_bytes(done.len() as u64);

@@ -84,6 +84,13 @@ pub fn record(r: &SampleResult, metrics: usize) -> Vec<String> {
     rec
 }
 
+/// One result's CSV row, as [`write_csv`] writes it (with its line end).
+pub fn row_bytes(r: &SampleResult, metrics: usize) -> crate::Result<Vec<u8>> {
+    let mut w = csv::WriterBuilder::new().has_headers(false).buffer_capacity(256).from_writer(Vec::new());
+    w.write_record(record(r, metrics))?;
+    w.into_inner().map_err(|e| csv::Error::from(e.into_error()).into())
+}
+
 /// The header and the rows as CSV bytes.
 pub fn to_csv(header: &[String], results: &[SampleResult]) -> crate::Result<Vec<u8>> {
     let mut out = Vec::new();

@@ -277,7 +277,16 @@ pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
     ran?;
     let secs = |p: &AtomicU64| p.load(Relaxed) as f64 * 1e-9;
     let sim = secs(&phase::SIMULATE);
-    let evals = phase::RHS_EVALS.load(Relaxed) as f64 / runs as f64;
+    let per_launch = |p: &AtomicU64| p.load(Relaxed) as f64 / runs as f64;
+    let (evals, steps, rejected) =
+        (per_launch(&phase::RHS_EVALS), per_launch(&phase::STEPS), per_launch(&phase::REJECTED));
+    // Amdahl's serial fraction: the run is S + W/p on p threads, W the samples' work summed over
+    // the threads; S (wall − W/p) holds what runs on one thread (the nominal, statistics, report)
+    // and the threads' idle time (waits at chunk ends); s = S / (S + W) is the share of a
+    // one-thread run that does not shrink with threads, and 1/(s + (1 − s)/p) the speed-up it allows.
+    let work = secs(&phase::SAMPLE_WORK);
+    let serial = (wall - work / threads as f64).max(0.0);
+    let s = serial / (serial + work);
     let peak = std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|t| {
@@ -295,7 +304,14 @@ pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
     }
     println!("wall (run)       {wall:.3} s   {:.0} launches/s (report included)", n as f64 / wall);
     println!("simulation       {sim:.3} s   {:.0} launches/s", n as f64 / sim);
-    println!("evaluations      {evals:.0} right-hand sides per launch");
+    println!(
+        "evaluations      {evals:.0} right-hand sides per launch ({steps:.1} steps, {rejected:.1} rejected)"
+    );
+    println!(
+        "serial fraction  {:.1} % ({serial:.3} s of the wall time outside the samples' work of {work:.3} s over {threads} threads): 2 threads at most {:.2}x",
+        100.0 * s,
+        1.0 / (s + (1.0 - s) / 2.0)
+    );
     println!("peak memory      {peak} kB (VmHWM)");
     println!(
         "phases           sampling {sampling:.3} s (again inside simulation), simulation {sim:.3} s, journal {:.3} s (overlaps the simulation), statistics {:.3} s, report {:.3} s",

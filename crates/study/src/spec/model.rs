@@ -8,7 +8,7 @@ use serde::Deserialize;
 pub use super::source::MODEL_SECTIONS;
 
 /// The sections that define a launch, as they deserialize from a (possibly overridden) table.
-#[derive(Deserialize)]
+#[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct ModelFile {
     #[serde(default)]
@@ -72,6 +72,8 @@ pub struct Model {
     pub nominal: Launch,
     /// The model sections of the file, for parameter overrides by path.
     table: toml::Table,
+    /// What they deserialize to: the sections an override leaves alone are taken from here.
+    file: ModelFile,
 }
 
 impl Model {
@@ -90,13 +92,13 @@ impl Model {
             solver: file.solver,
         };
         nominal.validate()?;
-        Ok(Model { nominal, table })
+        Ok(Model { nominal, table, file })
     }
 
     /// The launch with parameters replaced by path (`clutch.pad.r0`, `driveline.jw`, ...): the
     /// plant takes them; the controller's nominal model stays the study's nominal one.
     pub fn with_overrides(&self, set: &[(String, f64)]) -> Result<Launch, OverrideError> {
-        let file = sections(self.overridden(set)?)?;
+        let file = self.overridden_file(set)?;
         let plant = Clutch::new(file.clutch).map_err(|e| OverrideError::rule("clutch.", e))?;
         let l = Launch {
             plant,
@@ -120,6 +122,37 @@ impl Model {
         let file = sections(table.clone())?;
         let clutch = Clutch::new(file.clutch.clone()).map_err(|e| OverrideError::rule("clutch.", e))?;
         Model::new(table, clutch, file).map_err(|e| OverrideError::rule("", e))
+    }
+
+    /// What the sections deserialize to with `set` written into them: only the sections `set`
+    /// touches are copied, written and deserialized again (the cost of a sample's launch), the
+    /// others are the file's.
+    fn overridden_file(&self, set: &[(String, f64)]) -> Result<ModelFile, OverrideError> {
+        let mut touched = toml::Table::new();
+        for (path, value) in set {
+            let name = path.split('.').next().unwrap_or_default();
+            if !touched.contains_key(name) {
+                let section = self.table.get(name).cloned();
+                touched.insert(name.to_string(), section.unwrap_or_else(|| toml::Table::new().into()));
+            }
+            set_path(&mut touched, path, *value)?;
+        }
+        let mut file = self.file.clone();
+        for (name, value) in touched {
+            use serde::Deserialize as _;
+            let done = match name.as_str() {
+                "clutch" => ClutchParams::deserialize(value).map(|v| file.clutch = v),
+                "driveline" => Driveline::deserialize(value).map(|v| file.driveline = v),
+                "controller" => ControlLaw::deserialize(value).map(|v| file.controller = v),
+                "manoeuvre" => Manoeuvre::deserialize(value).map(|v| file.manoeuvre = v),
+                _ => Solver::deserialize(value).map(|v| file.solver = v),
+            };
+            if done.is_err() {
+                // The whole sections again, tracking the path, for the error naming the key.
+                return sections(self.overridden(set)?);
+            }
+        }
+        Ok(file)
     }
 
     /// The sections with `set` written into them.
