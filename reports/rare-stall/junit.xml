@@ -5,7 +5,7 @@
       <system-out>0 of 2000 samples failed; upper 95 % bound 0.00149674 against 0.01</system-out>
     </testcase>
     <testcase classname="rare-stall" name="P(stall) at most 1e-5 (subset simulation)">
-      <system-out>subset simulation: P(min_engine_speed_rpm &lt; 400) = 2.37031e-6 (coefficient of variation 0.100022, 95 % interval [1.72547e-6, 3.25613e-6]) from 4 runs of 4000 points a level at a pilot's levels, 110156 launches with the pilot's (2630 of them did not lock up, counted in the event); one-sided 95 % bound 2.99763e-6 against the limit 1e-5</system-out>
+      <system-out>subset simulation: P(min_engine_speed_rpm &lt; 400) = 2.42585e-6 (coefficient of variation 0.0553783, 95 % interval [2.03415e-6, 2.89298e-6]) from 4 runs of 4000 points a level at a pilot's levels, 110248 launches with the pilot's (2799 of them did not lock up, counted in the event); one-sided 95 % bound 2.76325e-6 against the limit 1e-5</system-out>
     </testcase>
   </testsuite>
 </testsuites>
