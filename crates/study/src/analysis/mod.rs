@@ -13,6 +13,7 @@
 use std::collections::BTreeMap;
 
 use clutch::Status;
+use rayon::prelude::*;
 use serde::{Serialize, Serializer};
 
 pub mod compare;
@@ -125,6 +126,11 @@ pub struct Summary {
 
 pub use crate::exec::results::samples;
 
+/// Most results whose statistics (all runs), and whose report's charts (the samples), are computed in parallel:
+/// above it one metric at a time, so that the columns of only one are held at once (at 10^6
+/// samples drawing a metric's charts at once took the peak memory from 263 to 358 MB).
+pub const PARALLEL_MAX: usize = 200_000;
+
 impl Summary {
     /// The statistics of a study's results (in index order) with its gate verdicts.
     pub fn new(study: &str, robust: &Robust, all: &[SampleResult], gates: Vec<Verdict>) -> Summary {
@@ -140,8 +146,13 @@ impl Summary {
             results.iter().enumerate().map(|(s, r)| (s as u64, r.failed())).collect();
         let [lo, hi] = method.probability(&events, 0.95);
         let names = robust.parameter_names();
-        let (mut metrics, mut sensitivity, mut regression) = (Vec::new(), Vec::new(), Vec::new());
-        for m in 0..robust.metrics.len() {
+        // Each metric's statistics, sensitivities and Sobol' indices, and the convergence series,
+        // are independent: computed on the rayon pool (collected in metric order, so the numbers
+        // do not depend on the threads) up to PARALLEL_MAX samples, one metric at a time above
+        // (each metric's columns take 7 × 8 bytes a sample, and two at once would break the
+        // memory bound at 10^6 samples).
+        let parallel = all.len() <= PARALLEL_MAX;
+        let per_metric = |m: usize| {
             // The samples where the metric is defined: its values and the parameters'.
             let defined = || results.iter().filter(|r| r.metrics[m].is_finite());
             let vals: Vec<f64> = defined().map(|r| r.metrics[m]).collect();
@@ -151,28 +162,41 @@ impl Summary {
                 .filter(|(_, r)| r.metrics[m].is_finite())
                 .map(|(s, r)| (s as u64, r.metrics[m]))
                 .collect();
-            metrics.push(metric_summary(&indexed, &method));
+            let summary = metric_summary(&indexed, &method);
             let xs: Vec<Vec<f64>> =
                 (0..names.len()).map(|j| defined().map(|r| r.values[j]).collect()).collect();
-            sensitivity
-                .push(names.iter().zip(&xs).map(|(p, x)| (p.clone(), stats::spearman(x, &vals))).collect());
+            let sensitivity: BTreeMap<String, Option<f64>> =
+                names.iter().zip(&xs).map(|(p, x)| (p.clone(), stats::spearman(x, &vals))).collect();
             let mut src = BTreeMap::new();
             if let Some((coef, r2)) = stats::src(&xs, &vals) {
                 src.extend(names.iter().cloned().zip(coef));
                 src.insert("r2".into(), r2);
             }
-            regression.push(src);
+            let sobol = robust.sobol_indices.then(|| {
+                let b = sobol::blocks(all, robust.uncertain.len(), m);
+                sobol::indices(&b, b.len(), &names, robust.replicates)
+            });
+            (summary, sensitivity, src, sobol)
+        };
+        let metric_count = robust.metrics.len();
+        let (per, convergence) = if parallel {
+            rayon::join(
+                || (0..metric_count).into_par_iter().map(per_metric).collect::<Vec<_>>(),
+                || convergence::series(robust, all, &gates),
+            )
+        } else {
+            ((0..metric_count).map(per_metric).collect(), convergence::series(robust, all, &gates))
+        };
+        let (mut metrics, mut sensitivity, mut regression, mut sobol) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (a, b, c, d) in per {
+            metrics.push(a);
+            sensitivity.push(b);
+            regression.push(c);
+            sobol.push(d);
         }
-        let sobol = robust.sobol_indices.then(|| {
-            let d = robust.uncertain.len();
-            let ix = (0..robust.metrics.len())
-                .map(|m| {
-                    let b = sobol::blocks(all, d, m);
-                    sobol::indices(&b, b.len(), &names, robust.replicates)
-                })
-                .collect();
-            PerMetric(ix, robust.metrics)
-        });
+        let sobol =
+            robust.sobol_indices.then(|| PerMetric(sobol.into_iter().flatten().collect(), robust.metrics));
         Summary {
             study: study.to_string(),
             samples: n,
@@ -180,7 +204,7 @@ impl Summary {
             failed_runs: all.iter().filter(|r| r.failed()).count(),
             replicates: robust.replicates,
             intervals: method.describe(),
-            convergence: convergence::series(robust, all, &gates),
+            convergence,
             sobol,
             failed,
             failure_probability: Probability { estimate: failed as f64 / n.max(1) as f64, ci95: [lo, hi] },

@@ -267,9 +267,6 @@ pub(super) fn slug(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect()
 }
 
-/// Largest study whose charts are drawn in parallel ([`write()`]).
-const PARALLEL_CHARTS_MAX: usize = 200_000;
-
 /// `f(0..n)`, on the rayon pool or in order; results in index order either way.
 fn jobs<T: Send>(n: usize, parallel: bool, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
     if parallel { (0..n).into_par_iter().map(f).collect() } else { (0..n).map(f).collect() }
@@ -287,10 +284,10 @@ pub fn write(
     subset_html: &str,
     out: &OutDir,
 ) -> Result<()> {
-    // A metric's charts (and the fan charts) are drawn in parallel up to PARALLEL_CHARTS_MAX
+    // A metric's charts (and the fan charts) are drawn in parallel up to analysis::PARALLEL_MAX
     // samples, one at a time above: at 10^6 samples drawing them at once took the peak memory
     // from 263 to 358 MB (the target is 300); at 10^4 it takes the report from ~0.16 to ~0.12 s.
-    let parallel = results.len() <= PARALLEL_CHARTS_MAX;
+    let parallel = results.len() <= crate::analysis::PARALLEL_MAX;
     let mut body = header_html(study, study_path, results, summary);
     body.push_str("<h2>Samples by status</h2>\n");
     out.write("status.svg", status_chart(results)?)?;
