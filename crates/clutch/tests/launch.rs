@@ -283,7 +283,7 @@ fn signals_only_recording_matches_the_full_recording() {
         let l = launch(model);
         let (mut full, mut light) = (Vec::new(), Vec::new());
         let a = l.simulate(Some(0.01), |s| full.push(*s));
-        let b = l.simulate_signals(0.01, |s| light.push(*s));
+        let b = l.simulate_signals(Some(0.01), |s| light.push(*s));
         // The signals-only run leaves the work integrals out of its state: NaN in its records.
         assert_eq!((a.status, a.counters, a.t_end), (b.status, b.counters, b.t_end));
         assert_eq!(a.y_end.rows(0, N_METRICS), b.y_end.rows(0, N_METRICS));

@@ -386,11 +386,12 @@ impl Launch {
     /// launch. The state leaves out the four work integrals of the energy balance, which no
     /// metric reads ([`N_METRICS`] components; they are NaN in the records and the final state):
     /// they are outside error control, so the run itself, its metrics, the other components and
-    /// the events' records are those of `simulate`, bit for bit.
-    pub fn simulate_signals(&self, grid: f64, mut observe: impl FnMut(&Sample)) -> Outcome {
+    /// the events' records are those of `simulate`, bit for bit. `grid` as in `simulate`: `None`
+    /// records nothing (a launch whose metrics alone are kept).
+    pub fn simulate_signals(&self, grid: Option<f64>, mut observe: impl FnMut(&Sample)) -> Outcome {
         let warm = std::cell::Cell::new(None);
         let mut sim = Sim::<N_METRICS>::new(self, &warm, true);
-        let result = sim.run(Some(grid), &mut observe);
+        let result = sim.run(grid, &mut observe);
         sim.finish(result)
     }
 }

@@ -244,7 +244,8 @@ pub fn evaluate(plan: &Plan, i: u64, values: Box<[f64]>, points: usize) -> (Samp
                     grid.extend(Fan::grid_point(s))
                 }
             };
-            let o = caught(|| l.simulate_signals(fan::FAN_DT, record));
+            // A launch whose grid is not kept records none (the metrics do not depend on it).
+            let o = caught(|| l.simulate_signals((points > 0).then_some(fan::FAN_DT), record));
             let relaxed = std::sync::atomic::Ordering::Relaxed;
             phase::RHS_EVALS.fetch_add(o.counters.rhs_evals, relaxed);
             phase::STEPS.fetch_add(o.counters.steps, relaxed);

@@ -121,8 +121,9 @@ pub fn finish(
     } else {
         let mut nominal = Vec::new();
         // Recorded as the samples are, so the nominal line and the bands read the same jerk.
-        let o =
-            exec::caught(|| study.model.nominal.simulate_signals(exec::fan::FAN_DT, |s| nominal.push(*s)));
+        let o = exec::caught(|| {
+            study.model.nominal.simulate_signals(Some(exec::fan::FAN_DT), |s| nominal.push(*s))
+        });
         if o.status == clutch::Status::Failed {
             eprintln!(
                 "warning: the nominal launch failed ({}); the fan charts show it up to there",
