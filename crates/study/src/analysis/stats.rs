@@ -12,7 +12,13 @@
 //!   with `P(B <= l - 1) <= α/2`, `u` smallest with `P(B >= u) <= α/2`,
 //!   `α = 1 - conf` (Hahn & Meeker, *Statistical Intervals*, 1991, §5.2).
 //! * Clopper & Pearson (1934) exact binomial interval via Beta quantiles:
-//!   lower `Beta(k, n-k+1)^{-1}(α/2)`, upper `Beta(k+1, n-k)^{-1}(1-α/2)`.
+//!   lower `Beta(k, n-k+1)^{-1}(α/2)`, upper `Beta(k+1, n-k)^{-1}(1-α/2)`. The
+//!   quantile solves `I_x(a, b) = p` for the regularized incomplete beta
+//!   function (statrs' continued fraction) by Newton's method on its density,
+//!   safeguarded by bisection inside a shrinking bracket: statrs' own inverse
+//!   (AS 109, started no lower than 1e-4) was 1.3e-4 off at n = 10^6 and did not
+//!   return in minutes at n = 10^7; `k = 0` has the closed form
+//!   `1 − (1 − conf)^(1/n)`.
 //! * Spearman's ρ: Pearson correlation of average ranks (ties get the mean of
 //!   the ranks they span).
 //! * Standardized regression coefficients (SRC, Saltelli et al., *Sensitivity
@@ -21,7 +27,7 @@
 //!   independent inputs and a linear model `Σ SRC_j² = R²`.
 
 use nalgebra::{DMatrix, DVector};
-use statrs::distribution::{Beta, Binomial, ContinuousCDF, DiscreteCDF};
+use statrs::distribution::{Binomial, DiscreteCDF};
 
 /// Summary statistics of one column of finite values (serialised without `n`, which its
 /// container states).
@@ -186,8 +192,38 @@ pub fn clopper_pearson_upper(k: u64, n: u64, conf: f64) -> f64 {
     if k == n { 1.0 } else { beta_quantile((k + 1) as f64, (n - k) as f64, conf) }
 }
 
+/// The x in [0, 1] with `I_x(a, b) = p` (a, b > 0, p in (0, 1)): the p-quantile of Beta(a, b).
+/// `a = 1` in closed form, `1 − (1 − p)^(1/b)`; otherwise Newton's method from the mean with the
+/// density `x^(a−1) (1 − x)^(b−1) / B(a, b)`, a step that leaves the bracket of the root replaced by
+/// bisection, until the step is below 1e-15 of x or the bracket is two adjacent floats (at most
+/// 2100 iterations: bisection alone reaches adjacent floats within that).
 fn beta_quantile(a: f64, b: f64, p: f64) -> f64 {
-    Beta::new(a, b).expect("positive Beta shapes").inverse_cdf(p)
+    if a == 1.0 {
+        // I_x(1, b) = 1 − (1 − x)^b.
+        return -((-p).ln_1p() / b).exp_m1();
+    }
+    let ln_beta = statrs::function::beta::ln_beta(a, b);
+    let (mut lo, mut hi) = (0.0f64, 1.0f64);
+    let mut x = a / (a + b);
+    for _ in 0..2100 {
+        let f = statrs::function::beta::beta_reg(a, b, x) - p;
+        if f == 0.0 {
+            return x;
+        }
+        if f < 0.0 {
+            lo = x
+        } else {
+            hi = x
+        }
+        let density = ((a - 1.0) * x.ln() + (b - 1.0) * (-x).ln_1p() - ln_beta).exp();
+        let newton = x - f / density;
+        let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
+        if (next - x).abs() <= 1e-15 * x || next <= lo || next >= hi {
+            return next.clamp(lo, hi);
+        }
+        x = next;
+    }
+    x
 }
 
 /// Average ranks (1-based) of `x`; tied values share the mean of their ranks.
@@ -415,6 +451,48 @@ mod tests {
         // R: binom.test(3, 50)$conf.int = 0.01254859 0.16548195
         let (lo, hi) = clopper_pearson(3, 50, 0.95);
         assert!(close(lo, 0.012_548_59, 1e-7) && close(hi, 0.165_481_95, 1e-7), "{lo} {hi}");
+    }
+
+    /// At sample counts up to 10^8 the bounds solve their defining equations to 1e-8, checked by
+    /// summing the binomial probabilities term by term (independent of the incomplete beta
+    /// function): the upper bound U of k events in n has P(X <= k | U) = 1 − conf, the two-sided
+    /// lower bound L has P(X >= k | L) = α/2; k = 0 matches 1 − (1 − conf)^(1/n). Each returns at
+    /// once (statrs' inverse was 1.3e-4 off at 10^6 and did not return at 10^7). At 10^9 statrs'
+    /// incomplete beta function itself is 1.5e-6 off (k = 1): not a size this tool runs.
+    #[test]
+    fn clopper_pearson_solves_its_equations_at_large_counts() {
+        // P(X <= k) for X ~ Binomial(n, p), the k + 1 terms summed in log space, ln C(n, i) as
+        // Σ_{j<i} ln((n − j)/(j + 1)) (no cancellation at large n).
+        let cdf = |k: u64, n: u64, p: f64| -> f64 {
+            let mut ln_choose = 0.0;
+            (0..=k)
+                .map(|i| {
+                    if i > 0 {
+                        ln_choose += ((n - i + 1) as f64 / i as f64).ln();
+                    }
+                    let (i, nf) = (i as f64, n as f64);
+                    (ln_choose + i * p.ln() + (nf - i) * (-p).ln_1p()).exp()
+                })
+                .sum()
+        };
+        for n in [2_000u64, 1_000_000, 10_000_000, 100_000_000] {
+            let zero = clopper_pearson_upper(0, n, 0.95);
+            assert!(close(zero, 1.0 - 0.05f64.powf(1.0 / n as f64), 1e-9), "n {n}: {zero}");
+            for k in [1u64, 3, 17, 60] {
+                let t0 = std::time::Instant::now();
+                let (lo, hi) = clopper_pearson(k, n, 0.95);
+                let up = clopper_pearson_upper(k, n, 0.95);
+                assert!(t0.elapsed().as_secs_f64() < 5.0, "n {n} k {k}: no answer in time");
+                assert!(
+                    close(cdf(k, n, up), 0.05, 1e-8),
+                    "n {n} k {k}: P(X <= k | {up}) = {}",
+                    cdf(k, n, up)
+                );
+                assert!(close(cdf(k, n, hi), 0.025, 1e-8), "n {n} k {k}: P(X <= k | {hi})");
+                assert!(close(1.0 - cdf(k - 1, n, lo), 0.025, 1e-8), "n {n} k {k}: P(X >= k | {lo})");
+                assert!(lo < k as f64 / n as f64 && (k as f64 / n as f64) < up && up < hi);
+            }
+        }
     }
 
     #[test]
