@@ -127,15 +127,8 @@ struct InverseTables {
     mid: Option<(HermiteTable, f64)>,
 }
 
-/// Scan resolution for the kiss point before bisection: the first of 4000 points of the stroke
-/// where the clamp load is no longer positive.
+/// Scan resolution for the kiss point before bisection.
 const KISS_SCAN: usize = 4000;
-
-/// The kiss point's scan visits every [`KISS_COARSE`]-th point first and then the points of the
-/// coarse interval where the load first stops being positive: the first fine point of the full
-/// scan unless the clamp load dips to zero and back within 8 points (0.2 % of the stroke, a
-/// clutch that barely kisses at a tangent), at an eighth of the evaluations.
-const KISS_COARSE: usize = 8;
 
 impl Clutch {
     /// Validates the parameters and finds the kiss point. Field names in errors are the
@@ -176,19 +169,21 @@ impl Clutch {
             ));
         }
         let stroke = self.spring.stroke();
-        let point = |i: usize| stroke * i as f64 / KISS_SCAN as f64;
-        let coarse = (1..=KISS_SCAN / KISS_COARSE).map(|j| j * KISS_COARSE).find(|&i| fn_at(point(i)) <= 0.0);
-        if let Some(end) = coarse {
-            let first = (end + 1 - KISS_COARSE..=end).find(|&i| fn_at(point(i)) <= 0.0).unwrap_or(end);
-            let (mut lo, mut hi) = (point(first - 1), point(first));
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if mid <= lo || mid >= hi {
-                    break;
+        let mut lo = 0.0;
+        for i in 1..=KISS_SCAN {
+            let hi = stroke * i as f64 / KISS_SCAN as f64;
+            if fn_at(hi) <= 0.0 {
+                let mut hi = hi;
+                for _ in 0..200 {
+                    let mid = 0.5 * (lo + hi);
+                    if mid <= lo || mid >= hi {
+                        break;
+                    }
+                    if fn_at(mid) <= 0.0 { hi = mid } else { lo = mid }
                 }
-                if fn_at(mid) <= 0.0 { hi = mid } else { lo = mid }
+                return Ok(hi);
             }
-            return Ok(hi);
+            lo = hi;
         }
         let peak = (0..=KISS_SCAN)
             .map(|i| self.params.rho_b * self.spring.bearing_load(stroke * i as f64 / KISS_SCAN as f64, -1.0))
@@ -482,52 +477,6 @@ mod tests {
             interp: Interp::MonotoneCubic,
         });
         p
-    }
-
-    /// The coarse-then-fine scan finds the kiss point of the full scan of every point, bit for
-    /// bit, over pre-charges, wear and lever ratios of both springs.
-    #[test]
-    fn the_kiss_point_is_that_of_the_full_scan() {
-        let full_scan = |c: &Clutch| {
-            let fn_at = |x: f64| c.clamp_load_raw(x, -1.0);
-            let stroke = c.spring.stroke();
-            let mut lo = 0.0;
-            for i in 1..=KISS_SCAN {
-                let mut hi = stroke * i as f64 / KISS_SCAN as f64;
-                if fn_at(hi) <= 0.0 {
-                    for _ in 0..200 {
-                        let mid = 0.5 * (lo + hi);
-                        if mid <= lo || mid >= hi {
-                            break;
-                        }
-                        if fn_at(mid) <= 0.0 { hi = mid } else { lo = mid }
-                    }
-                    return hi;
-                }
-                lo = hi;
-            }
-            f64::NAN
-        };
-        let mut checked = 0;
-        for base in [ClutchParams::default(), measured()] {
-            for fn0 in [3000.0, 3500.0, 4000.0, 4500.0, 5000.0, 5500.0, 6500.0] {
-                for wear in [0.0, 0.4, 0.8] {
-                    for rho_b in [0.9, 1.1, 1.4] {
-                        let mut p = base.clone();
-                        (p.fn0, p.spring.wear.wear, p.rho_b) = (fn0, wear, rho_b);
-                        if let Ok(c) = Clutch::new(p) {
-                            assert_eq!(
-                                c.kiss_point().to_bits(),
-                                full_scan(&c).to_bits(),
-                                "{fn0} {wear} {rho_b}"
-                            );
-                            checked += 1;
-                        }
-                    }
-                }
-            }
-        }
-        assert!(checked >= 25, "{checked} clutches");
     }
 
     #[test]

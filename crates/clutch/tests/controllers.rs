@@ -43,6 +43,30 @@ fn the_default_controller_is_the_decoupling_controller_of_before() {
     }
 }
 
+/// The same four launches pinned bit for bit as issue 19 left them (printed with Debug, which
+/// round-trips): any change of their metrics or work, however small, must be deliberate (then
+/// say why and re-pin); the test above bounds how far they may have moved from before.
+#[test]
+fn the_paper_launches_are_pinned_bit_for_bit() {
+    #[rustfmt::skip]
+    let pinned: [(DrivelineModel, f64, [f64; 9], [u64; 4]); 4] = [
+        (DrivelineModel::Full, 0.28, [1.861378227115534, 1.9121580129631648, 5.447471803195192, 0.34483080405401395, 3.520804199276093, 12.716574269813728, 1005.3547557445135, 7.968398086598022, 13872.924826168159], [419, 77, 2980, 2]),
+        (DrivelineModel::Full, 0.32, [1.9044506260623748, 1.9552304095511923, 5.472730554316001, 0.11060837699854585, 4.47426133533832, 337.3849368457406, 838.9138639606043, 4.662844669332392, 11572.871941505397], [409, 64, 2842, 2]),
+        (DrivelineModel::Reduced, 0.28, [1.8619331013319858, 1.912712872479202, 10.998512920928697, 0.05394326774141144, 22.460731392709, 32.263248530500725, 996.5377027994915, 1.5474545225238607, 14307.621499624598], [278, 9, 1726, 2]),
+        (DrivelineModel::Reduced, 0.24, [1.8326557098343284, 1.8834354909534448, 9.427238675788738, 0.06833982889424833, 25.15326303823456, 25.239182772230055, 997.7607714876252, 1.9848907432473861, 14307.317484451547], [279, 26, 1834, 2]),
+    ];
+    for (model, mu, metrics, counters) in pinned {
+        let mut l = Launch::paper(model);
+        let mut p = l.plant.params().clone();
+        (p.mu, p.mu_s) = (mu, mu);
+        l.plant = Clutch::new(p).unwrap();
+        let o = l.simulate(None, |_| {});
+        assert_eq!(o.metrics.values().map(f64::to_bits), metrics.map(f64::to_bits), "{model:?} µ = {mu}");
+        let c = o.counters;
+        assert_eq!([c.steps, c.rejected, c.rhs_evals, c.events], counters, "{model:?} µ = {mu}");
+    }
+}
+
 fn sampled(ts: f64, tm: f64, tu: f64) -> ControlLaw {
     Sampled { period: ts, measurement_delay: tm, actuation_delay: tu, ..Sampled::default() }.into()
 }

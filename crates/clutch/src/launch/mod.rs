@@ -6,6 +6,9 @@
 //! the two PI integrators, the controller's hysteresis estimate ẑ, and five work integrals (friction loss, engine work, engine friction,
 //! driveshaft damping, road load) used for the friction-energy metric and the energy balance. The
 //! reduced model keeps ωm = ωc, ωw = ωc/(ig id) and zero shaft twists, so the same outputs exist.
+//! [`Launch::simulate`] integrates all 17 slots; [`Launch::simulate_signals`] (robustness studies)
+//! the first 13 ([`N_METRICS`]), without the four work integrals of the energy balance, which no
+//! metric reads and which are outside error control: everything else comes out bit for bit the same.
 //!
 //! # Modes
 //! Slip forward (ωe > ωc, Tf = +Tf(x, z)), slip backward (Tf = −Tf(x, z)), locked (ωe = ωc). The

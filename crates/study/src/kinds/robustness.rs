@@ -309,8 +309,9 @@ pub fn bench(study: &Study, study_path: &Path, samples: u64) -> Result<()> {
         "evaluations      {evals:.0} right-hand sides per launch ({steps:.1} steps, {rejected:.1} rejected)"
     );
     println!(
-        "serial fraction  {:.1} % ({serial:.3} s of the wall time outside the samples' work of {work:.3} s over {threads} threads): 2 threads at most {:.2}x",
+        "serial fraction  {:.1} % ({serial:.3} s of the wall time outside the samples' work of {work:.3} s over {threads} threads, {:.0} µs a launch): Amdahl's bound for 2 threads {:.2}x, before the slowdown of each thread when both cores run (compare the work a launch of a 1- and a 2-thread run)",
         100.0 * s,
+        1e6 * work / n as f64,
         1.0 / (s + (1.0 - s) / 2.0)
     );
     println!("peak memory      {peak} kB (VmHWM)");

@@ -83,6 +83,28 @@ driveshaft_twist_rad,wheel_speed_rad_s,x_mm,hysteresis_z,te_nm,clutch_integrator
 friction_energy_j,engine_work_j,engine_friction_j,driveshaft_damping_j,road_load_work_j,hysteresis_z_hat,\
 tf_nm,te_ref_nm,x_ref_mm,engine_speed_ref_rad_s,clutch_speed_ref_rad_s,mode,accel_m_s2,jerk_m_s3";
 
+/// The state slots of the trajectory's columns after `t_s`, in [`TRAJECTORY_HEADER`]'s order (the
+/// file's column order is its own, not the state vector's).
+const TRAJECTORY_SLOTS: [usize; 17] = [
+    S::WE,
+    S::WC,
+    S::TH_CM,
+    S::WM,
+    S::TH_MW,
+    S::WW,
+    S::X,
+    S::Z,
+    S::TE,
+    S::IC,
+    S::IE,
+    S::E_FRIC,
+    S::W_ENG,
+    S::W_BE,
+    S::W_BMW,
+    S::W_LOAD,
+    S::Z_HAT,
+];
+
 /// Writes the trajectory as CSV into `w`, a row at a time (NaN as `NaN`; numbers as
 /// `exec::results::cell` writes them).
 pub fn write_trajectory(w: &mut impl std::io::Write, traj: &[Sample]) -> std::io::Result<()> {
@@ -90,8 +112,8 @@ pub fn write_trajectory(w: &mut impl std::io::Write, traj: &[Sample]) -> std::io
     writeln!(w, "{TRAJECTORY_HEADER}")?;
     for s in traj {
         let mut cells: Vec<String> = vec![cell(s.t)];
-        for (i, v) in s.y.iter().enumerate() {
-            cells.push(cell(if i == S::X { v * 1e3 } else { *v }));
+        for i in TRAJECTORY_SLOTS {
+            cells.push(cell(if i == S::X { s.y[i] * 1e3 } else { s.y[i] }));
         }
         for v in [s.tf, s.te_ref, s.x_ref * 1e3, s.we_ref, s.wc_ref] {
             cells.push(cell(v));
@@ -251,4 +273,32 @@ fn charts(kiss: f64, cases: &[Case], out: &OutDir) -> Result<()> {
     }
     out.write("jerk.svg", jerk.render()?)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each named column of the trajectory holds its quantity: the last row's friction energy is
+    /// the metric's, ẑ and z are the final state's, the engine work exceeds the friction loss.
+    #[test]
+    fn trajectory_columns_hold_what_their_names_say() {
+        let l = clutch::Launch::paper(clutch::DrivelineModel::Full);
+        let mut traj = Vec::new();
+        let o = l.simulate(Some(0.01), |s| traj.push(*s));
+        let mut bytes = Vec::new();
+        write_trajectory(&mut bytes, &traj).unwrap();
+        let text = String::from_utf8(bytes).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let last: Vec<f64> = text.lines().last().unwrap().split(',').map(|c| c.parse().unwrap()).collect();
+        assert_eq!(header.len(), last.len());
+        let col = |name: &str| last[header.iter().position(|h| *h == name).unwrap()];
+        let end = traj.last().unwrap();
+        assert_eq!(col("friction_energy_j"), o.metrics.friction_energy_j);
+        assert_eq!(col("hysteresis_z_hat"), end.y[S::Z_HAT]);
+        assert_eq!(col("hysteresis_z"), end.y[S::Z]);
+        assert_eq!(col("x_mm"), end.y[S::X] * 1e3);
+        assert!(col("engine_work_j") > col("friction_energy_j") && col("friction_energy_j") > 1000.0);
+        assert!(col("road_load_work_j") > 0.0 && col("engine_friction_j") > 0.0);
+    }
 }
