@@ -6,6 +6,15 @@ use clutch::controller::RPM;
 use clutch::launch::LaunchState as S;
 use clutch::*;
 
+/// The paper's launch of `model` with the plant's µ (and µs) set to `mu`.
+fn paper_launch(model: DrivelineModel, mu: f64) -> Outcome {
+    let mut l = Launch::paper(model);
+    let mut p = l.plant.params().clone();
+    (p.mu, p.mu_s) = (mu, mu);
+    l.plant = Clutch::new(p).unwrap();
+    l.simulate(None, |_| {})
+}
+
 /// The metrics and counters of the paper's launch, printed by the code before the controller
 /// kinds existed (commit 9fb9ad6, `examples/nominal.rs`: Debug of each f64, which round-trips).
 /// They were equal bit for bit until issue 19 changed the integrator's rounding (the step
@@ -24,12 +33,8 @@ fn the_default_controller_is_the_decoupling_controller_of_before() {
         (DrivelineModel::Reduced, 0.24, [1.8326498920860002, 1.8834296621749613, 9.427303709802771, 0.06835088478494417, 25.152758335691768, 25.241973104214306, 997.7616999072252, 1.9850088824822265, 14307.316617916942], [282, 21, 1822, 2]),
     ];
     for (model, mu, metrics, [steps, rejected, rhs_evals, events]) in before {
-        let mut l = Launch::paper(model);
-        assert_eq!(l.controller, ControlLaw::Decoupling(Decoupling::default()));
-        let mut p = l.plant.params().clone();
-        (p.mu, p.mu_s) = (mu, mu);
-        l.plant = Clutch::new(p).unwrap();
-        let o = l.simulate(None, |_| {});
+        assert_eq!(Launch::paper(model).controller, ControlLaw::Decoupling(Decoupling::default()));
+        let o = paper_launch(model, mu);
         assert_eq!(o.status, Status::Locked);
         for ((a, b), name) in o.metrics.values().iter().zip(metrics).zip(Metrics::NAMES) {
             assert!((a - b).abs() <= 2e-3 * b.abs(), "{model:?} µ = {mu}: {name} {a} against {b}");
@@ -56,11 +61,7 @@ fn the_paper_launches_are_pinned_bit_for_bit() {
         (DrivelineModel::Reduced, 0.24, [1.8326557098343284, 1.8834354909534448, 9.427238675788738, 0.06833982889424833, 25.15326303823456, 25.239182772230055, 997.7607714876252, 1.9848907432473861, 14307.317484451547], [279, 26, 1834, 2]),
     ];
     for (model, mu, metrics, counters) in pinned {
-        let mut l = Launch::paper(model);
-        let mut p = l.plant.params().clone();
-        (p.mu, p.mu_s) = (mu, mu);
-        l.plant = Clutch::new(p).unwrap();
-        let o = l.simulate(None, |_| {});
+        let o = paper_launch(model, mu);
         assert_eq!(o.metrics.values().map(f64::to_bits), metrics.map(f64::to_bits), "{model:?} µ = {mu}");
         let c = o.counters;
         assert_eq!([c.steps, c.rejected, c.rhs_evals, c.events], counters, "{model:?} µ = {mu}");
