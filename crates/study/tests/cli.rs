@@ -1100,7 +1100,10 @@ fn a_second_run_on_a_busy_output_folder_is_refused_and_a_stale_lock_is_taken_ove
     let out = dir.join("out");
     let mut child = spawn_run(dir.path(), &file, &out, &[], Stdio::null());
     let start = Instant::now();
-    while !out.join(".study.lock").exists() {
+    // The lock is taken, then the pid written into it: wait for both (a second run in between is
+    // refused too, without the pid).
+    let pid_written = || std::fs::read_to_string(out.join(".study.lock")).is_ok_and(|s| !s.trim().is_empty());
+    while !pid_written() {
         assert!(start.elapsed() < Duration::from_secs(30), "the first run never took the lock");
         std::thread::sleep(Duration::from_millis(5));
     }

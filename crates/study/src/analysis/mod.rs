@@ -165,8 +165,12 @@ impl Summary {
             let summary = metric_summary(&indexed, &method);
             let xs: Vec<Vec<f64>> =
                 (0..names.len()).map(|j| defined().map(|r| r.values[j]).collect()).collect();
-            let sensitivity: BTreeMap<String, Option<f64>> =
-                names.iter().zip(&xs).map(|(p, x)| (p.clone(), stats::spearman(x, &vals))).collect();
+            let ranked = stats::ranks(&vals);
+            let sensitivity: BTreeMap<String, Option<f64>> = names
+                .iter()
+                .zip(&xs)
+                .map(|(p, x)| (p.clone(), stats::spearman_of_ranks(&stats::ranks(x), &ranked)))
+                .collect();
             let mut src = BTreeMap::new();
             if let Some((coef, r2)) = stats::src(&xs, &vals) {
                 src.extend(names.iter().cloned().zip(coef));

@@ -227,7 +227,7 @@ fn beta_quantile(a: f64, b: f64, p: f64) -> f64 {
 }
 
 /// Average ranks (1-based) of `x`; tied values share the mean of their ranks.
-fn ranks(x: &[f64]) -> Vec<f64> {
+pub fn ranks(x: &[f64]) -> Vec<f64> {
     let mut idx: Vec<usize> = (0..x.len()).collect();
     idx.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
     let mut r = vec![0.0; x.len()];
@@ -262,10 +262,16 @@ fn pearson(x: &[f64], y: &[f64]) -> Option<f64> {
 /// are handled exactly). `None` when lengths differ, `n < 3`, or either
 /// column is constant.
 pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
-    if x.len() != y.len() || x.len() < 3 {
+    spearman_of_ranks(&ranks(x), &ranks(y))
+}
+
+/// [`spearman`] from the columns' [`ranks`] (a column correlated with several others is ranked
+/// once).
+pub fn spearman_of_ranks(rx: &[f64], ry: &[f64]) -> Option<f64> {
+    if rx.len() != ry.len() || rx.len() < 3 {
         return None;
     }
-    pearson(&ranks(x), &ranks(y))
+    pearson(rx, ry)
 }
 
 /// Mean and sample sd of a column, as [`summarize`] computes them (no sorted copy); `None` if

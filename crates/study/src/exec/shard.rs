@@ -78,6 +78,42 @@ pub struct Shards {
     pub results: Vec<SampleResult>,
     /// The fan counts of all shards.
     pub fan: Fan,
+    /// Each shard's samples.csv with the SHA-256 its shard.json records, in shard order (their
+    /// index blocks in order).
+    pub csvs: Vec<(PathBuf, String)>,
+}
+
+impl Shards {
+    /// Writes the merged samples.csv into `w`: the header once, then every shard's rows, copied
+    /// (each shard wrote its rows as the unsharded run writes them, in index order, and the
+    /// blocks follow each other in shard order: the bytes of an unsharded run). Each file is
+    /// hashed as it is copied and refused unless it is still the file shard.json records.
+    pub fn write_samples(&self, w: impl std::io::Write) -> Result<()> {
+        concatenate_csvs(&self.csvs, w)
+    }
+}
+
+/// The CSV files `csvs` (path, SHA-256 they must have) into `w`: the first one's header, then
+/// every file's rows; refuses a file whose bytes no longer have its SHA-256.
+fn concatenate_csvs(csvs: &[(PathBuf, String)], mut w: impl std::io::Write) -> Result<()> {
+    use std::io::BufRead;
+    for (k, (path, sum)) in csvs.iter().enumerate() {
+        let f = std::fs::File::open(path).map_err(Error::io(path, "cannot read"))?;
+        let mut r = std::io::BufReader::with_capacity(1 << 20, f);
+        let mut hasher = Sha256::new();
+        let mut header = Vec::new();
+        r.read_until(b'\n', &mut header).map_err(Error::io(path, "cannot read"))?;
+        hasher.update(&header);
+        if k == 0 {
+            w.write_all(&header).map_err(Error::io(path, "cannot copy"))?;
+        }
+        let mut rows = super::Hashing { inner: &mut w, hasher: &mut hasher };
+        std::io::copy(&mut r, &mut rows).map_err(Error::io(path, "cannot copy"))?;
+        if hex(&hasher.finalize()) != *sum {
+            refuse!("{}: it changed while the merge read it: merge again", path.display());
+        }
+    }
+    Ok(())
 }
 
 /// Checks the meta data of the shard folders `dirs`: one study file, sample count and seed, one
@@ -164,6 +200,7 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
     let header = header(&params, study.robust.metrics);
     let mut results = Vec::new();
     let mut fan = Fan::of(&study);
+    let mut csvs = Vec::new();
     for (d, m) in dirs.iter().zip(&metas) {
         let fp = d.join("fan.bin");
         let bytes = std::fs::read(&fp).map_err(Error::io(&fp, "cannot read"))?;
@@ -181,13 +218,16 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
             refuse!("{}: unexpected header", p.display());
         }
         results.extend(rows);
+        csvs.push((m.shard.map_or(0, |s| s.0), p, m.sha256.get("samples.csv").cloned().unwrap_or_default()));
     }
+    csvs.sort_by_key(|c| c.0);
+    let csvs = csvs.into_iter().map(|(_, p, sum)| (p, sum)).collect();
     results.sort_by_key(|r| r.index);
     let n = study.robust.runs(meta.samples);
     if results.len() as u64 != n || results.iter().enumerate().any(|(i, r)| r.index != i as u64) {
         refuse!("the shards hold {} rows for {n} runs: some runs are missing or repeated", results.len());
     }
-    Ok(Shards { meta, study, results, fan })
+    Ok(Shards { meta, study, results, fan, csvs })
 }
 
 #[cfg(test)]
@@ -227,6 +267,30 @@ mod tests {
         whole.shard = None;
         let e = check_metas(&dirs(1), &[whole]).unwrap_err().to_string();
         assert!(e.contains("names no shard"), "{e}");
+    }
+
+    /// The merged samples.csv is the first file's header and every file's rows, in order; a file
+    /// whose bytes no longer have their recorded SHA-256 is refused.
+    #[test]
+    fn csvs_concatenate_to_one_header_and_every_row_or_refuse_a_changed_file() {
+        let dir = std::env::temp_dir().join(format!("study-concat-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let files: Vec<(PathBuf, String)> = ["a,b\n1,x\n2,\"y,\n z\"\n", "a,b\n3,w\n"]
+            .iter()
+            .enumerate()
+            .map(|(i, text)| {
+                let p = dir.join(format!("{i}.csv"));
+                std::fs::write(&p, text).unwrap();
+                (p, hex(&Sha256::digest(text.as_bytes())))
+            })
+            .collect();
+        let mut out = Vec::new();
+        concatenate_csvs(&files, &mut out).unwrap();
+        assert_eq!(String::from_utf8(out).unwrap(), "a,b\n1,x\n2,\"y,\n z\"\n3,w\n");
+        std::fs::write(&files[1].0, "a,b\n3,v\n").unwrap();
+        let e = concatenate_csvs(&files, Vec::new()).unwrap_err().to_string();
+        assert!(e.contains("changed while the merge read it"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

@@ -164,8 +164,7 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
     // The output folder is made only once the shards are known to be complete and consistent.
     let out = OutDir::create(out)?;
     out.transaction(|| {
-        let header = exec::results::header(&s.study.robust.parameter_names(), s.study.robust.metrics);
-        out.write_with("samples.csv", |w| exec::results::write_csv(w, &header, &s.results))?;
+        out.write_with("samples.csv", |w| s.write_samples(w))?;
         finish(&s.study, &s.meta.file, &s.results, &s.fan, &[], &out)
     })
 }

@@ -148,17 +148,16 @@ pub fn ecdf(m: &MetricInfo, vals: &[f64], gates: &[(f64, String)]) -> Result<Str
 pub const MAX_POINTS: usize = 4000;
 
 /// Scatter of metric m against the parameter at `path` (values in the file's unit, drawn in the
-/// shown one); ρ is computed on every sample, the chart draws the first [`MAX_POINTS`] samples by
-/// index (a design's leading points cover the ranges evenly).
-pub fn scatter(m: &MetricInfo, path: &str, xs: &[f64], ys: &[f64]) -> Result<String> {
+/// shown one), titled with their Spearman ρ over every sample (the summary's, `rho`); the chart
+/// draws the first [`MAX_POINTS`] samples by index (a design's leading points cover the ranges
+/// evenly).
+fn scatter(m: &MetricInfo, path: &str, xs: &[f64], ys: &[f64], rho: Option<f64>) -> Result<String> {
     let all: Vec<(f64, f64)> = xs
         .iter()
         .zip(ys)
         .map(|(x, y)| (shown(path, *x), *y))
         .filter(|(x, y)| drawable(*x) && drawable(*y))
         .collect();
-    let (ax, ay): (Vec<f64>, Vec<f64>) = all.iter().copied().unzip();
-    let rho = crate::analysis::stats::spearman(&ax, &ay);
     let pts: Vec<(f64, f64)> = all.into_iter().take(MAX_POINTS).collect();
     let (px, py): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
     let frame = Frame {
@@ -595,7 +594,7 @@ fn metric_charts(
         _ => {
             let j = job - 3;
             let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
-            scatter(info, &params[j], &xs, &col)
+            scatter(info, &params[j], &xs, &col, rho[j])
         }
     });
     for (file, svg) in [&h, &e, &t].into_iter().chain(&scatters).zip(charts) {
