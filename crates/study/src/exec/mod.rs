@@ -38,7 +38,7 @@ use crate::plan::Plan;
 use crate::{Error, Result, refuse};
 use fan::Signals;
 use results::{MAX_METRICS, header, parse_rows, record, to_csv, write_csv};
-use shard::hex;
+use shard::{Hashing, hex};
 
 /// Time spent per phase \[ns\] and right-hand-side evaluations, summed over a process (for
 /// `study bench`; they never enter a result).
@@ -413,26 +413,6 @@ impl<'a> Journal<'a> {
         let sum = Sha256::digest(&bytes);
         bytes.extend_from_slice(&sum);
         self.out.write_now(JOURNAL_FAN, bytes)
-    }
-}
-
-/// A writer that hashes what passes through it.
-pub struct Hashing<'h, W> {
-    /// Where the bytes go.
-    pub inner: W,
-    /// What sees them.
-    pub hasher: &'h mut Sha256,
-}
-
-impl<W: Write> Write for Hashing<'_, W> {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.inner.write(buf)?;
-        self.hasher.update(&buf[..n]);
-        Ok(n)
-    }
-
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.inner.flush()
     }
 }
 

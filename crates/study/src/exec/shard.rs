@@ -93,6 +93,26 @@ impl Shards {
     }
 }
 
+/// A writer that hashes what passes through it.
+pub struct Hashing<'h, W> {
+    /// Where the bytes go.
+    pub inner: W,
+    /// What sees them.
+    pub hasher: &'h mut Sha256,
+}
+
+impl<W: std::io::Write> std::io::Write for Hashing<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.hasher.update(&buf[..n]);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
 /// The CSV files `csvs` (path, SHA-256 they must have) into `w`: the first one's header, then
 /// every file's rows; refuses a file whose bytes no longer have its SHA-256.
 fn concatenate_csvs(csvs: &[(PathBuf, String)], mut w: impl std::io::Write) -> Result<()> {
@@ -107,7 +127,7 @@ fn concatenate_csvs(csvs: &[(PathBuf, String)], mut w: impl std::io::Write) -> R
         if k == 0 {
             w.write_all(&header).map_err(Error::io(path, "cannot copy"))?;
         }
-        let mut rows = super::Hashing { inner: &mut w, hasher: &mut hasher };
+        let mut rows = Hashing { inner: &mut w, hasher: &mut hasher };
         std::io::copy(&mut r, &mut rows).map_err(Error::io(path, "cannot copy"))?;
         if hex(&hasher.finalize()) != *sum {
             refuse!("{}: it changed while the merge read it: merge again", path.display());
