@@ -14,11 +14,13 @@
 //! * Clopper & Pearson (1934) exact binomial interval via Beta quantiles:
 //!   lower `Beta(k, n-k+1)^{-1}(α/2)`, upper `Beta(k+1, n-k)^{-1}(1-α/2)`. The
 //!   quantile solves `I_x(a, b) = p` for the regularized incomplete beta
-//!   function (statrs' continued fraction) by Newton's method on its density,
-//!   safeguarded by bisection inside a shrinking bracket: statrs' own inverse
-//!   (AS 109, started no lower than 1e-4) was 1.3e-4 off at n = 10^6 and did not
-//!   return in minutes at n = 10^7; `k = 0` has the closed form
-//!   `1 − (1 − conf)^(1/n)`.
+//!   function (our continued fraction, Numerical Recipes §6.4, run to
+//!   convergence, with a Stirling-series front factor at large shapes) by
+//!   Newton's method on its density, safeguarded by bisection inside a
+//!   shrinking bracket: statrs' inverse (AS 109, started no lower than 1e-4)
+//!   was 1.3e-4 off at n = 10^6 and did not return in minutes at n = 10^7, and
+//!   statrs' incomplete beta stops after 140 terms (garbage near the mean at
+//!   n ~ 10^7); `k = 0` has the closed form `1 − (1 − conf)^(1/n)`.
 //! * Spearman's ρ: Pearson correlation of average ranks (ties get the mean of
 //!   the ranks they span).
 //! * Standardized regression coefficients (SRC, Saltelli et al., *Sensitivity
@@ -194,7 +196,7 @@ pub fn clopper_pearson_upper(k: u64, n: u64, conf: f64) -> f64 {
 
 /// The x in [0, 1] with `I_x(a, b) = p` (a, b > 0, p in (0, 1)): the p-quantile of Beta(a, b).
 /// `a = 1` in closed form, `1 − (1 − p)^(1/b)`; otherwise Newton's method from the mean with the
-/// density `x^(a−1) (1 − x)^(b−1) / B(a, b)`, a step that leaves the bracket of the root replaced by
+/// density `exp(`[`ln_beta_density`]`)`, a step that leaves the bracket of the root replaced by
 /// bisection, until the step is below 1e-15 of x or the bracket is two adjacent floats (at most
 /// 2100 iterations: bisection alone reaches adjacent floats within that).
 fn beta_quantile(a: f64, b: f64, p: f64) -> f64 {
@@ -202,11 +204,10 @@ fn beta_quantile(a: f64, b: f64, p: f64) -> f64 {
         // I_x(1, b) = 1 − (1 − x)^b.
         return -((-p).ln_1p() / b).exp_m1();
     }
-    let ln_beta = statrs::function::beta::ln_beta(a, b);
     let (mut lo, mut hi) = (0.0f64, 1.0f64);
     let mut x = a / (a + b);
     for _ in 0..2100 {
-        let f = statrs::function::beta::beta_reg(a, b, x) - p;
+        let f = beta_reg(a, b, x) - p;
         if f == 0.0 {
             return x;
         }
@@ -215,8 +216,7 @@ fn beta_quantile(a: f64, b: f64, p: f64) -> f64 {
         } else {
             hi = x
         }
-        let density = ((a - 1.0) * x.ln() + (b - 1.0) * (-x).ln_1p() - ln_beta).exp();
-        let newton = x - f / density;
+        let newton = x - f / ln_beta_density(a, b, x).exp();
         let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
         if (next - x).abs() <= 1e-15 * x || next <= lo || next >= hi {
             return next.clamp(lo, hi);
@@ -224,6 +224,82 @@ fn beta_quantile(a: f64, b: f64, p: f64) -> f64 {
         x = next;
     }
     x
+}
+
+/// ln of the Beta(a, b) density at x in (0, 1), `(a−1) ln x + (b−1) ln(1−x) − ln B(a, b)`: the
+/// [`ln_beta_front`] less ln x and ln(1 − x).
+fn ln_beta_density(a: f64, b: f64, x: f64) -> f64 {
+    ln_beta_front(a, b, x) - x.ln() - (-x).ln_1p()
+}
+
+/// `a ln x + b ln(1 − x) − ln B(a, b)`, the logarithm of the front factor of the incomplete beta
+/// function's continued fraction. For a, b ≥ 10 without the cancellation of three log-gammas of
+/// ~10^9 at a, b ~ 10^8: with Stirling's series lnΓ(z) = (z − ½) ln z − z + ½ ln 2π + δ(z) it is
+/// `a ln1p(t/a) + b ln1p(−t/b) + ½ ln(a b/(a + b)) − ½ ln 2π + δ(a + b) − δ(a) − δ(b)`,
+/// t = x (a + b) − a (DLMF 5.11.1; δ to z⁻⁷, below 1e-16 for z ≥ 10). Smaller shapes take
+/// statrs' log-gamma directly.
+fn ln_beta_front(a: f64, b: f64, x: f64) -> f64 {
+    if a.min(b) < 10.0 {
+        let ln_b = statrs::function::gamma::ln_gamma(a) + statrs::function::gamma::ln_gamma(b)
+            - statrs::function::gamma::ln_gamma(a + b);
+        return a * x.ln() + b * (-x).ln_1p() - ln_b;
+    }
+    let delta = |z: f64| {
+        let z2 = 1.0 / (z * z);
+        (1.0 / 12.0 - z2 * (1.0 / 360.0 - z2 * (1.0 / 1260.0 - z2 / 1680.0))) / z
+    };
+    let t = x.mul_add(a + b, -a);
+    a * (t / a).ln_1p() + b * (-t / b).ln_1p() + 0.5 * (a * b / (a + b)).ln()
+        - 0.5 * (2.0 * std::f64::consts::PI).ln()
+        + delta(a + b)
+        - delta(a)
+        - delta(b)
+}
+
+/// The regularized incomplete beta function I_x(a, b) (a, b > 0, x in [0, 1]) by the continued
+/// fraction of Numerical Recipes §6.4 (`betacf`, modified Lentz), on I_x(a, b) for
+/// x < (a + 1)/(a + b + 2) and on 1 − I_{1−x}(b, a) above, until a term changes the value by less
+/// than 1e-16. Its own rather than statrs' `beta_reg`, which stops after 140 terms: near the mean
+/// of Beta(a, b) with a, b ~ 10^7 that returned −0.63 (the fraction needs ~800 terms there,
+/// ~√(a b/(a + b)) in general; at most 10^6 are taken).
+pub fn beta_reg(a: f64, b: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= 1.0 {
+        return 1.0;
+    }
+    if x > (a + 1.0) / (a + b + 2.0) {
+        return 1.0 - beta_reg_fraction(b, a, 1.0 - x);
+    }
+    beta_reg_fraction(a, b, x)
+}
+
+/// `front · cf / a` of [`beta_reg`], for x below the mean-ish split where the fraction converges.
+fn beta_reg_fraction(a: f64, b: f64, x: f64) -> f64 {
+    const TINY: f64 = 1e-300;
+    let clamp = |v: f64| if v.abs() < TINY { TINY } else { v };
+    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
+    let mut c = 1.0;
+    let mut d = 1.0 / clamp(1.0 - qab * x / qap);
+    let mut h = d;
+    for m in 1..=1_000_000u32 {
+        let m = f64::from(m);
+        let m2 = 2.0 * m;
+        let even = m * (b - m) * x / ((qam + m2) * (a + m2));
+        d = 1.0 / clamp(1.0 + even * d);
+        c = clamp(1.0 + even / c);
+        h *= d * c;
+        let odd = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
+        d = 1.0 / clamp(1.0 + odd * d);
+        c = clamp(1.0 + odd / c);
+        let del = d * c;
+        h *= del;
+        if (del - 1.0).abs() <= 1e-16 {
+            break;
+        }
+    }
+    ln_beta_front(a, b, x).exp() * h / a
 }
 
 /// Average ranks (1-based) of `x`; tied values share the mean of their ranks.
@@ -499,6 +575,46 @@ mod tests {
                 assert!(lo < k as f64 / n as f64 && (k as f64 / n as f64) < up && up < hi);
             }
         }
+    }
+
+    /// Against SciPy 1.17's `betaincinv`/`betainccinv` (Boost's incomplete-beta inverse, an
+    /// independent implementation): counts near the middle at large n and confidences near 0.5,
+    /// where statrs' incomplete beta (140 terms of its continued fraction) returned garbage, and
+    /// small cases. Each (k, n, conf): two-sided (lo, hi) and the one-sided upper bound.
+    #[test]
+    fn clopper_pearson_matches_scipy_in_the_middle_of_large_counts() {
+        #[rustfmt::skip]
+        let cases: [(u64, u64, f64, [f64; 3]); 8] = [
+            (333_333, 1_000_000, 0.5, [0.3330146488906138, 0.33365156355631576, 0.3333335555555144]),
+            (3_333_333, 10_000_000, 0.1, [0.3333145232450248, 0.33335208821839984, 0.3331423313856061]),
+            (1_000_000, 10_000_000, 0.5, [0.09993598776234698, 0.1000640631960349, 0.10000006333333306]),
+            (33_333_333, 100_000_000, 0.95, [0.33324093623717416, 0.33342573341120507, 0.3334108777047226]),
+            (500_000, 1_000_000, 0.55, [0.4996217926354885, 0.5003782073645116, 0.5000633306572999]),
+            (1_000, 2_000, 0.55, [0.4913059513820135, 0.5086940486179865, 0.5016547150284527]),
+            (5, 2_000, 0.95, [0.0008122259751939098, 0.005824445334518517, 0.005249275286933494]),
+            (0, 10, 0.95, [0.0, 0.3084971078187607, 0.2588655508930522]),
+        ];
+        for (k, n, conf, [lo, hi, up]) in cases {
+            let (l, h) = clopper_pearson(k, n, conf);
+            let u = clopper_pearson_upper(k, n, conf);
+            for (name, got, want) in [("lower", l, lo), ("upper", h, hi), ("one-sided", u, up)] {
+                assert!(
+                    (got - want).abs() <= 1e-9 * want.abs(),
+                    "{k} of {n} at {conf}: {name} {got} against {want}"
+                );
+            }
+            let p = k as f64 / n as f64;
+            assert!(l <= p && p <= h, "{k} of {n} at {conf}: ({l}, {h})");
+        }
+    }
+
+    /// The incomplete beta function at the mean of Beta(a, b) for a, b ~ 10^7 against SciPy's
+    /// `betainc` (0.5000297353943373), where statrs' returned −0.63.
+    #[test]
+    fn the_incomplete_beta_function_converges_near_the_mean_of_large_shapes() {
+        let (a, b) = (3_333_334.0, 6_666_667.0);
+        let v = beta_reg(a, b, a / (a + b));
+        assert!((v - 0.5000297353943373).abs() <= 1e-9, "{v}");
     }
 
     #[test]

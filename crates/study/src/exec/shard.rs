@@ -78,15 +78,15 @@ pub struct Shards {
     pub results: Vec<SampleResult>,
     /// The fan counts of all shards.
     pub fan: Fan,
-    /// Each shard's samples.csv with the SHA-256 its shard.json records, in shard order (their
-    /// index blocks in order).
+    /// Each shard's samples.csv with the SHA-256 its shard.json records, in the order of their
+    /// rows (each file's rows ascend, and the files' index ranges follow each other).
     pub csvs: Vec<(PathBuf, String)>,
 }
 
 impl Shards {
     /// Writes the merged samples.csv into `w`: the header once, then every shard's rows, copied
     /// (each shard wrote its rows as the unsharded run writes them, in index order, and the
-    /// blocks follow each other in shard order: the bytes of an unsharded run). Each file is
+    /// files' index ranges follow each other: the bytes of an unsharded run). Each file is
     /// hashed as it is copied and refused unless it is still the file shard.json records.
     pub fn write_samples(&self, w: impl std::io::Write) -> Result<()> {
         concatenate_csvs(&self.csvs, w)
@@ -237,10 +237,22 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
         if h != header {
             refuse!("{}: unexpected header", p.display());
         }
+        // The files are concatenated in the order of their rows (not of their shard labels,
+        // which an edit of shard.json could swap): each file's rows must ascend.
+        if rows.windows(2).any(|w| w[0].index >= w[1].index) {
+            refuse!("{}: its rows are not in index order", p.display());
+        }
+        let span = rows.first().zip(rows.last()).map(|(f, l)| (f.index, l.index));
+        csvs.push((span, p, m.sha256.get("samples.csv").cloned().unwrap_or_default()));
         results.extend(rows);
-        csvs.push((m.shard.map_or(0, |s| s.0), p, m.sha256.get("samples.csv").cloned().unwrap_or_default()));
     }
     csvs.sort_by_key(|c| c.0);
+    if csvs
+        .windows(2)
+        .any(|w| matches!((w[0].0, w[1].0), (Some((_, last)), Some((first, _))) if last >= first))
+    {
+        refuse!("the shards' rows overlap: some runs are repeated");
+    }
     let csvs = csvs.into_iter().map(|(_, p, sum)| (p, sum)).collect();
     results.sort_by_key(|r| r.index);
     let n = study.robust.runs(meta.samples);
