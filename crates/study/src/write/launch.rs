@@ -283,7 +283,12 @@ mod tests {
     /// the metric's, ẑ and z are the final state's, the engine work exceeds the friction loss.
     #[test]
     fn trajectory_columns_hold_what_their_names_say() {
-        let l = clutch::Launch::paper(clutch::DrivelineModel::Full);
+        // Without the hysteresis observer ẑ stays on the closing branch while z moves: a swap of
+        // the two columns shows.
+        let mut l = clutch::Launch::paper(clutch::DrivelineModel::Full);
+        if let clutch::ControlLaw::Decoupling(c) = &mut l.controller {
+            c.hysteresis_observer = false;
+        }
         let mut traj = Vec::new();
         let o = l.simulate(Some(0.01), |s| traj.push(*s));
         let mut bytes = Vec::new();
@@ -297,6 +302,7 @@ mod tests {
         assert_eq!(col("friction_energy_j"), o.metrics.friction_energy_j);
         assert_eq!(col("hysteresis_z_hat"), end.y[S::Z_HAT]);
         assert_eq!(col("hysteresis_z"), end.y[S::Z]);
+        assert_ne!(end.y[S::Z], end.y[S::Z_HAT]);
         assert_eq!(col("x_mm"), end.y[S::X] * 1e3);
         assert!(col("engine_work_j") > col("friction_energy_j") && col("friction_energy_j") > 1000.0);
         assert!(col("road_load_work_j") > 0.0 && col("engine_friction_j") > 0.0);
