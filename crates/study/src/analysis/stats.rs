@@ -262,7 +262,7 @@ fn ln_beta_front(a: f64, b: f64, x: f64) -> f64 {
 /// than 1e-16. Its own rather than statrs' `beta_reg`, which stops after 140 terms: near the mean
 /// of Beta(a, b) with a, b ~ 10^7 that returned −0.63 (the fraction needs ~800 terms there,
 /// ~√(a b/(a + b)) in general; at most 10^6 are taken).
-pub fn beta_reg(a: f64, b: f64, x: f64) -> f64 {
+fn beta_reg(a: f64, b: f64, x: f64) -> f64 {
     if x <= 0.0 {
         return 0.0;
     }
