@@ -150,6 +150,17 @@ pub struct Actuators {
 }
 
 impl ControlLaw {
+    /// The numeric parameter of this kind under its study-file key (`clutch_kp`, `period`, ...),
+    /// `None` for a key the kind does not have (and for the switch `hysteresis_observer`). Setting
+    /// it is what deserializing the section with that key written gives.
+    pub fn number_mut(&mut self, key: &str) -> Option<&mut f64> {
+        match self {
+            ControlLaw::Decoupling(c) => c.field(key),
+            ControlLaw::Sampled(c) => c.field(key),
+            ControlLaw::Conventional(c) => c.field(key),
+        }
+    }
+
     /// Which kind.
     pub fn kind(&self) -> LawKind {
         match self {

@@ -128,6 +128,16 @@ impl Model {
     /// touches are copied, written and deserialized again (the cost of a sample's launch), the
     /// others are the file's.
     fn overridden_file(&self, set: &[(String, f64)]) -> Result<ModelFile, OverrideError> {
+        // The plain numbers straight into their fields (what the round trip below gives them).
+        let mut file = self.file.clone();
+        if set.iter().all(|(path, v)| number_mut(&mut file, path).map(|f| *f = *v).is_some()) {
+            return Ok(file);
+        }
+        self.round_trip(set)
+    }
+
+    /// [`Model::overridden_file`] through TOML: the touched sections written and deserialized.
+    fn round_trip(&self, set: &[(String, f64)]) -> Result<ModelFile, OverrideError> {
         let mut touched = toml::Table::new();
         for (path, value) in set {
             let name = path.split('.').next().unwrap_or_default();
@@ -165,6 +175,67 @@ impl Model {
     }
 }
 
+/// The f64 field at a dotted parameter path of the deserialized sections: setting it is what
+/// writing the path into its section and deserializing the section again gives, bit for bit (a
+/// TOML float read into an f64 is that float), without the cost of the round trip (a sample's
+/// launch takes one per sample). `None` sends the path through the round trip: an optional
+/// number, a table's entries, an integer, a switch, a key the section (or the controller's kind)
+/// does not have — whose errors the round trip names. A test walks every number the sections
+/// serialize and checks both ways agree.
+fn number_mut<'f>(file: &'f mut ModelFile, path: &str) -> Option<&'f mut f64> {
+    let (c, d, m) = (&mut file.clutch, &mut file.driveline, &mut file.manoeuvre);
+    let (sp, s) = (&mut c.spring, &mut file.solver);
+    Some(match path {
+        "clutch.mu" => &mut c.mu,
+        "clutch.mu_s" => &mut c.mu_s,
+        "clutch.rho_b" => &mut c.rho_b,
+        "clutch.fn0" => &mut c.fn0,
+        "clutch.pad.r1" => &mut c.pad.r1,
+        "clutch.pad.r2" => &mut c.pad.r2,
+        "clutch.pad.r0" => &mut c.pad.r0,
+        "clutch.pad.f_full" => &mut c.pad.f_full,
+        "clutch.pad.faces" => &mut c.pad.faces,
+        "clutch.spring.diaphragm.youngs_modulus" => &mut sp.diaphragm.youngs_modulus,
+        "clutch.spring.diaphragm.poisson" => &mut sp.diaphragm.poisson,
+        "clutch.spring.diaphragm.thickness" => &mut sp.diaphragm.thickness,
+        "clutch.spring.diaphragm.cone_height" => &mut sp.diaphragm.cone_height,
+        "clutch.spring.diaphragm.outer_diameter" => &mut sp.diaphragm.outer_diameter,
+        "clutch.spring.diaphragm.inner_diameter" => &mut sp.diaphragm.inner_diameter,
+        "clutch.spring.diaphragm.finger_ratio" => &mut sp.diaphragm.finger_ratio,
+        "clutch.spring.diaphragm.band" => &mut sp.diaphragm.band,
+        "clutch.spring.hysteresis.width" => &mut sp.hysteresis.width,
+        "clutch.spring.hysteresis.transition" => &mut sp.hysteresis.transition,
+        "clutch.spring.wear.wear" => &mut sp.wear.wear,
+        "clutch.spring.wear.installed_fraction" => &mut sp.wear.installed_fraction,
+        "clutch.spring.wear.bearing_shift_ratio" => &mut sp.wear.bearing_shift_ratio,
+        "driveline.je" => &mut d.je,
+        "driveline.jc" => &mut d.jc,
+        "driveline.jeq" => &mut d.jeq,
+        "driveline.jw" => &mut d.jw,
+        "driveline.kds" => &mut d.kds,
+        "driveline.kmw" => &mut d.kmw,
+        "driveline.ig" => &mut d.ig,
+        "driveline.id" => &mut d.id,
+        "driveline.beta_mw" => &mut d.beta_mw,
+        "driveline.beta_e" => &mut d.beta_e,
+        "driveline.tl" => &mut d.tl,
+        "driveline.wheel_radius" => &mut d.wheel_radius,
+        "driveline.load_speed" => &mut d.load_speed,
+        "manoeuvre.engine_start_rpm" => &mut m.engine_start_rpm,
+        "manoeuvre.clutch_start_rpm" => &mut m.clutch_start_rpm,
+        "manoeuvre.final_rpm" => &mut m.final_rpm,
+        "manoeuvre.duration" => &mut m.duration,
+        "manoeuvre.lock_margin_rpm" => &mut m.lock_margin_rpm,
+        "manoeuvre.horizon" => &mut m.horizon,
+        "manoeuvre.settle" => &mut m.settle,
+        "manoeuvre.stall_rpm" => &mut m.stall_rpm,
+        "solver.rtol" => &mut s.rtol,
+        "solver.atol" => &mut s.atol,
+        "solver.event_tol" => &mut s.event_tol,
+        _ => file.controller.number_mut(path.strip_prefix("controller.")?)?,
+    })
+}
+
 /// What model sections deserialize to.
 fn sections(table: toml::Table) -> Result<ModelFile, OverrideError> {
     serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| OverrideError::Schema {
@@ -195,6 +266,64 @@ pub fn set_path(table: &mut toml::Table, path: &str, value: f64) -> Result<(), O
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every float of the sections as they serialize, in files of every controller kind, an
+    /// open-loop manoeuvre and a measured spring: set straight into its field and through the
+    /// TOML round trip, the sections are equal; and every plain f64 field takes the direct way.
+    #[test]
+    fn direct_numbers_equal_the_round_trip_for_every_float_of_the_sections() {
+        let files = [
+            "",
+            "[controller]\nkind = \"sampled\"\n[manoeuvre]\nx_start = 0.002",
+            "[controller]\nkind = \"conventional\"\n[manoeuvre.open_loop]\nte = 50.0\nx = 0.002",
+            "[clutch.spring.bearing]\nsource = \"table\"\nx = [0.0, 0.004, 0.008]\nclosing = [0.0, 2500.0, 3500.0]\nopening = [100.0, 2700.0, 3700.0]",
+        ];
+        let mut direct = 0;
+        for text in files {
+            let table: toml::Table = text.parse().unwrap();
+            let file = sections(table.clone()).unwrap();
+            let model = Model::new(table, Clutch::new(file.clutch.clone()).unwrap(), file.clone()).unwrap();
+            let mut paths = Vec::new();
+            let values = [
+                ("clutch", toml::Value::try_from(&file.clutch).unwrap()),
+                ("driveline", toml::Value::try_from(file.driveline).unwrap()),
+                ("controller", toml::Value::try_from(file.controller).unwrap()),
+                ("manoeuvre", toml::Value::try_from(file.manoeuvre).unwrap()),
+                ("solver", toml::Value::try_from(file.solver).unwrap()),
+            ];
+            fn walk(prefix: &str, v: &toml::Value, out: &mut Vec<(String, f64)>) {
+                match v {
+                    toml::Value::Float(x) => out.push((prefix.to_string(), *x)),
+                    toml::Value::Table(t) => {
+                        t.iter().for_each(|(k, v)| walk(&format!("{prefix}.{k}"), v, out))
+                    }
+                    _ => {}
+                }
+            }
+            for (name, v) in &values {
+                walk(name, v, &mut paths);
+            }
+            assert!(paths.len() > 40, "{text}: {paths:?}");
+            for (path, x) in paths {
+                let set = [(path.clone(), x * 1.37 + 1e-3)];
+                let (fast, slow) = (model.overridden_file(&set).unwrap(), model.round_trip(&set).unwrap());
+                assert_eq!(fast.clutch, slow.clutch, "{path}");
+                assert_eq!(fast.driveline, slow.driveline, "{path}");
+                assert_eq!(fast.controller, slow.controller, "{path}");
+                assert_eq!(fast.manoeuvre, slow.manoeuvre, "{path}");
+                assert_eq!(fast.solver, slow.solver, "{path}");
+                let optional = ["manoeuvre.x_start", "manoeuvre.open_loop.te", "manoeuvre.open_loop.x"];
+                let mut scratch = model.file.clone();
+                assert_eq!(
+                    number_mut(&mut scratch, &path).is_some(),
+                    !optional.contains(&path.as_str()),
+                    "{path}"
+                );
+                direct += 1;
+            }
+        }
+        assert!(direct > 160);
+    }
 
     #[test]
     fn the_not_a_path_message_lists_the_sections() {
