@@ -501,17 +501,30 @@ impl SpringModel {
     /// shifted interval starts at or after x + shift = 0, below which m is 0), so that m(x) = v has
     /// at most one root there. False for a measured table.
     pub fn mid_line_rises(&self, x0: f64, x1: f64) -> bool {
+        let (u0, u1) = (x0 + self.shift, x1 + self.shift);
+        u0 >= 0.0 && self.mid_slope_min(u0, u1).is_some_and(|s| s > 0.0)
+    }
+
+    /// Whether the diaphragm's mid line rises at least at `s` \[N/m\] (dm/dx ≥ s) over the
+    /// positions of [x0, x1] \[m\] the release has reached (x + shift > 0; before, m is 0). False
+    /// for a measured table.
+    pub fn mid_line_rises_at_least(&self, x0: f64, x1: f64, s: f64) -> bool {
+        let (u0, u1) = ((x0 + self.shift).max(0.0), x1 + self.shift);
+        u1 <= 0.0 && matches!(self.spring.bearing, Bearing::Diaphragm {})
+            || self.mid_slope_min(u0, u1).is_some_and(|m| m >= s)
+    }
+
+    /// The smallest slope dm/du of the diaphragm's mid line over shifted positions [u0, u1]
+    /// \[N/m\] (a quadratic in u: at an end or at its vertex); None for a measured table.
+    fn mid_slope_min(&self, u0: f64, u1: f64) -> Option<f64> {
         if !matches!(self.spring.bearing, Bearing::Diaphragm {}) {
-            return false;
+            return None;
         }
         let [p1, p2, p3] = self.polynomial;
-        let (u0, u1) = (x0 + self.shift, x1 + self.shift);
         let slope = |u: f64| (3.0 * p3 * u + 2.0 * p2) * u + p1;
         let vertex = if p3 != 0.0 { -p2 / (3.0 * p3) } else { f64::NAN };
-        u0 >= 0.0
-            && slope(u0) > 0.0
-            && slope(u1) > 0.0
-            && !(vertex > u0 && vertex < u1 && slope(vertex) <= 0.0)
+        let ends = if slope(u0) < slope(u1) { slope(u0) } else { slope(u1) };
+        Some(if vertex > u0 && vertex < u1 && slope(vertex) < ends { slope(vertex) } else { ends })
     }
 
     /// Bearing load Fto(x, z) \[N\] at position x \[m\] and hysteresis state z ∈ [−1, 1].

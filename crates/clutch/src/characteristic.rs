@@ -169,19 +169,49 @@ impl Clutch {
             ));
         }
         let stroke = self.spring.stroke();
-        let mut lo = 0.0;
-        for i in 1..=KISS_SCAN {
-            let hi = stroke * i as f64 / KISS_SCAN as f64;
-            if fn_at(hi) <= 0.0 {
-                let mut hi = hi;
-                for _ in 0..200 {
-                    let mid = 0.5 * (lo + hi);
-                    if mid <= lo || mid >= hi {
-                        break;
-                    }
-                    if fn_at(mid) <= 0.0 { hi = mid } else { lo = mid }
+        let at = |i: usize| stroke * i as f64 / KISS_SCAN as f64;
+        let bisect = |mut lo: f64, mut hi: f64| {
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
                 }
-                return Ok(hi);
+                if fn_at(mid) <= 0.0 { hi = mid } else { lo = mid }
+            }
+            hi
+        };
+        // The kiss point is the bisection of the first scan cell [x_(i−1), x_i] with
+        // fn_at(x_i) <= 0. Over the scan points up to `steep`, where the diaphragm's closing load
+        // rises by more than 1e-6 Fn0(w) a cell (ρB (1 − k) dm/dx Δx, against rounding errors of
+        // ~1e-13 Fn0(w)), that test is monotone in i, so bisection over the indices finds the
+        // scan's first cell, bit for bit, in ~12 evaluations instead of up to 4000. Beyond it
+        // (the load's hump, a measured table) the scan goes on point by point.
+        let mut start = 1;
+        if let Some(k) = self.spring.band_ratio().filter(|k| *k < 1.0) {
+            let rate = 1e-6 * self.fn0_w / (self.params.rho_b * (1.0 - k) * (stroke / KISS_SCAN as f64));
+            let steep_to = |i: usize| self.spring.mid_line_rises_at_least(0.0, at(i), rate);
+            let (mut ok, mut bad) = (0, KISS_SCAN + 1);
+            while bad - ok > 1 {
+                let mid = (ok + bad) / 2;
+                if steep_to(mid) { ok = mid } else { bad = mid }
+            }
+            let steep = ok;
+            if steep > 0 && fn_at(at(steep)) <= 0.0 {
+                // fn_at(x_0) > 0 (checked above) and fn_at(x_steep) <= 0.
+                let (mut pos, mut neg) = (0, steep);
+                while neg - pos > 1 {
+                    let mid = (pos + neg) / 2;
+                    if fn_at(at(mid)) <= 0.0 { neg = mid } else { pos = mid }
+                }
+                return Ok(bisect(at(pos), at(neg)));
+            }
+            start = steep + 1;
+        }
+        let mut lo = at(start - 1);
+        for i in start..=KISS_SCAN {
+            let hi = at(i);
+            if fn_at(hi) <= 0.0 {
+                return Ok(bisect(lo, hi));
             }
             lo = hi;
         }
@@ -466,6 +496,68 @@ mod tests {
             }
         }
         v
+    }
+
+    /// The kiss point as the plain scan finds it: the first of KISS_SCAN points with a closed
+    /// clamp load, then bisection.
+    fn scanned_kiss(c: &Clutch) -> f64 {
+        let f = |x: f64| c.precharge() - c.params().rho_b * c.spring().bearing_load(x, -1.0);
+        let stroke = c.spring().stroke();
+        let mut lo = 0.0;
+        for i in 1..=KISS_SCAN {
+            let mut hi = stroke * i as f64 / KISS_SCAN as f64;
+            if f(hi) <= 0.0 {
+                for _ in 0..200 {
+                    let mid = 0.5 * (lo + hi);
+                    if mid <= lo || mid >= hi {
+                        break;
+                    }
+                    if f(mid) <= 0.0 { hi = mid } else { lo = mid }
+                }
+                return hi;
+            }
+            lo = hi;
+        }
+        f64::NAN
+    }
+
+    /// Random diaphragms (geometry, pre-charge, hysteresis, wear and a release shift of either
+    /// sign), and pre-charges placed just under the load's hump, where the closing load meets
+    /// Fn0(w)/ρB only in a window of 1e-4 N to 10 N: the kiss point is the plain scan's, bit for bit.
+    #[test]
+    fn the_kiss_point_is_the_plain_scans_bit_for_bit() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (mut checked, mut near_peak) = (0, 0);
+        for trial in 0..3000 {
+            let mut p = ClutchParams::default();
+            let d = &mut p.spring.diaphragm;
+            d.thickness *= rng.random_range(0.7..1.3);
+            d.cone_height *= rng.random_range(0.6..1.4);
+            d.finger_ratio *= rng.random_range(0.8..1.2);
+            d.band = rng.random_range(0.0..0.3);
+            p.spring.hysteresis.width = rng.random_range(0.0..1.0);
+            p.spring.wear.wear = rng.random_range(0.0..1.5e-3);
+            p.spring.wear.bearing_shift_ratio = rng.random_range(-1.0..1.0);
+            p.rho_b = rng.random_range(0.9..1.3);
+            p.fn0 = rng.random_range(500.0..6000.0);
+            if trial % 3 == 0 {
+                // Just under the hump of the closing load: Fn0(w) = ρB max Fto(x, −1) − δ.
+                let Ok(c) = Clutch::new(p.clone()) else { continue };
+                let stroke = c.spring().stroke();
+                let peak = (0..=40_000)
+                    .map(|i| c.spring().bearing_load(stroke * i as f64 / 40_000.0, -1.0))
+                    .fold(f64::NEG_INFINITY, f64::max);
+                let ratio = c.precharge() / p.fn0;
+                let delta = 10f64.powf(rng.random_range(-4.0..1.0));
+                p.fn0 = (p.rho_b * peak - delta) / ratio;
+                near_peak += 1;
+            }
+            let Ok(c) = Clutch::new(p.clone()) else { continue };
+            assert_eq!(c.kiss_point().to_bits(), scanned_kiss(&c).to_bits(), "trial {trial}: {p:?}");
+            checked += 1;
+        }
+        assert!(checked > 1500 && near_peak > 500, "{checked} {near_peak}");
     }
 
     fn measured() -> ClutchParams {
