@@ -528,8 +528,18 @@ impl SpringModel {
     }
 
     /// Bearing load Fto(x, z) \[N\] at position x \[m\] and hysteresis state z ∈ [−1, 1].
+    #[inline]
     pub fn bearing_load(&self, x: f64, z: f64) -> f64 {
-        self.bearing_load_and_slope(x, z).0
+        match &self.spring.bearing {
+            // The value of [`SpringModel::mid_and_half_band_slopes`] without the slopes.
+            Bearing::Diaphragm {} => {
+                let u = x + self.shift;
+                let [p1, p2, p3] = self.polynomial;
+                let m = if u <= 0.0 { 0.0 } else { ((p3 * u + p2) * u + p1) * u };
+                m + z * (self.spring.hysteresis.width * self.spring.diaphragm.band * m)
+            }
+            Bearing::Table(_) => self.bearing_load_and_slope(x, z).0,
+        }
     }
 
     /// Fto(0, z) \[N\], equal to `bearing_load(0.0, z)` bit for bit, from the values cached at x = 0.

@@ -337,9 +337,8 @@ impl Clutch {
     /// whatever the start.
     pub fn position_for_torque_from(&self, torque: f64, z: f64, warm: &WarmStart) -> f64 {
         let p = &self.params;
-        let start = warm.get();
         if torque <= 0.0 {
-            return self.lift_off_position_from(z, start.map(|w| w.x));
+            return self.lift_off_position_from(z, warm.get().map(|w| w.x));
         }
         let tables = self.tables.get_or_init(|| self.tabulate());
         // (F̃n, dF̃n/dT): the rate only predicts the next Newton solve, which the table needs not.
@@ -347,7 +346,7 @@ impl Clutch {
             _ if torque >= tables.t_full => (torque / tables.k_full, 1.0 / tables.k_full),
             Some(t) => (torque * t.eval(torque), 0.0),
             None => {
-                let guess = start.map(|w| w.load + (torque - w.torque) * w.load_rate);
+                let guess = warm.get().map(|w| w.load + (torque - w.torque) * w.load_rate);
                 p.pad.load_and_rate_for_torque(p.model, p.mu, torque, guess, crate::newton::NEWTON_STEP)
             }
         };
@@ -360,7 +359,7 @@ impl Clutch {
             // m(x) = Fto / (1 + k z), inside [m(0), m(x̄)] here: F̃n < F̃n(0, z) and F̃n > 0.
             return self.mid_inverse(t, bearing / (1.0 + k * z));
         }
-        let guess = start.map(|w| w.x + (bearing - w.bearing) * w.x_rate);
+        let guess = warm.get().map(|w| w.x + (bearing - w.bearing) * w.x_rate);
         let (x, x_rate) = self.position_for_load(f, z, guess, crate::newton::NEWTON_STEP);
         // A rate from a degenerate last Newton point (exact hit, bisection exit) is not a tangent:
         // predict with the last solution alone then.

@@ -33,7 +33,9 @@ impl HermiteTable {
     /// u(v) for v in [v0, v1] (outside, the end intervals' cubics extrapolate).
     pub(crate) fn eval(&self, v: f64) -> f64 {
         let s = (v - self.v0) * self.inv_dv;
-        let i = (s.max(0.0) as usize).min(self.cubics.len() - 1);
+        // The interval: ⌊s⌋ within [0, n − 1] (NaN gives 0); clamped as a float, so that the
+        // conversion is the plain one to a signed integer.
+        let i = s.clamp(0.0, (self.cubics.len() - 1) as f64) as i64 as usize;
         let t = s - i as f64;
         let [c0, c1, c2, c3] = self.cubics[i];
         ((c3 * t + c2) * t + c1) * t + c0

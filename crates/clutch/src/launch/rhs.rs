@@ -73,6 +73,7 @@ impl Rhs<'_> {
     /// lag `Ṫe = (Te_ref − Te)/τe`, the driveline (1)–(4) with Tf of the mode, the friction
     /// energy, and the four work integrals if the state has them (M = [`N`]; the metrics' state
     /// of [`N_METRICS`](super::state::N_METRICS) components leaves them out).
+    #[inline(always)]
     pub(super) fn eval<const M: usize>(&self, t: f64, y: &SVector<f64, M>, dy: &mut SVector<f64, M>) -> Aux {
         let l = self.l;
         let (d, m) = (&l.driveline, &l.manoeuvre);
