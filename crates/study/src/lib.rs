@@ -9,9 +9,11 @@
 //! 2. [`plan`] — sample index → design point → parameter values → a checked [`clutch::Launch`].
 //!    No I/O.
 //! 3. [`exec`] — run samples in parallel, journal and resume, shards and merge, progress, the
-//!    output folder; what each sample leaves: [`exec::SampleResult`] and the fan-chart counts.
+//!    output folder; what each sample leaves: [`exec::SampleResult`] and the fan-chart counts;
+//!    a run's results as columns on disk ([`exec::columns`]), which the later stages read in passes.
 //! 4. [`analysis`] — statistics, gate verdicts and sensitivity as typed structs deriving
-//!    `Serialize` ([`analysis::Summary`] is `summary.json`).
+//!    `Serialize` ([`analysis::Summary`] is `summary.json`), from populations read in passes with
+//!    bounded memory (order statistics and ranks by selection, [`analysis::select`]).
 //! 5. [`write`](mod@write) — JSON, CSV, JUnit, charts and HTML, from the typed results only.
 //! 6. [`kinds`] — one module per study kind (`characteristic`, `launch`, `robustness`), each
 //!    composing the stages, computing kept apart from drawing.

@@ -1337,7 +1337,10 @@ fn a_run_refused_by_its_command_line_leaves_no_folder() {
     for (args, says) in [
         (vec!["--threads", "100000"], "--threads 100000: must lie in [0, 256]"),
         (vec!["--samples", "300000000"], "--samples 300000000: must lie in [1, 100000000]"),
-        (vec!["--samples", "20000000"], "at most 10000000 of them; split it with --shard K/N (N ≥ 2)"),
+        (
+            vec!["--samples", "20000000"],
+            "at most 10000000 of them (a resume reads its journal back into memory); split it with --shard K/N (N ≥ 2)",
+        ),
         (vec!["--samples", "99999999", "--shard", "0/20"], "design supports at most"),
         (vec!["--shard", "a/2"], "--shard a/2: K and N must be whole numbers"),
     ] {

@@ -26,7 +26,9 @@ use rand_chacha::ChaCha8Rng;
 use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 use study::analysis::intervals::{Method, PROBABILITY_EVENTS, QUANTILE_TAIL};
 use study::analysis::sobol::Indices;
+use study::analysis::stats::Pop;
 use study::analysis::{Summary, verdicts};
+use study::exec::columns::Columns;
 use study::exec::{SampleResult, run_sample};
 use study::plan::Plan;
 use study::spec::function::Exact;
@@ -112,9 +114,25 @@ fn results(s: &Study, samples: u64, seed: u64) -> Vec<SampleResult> {
 }
 
 /// The summary (statistics, indices, gates) of the run of `samples` samples with this seed.
+/// The summary of results held in memory (rank files in a temporary folder).
+fn summary_of(s: &Study, all: &[SampleResult]) -> Summary {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static N: AtomicU64 = AtomicU64::new(0);
+    let dir = std::env::temp_dir().join(format!(
+        "coverage-{}-{}",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed)
+    ));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cols = Columns::of(&s.robust, all);
+    let sum = Summary::new(&s.name, &s.robust, &cols, verdicts(&s.robust, &cols, &[]), &dir).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    sum
+}
+
 fn summary(s: &Study, samples: u64, seed: u64) -> Summary {
     let all = results(s, samples, seed);
-    Summary::new(&s.name, &s.robust, &all, verdicts(&s.robust, &all, &[]))
+    summary_of(s, &all)
 }
 
 fn exact(s: &Study) -> Exact {
@@ -334,10 +352,10 @@ fn saltelli_layout() {
         "replicates are not balanced nets: {strata:?}"
     );
     // The distribution's samples are the A rows.
-    let a_rows = study::analysis::samples(&s.robust, &all);
+    let a_rows = study::exec::results::samples(&s.robust, &all);
     assert_eq!(a_rows.len() as u64, n);
     assert!(a_rows.iter().enumerate().all(|(b, r)| r.index == b as u64 * (d as u64 + 2)));
-    let sum = Summary::new(&s.name, &s.robust, &all, verdicts(&s.robust, &all, &[]));
+    let sum = summary_of(&s, &all);
     assert_eq!((sum.samples as u64, sum.runs as u64), (n, n * (d as u64 + 2)));
     let mean = a_rows.iter().map(|r| r.metrics[0]).sum::<f64>() / n as f64;
     assert_eq!(sum.metrics.0[0].stats.as_ref().unwrap().summary.mean, mean);
@@ -675,12 +693,12 @@ fn statistic_coverage(
     }
     for seed in seeds(n_seeds) {
         let all = results(&s, n, seed);
-        let sum = Summary::new(&s.name, &s.robust, &all, verdicts(&s.robust, &all, &[]));
+        let sum = summary_of(&s, &all);
         let st = sum.metrics.0[0].stats.as_ref().expect("statistics of y");
         t[0].0.add(st.summary.mean, st.ci95["mean"]);
         t[1].0.add(st.summary.p50, st.ci95["p50"]);
         t[2].0.add(st.summary.p95, st.ci95["p95"]);
-        let ys: Vec<(u64, f64)> = study::analysis::samples(&s.robust, &all)
+        let ys: Vec<(u64, f64)> = study::exec::results::samples(&s.robust, &all)
             .iter()
             .enumerate()
             .map(|(i, r)| (i as u64, r.metrics[0]))
@@ -692,9 +710,10 @@ fn statistic_coverage(
             // `failure_probability`) on the same events.
             let events: Vec<(u64, bool)> = ys.iter().map(|&(i, y)| (i, y > *th)).collect();
             let k = events.iter().filter(|e| e.1).count();
+            let flags: Vec<f64> = events.iter().map(|e| if e.1 { 1.0 } else { 0.0 }).collect();
             let v = &sum.gates[g];
             assert_eq!(v.estimate, Some(k as f64 / n as f64), "{}", v.detail);
-            t[3 + 2 * g].0.add(k as f64 / n as f64, Some(method.probability(&events, 0.95)));
+            t[3 + 2 * g].0.add(k as f64 / n as f64, Some(method.probability(&Pop::of(&flags), 0.95)));
             t[4 + 2 * g].0.add_upper(k as f64 / n as f64, v.value);
         }
     }

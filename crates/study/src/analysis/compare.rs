@@ -52,7 +52,7 @@ use serde::Serialize;
 
 use super::PerMetric;
 use super::gates::{Verdict, statistics};
-use super::stats;
+use super::stats::{self, Pop};
 use crate::exec::SampleResult;
 use crate::spec::Study;
 use crate::spec::compare::{Comparison, Measure, Regression};
@@ -220,9 +220,9 @@ fn changes(
     let mut out = Vec::new();
     for m in 0..Metrics::COUNT {
         let w = worst(m);
-        let b = statistics(&mut pick(&base[m], paired), w);
-        let c = statistics(&mut pick(&cand[m], paired), w);
-        let c2 = statistics(&mut pick(&cand[m], other), w);
+        let b = statistics(&Pop::of(&pick(&base[m], paired)), w);
+        let c = statistics(&Pop::of(&pick(&cand[m], paired)), w);
+        let c2 = statistics(&Pop::of(&pick(&cand[m], other)), w);
         for s in 0..8 {
             out.push(change(b[s], c[s]));
             out.push(change(b[s], c2[s]));
@@ -318,7 +318,7 @@ pub fn compare(
     let metrics: Vec<MetricComparison> = (0..Metrics::COUNT)
         .map(|m| {
             let w = worst(m);
-            let (b, cc) = (statistics(&mut bv[m].clone(), w), statistics(&mut cv[m].clone(), w));
+            let (b, cc) = (statistics(&Pop::of(&bv[m]), w), statistics(&Pop::of(&cv[m]), w));
             let statistics = Statistic::ALL
                 .iter()
                 .enumerate()

@@ -12,8 +12,8 @@ use super::gates::Verdict;
 use super::gates::{gated_events, gated_values, statistics};
 use super::intervals::Method;
 use super::sobol;
-use crate::exec::SampleResult;
-use crate::exec::results::samples;
+use super::stats::Pop;
+use crate::exec::columns::Columns;
 use crate::spec::{Robust, Rule, Statistic};
 
 /// One prefix's estimate.
@@ -128,33 +128,34 @@ impl Series {
 }
 
 /// The estimate and interval of a gate on the first samples `s`.
-fn gate_point(rule: &Rule, s: &[&SampleResult], method: &Method) -> Point {
-    let n = s.len() as u64;
+fn gate_point(rule: &Rule, cols: &Columns, n: u64, method: &Method) -> Point {
     match rule {
         Rule::Statistic { metric, statistic, upper, .. } => {
             let worst = if *upper { f64::INFINITY } else { f64::NEG_INFINITY };
-            let vals: Vec<(u64, f64)> =
-                gated_values(s, *metric, worst).into_iter().enumerate().map(|(i, v)| (i as u64, v)).collect();
-            let mut sorted: Vec<f64> = vals.iter().map(|p| p.1).collect();
-            let all = statistics(&mut sorted, worst);
+            let vals = gated_values(cols, *metric, worst, n);
+            let all = statistics(&vals, worst);
             let i = Statistic::ALL.iter().position(|x| x == statistic).unwrap_or(0);
+            let mut finite = true;
+            vals.each(&mut |_, v| finite &= v.is_finite());
             let ci95 = match statistic {
-                Statistic::Mean if vals.iter().all(|p| p.1.is_finite()) => method.mean(&vals),
-                Statistic::Quantile(q) => method.quantile(&vals, &sorted, q.p()),
+                Statistic::Mean if finite => method.mean(&vals),
+                Statistic::Quantile(q) => method.quantile(&vals, all[i], q.p()),
                 _ => None,
             };
             Point { n, estimate: all[i], ci95: ci95.filter(|[a, b]| a.is_finite() && b.is_finite()) }
         }
-        Rule::Exceedance { confidence, .. } | Rule::Failure { confidence, .. } => {
-            probability_point(&gated_events(rule, s).unwrap_or_default(), *confidence, method)
-        }
+        Rule::Exceedance { confidence, .. } | Rule::Failure { confidence, .. } => probability_point(
+            &gated_events(rule, cols, n).unwrap_or_else(|| Pop::of(&[])),
+            *confidence,
+            method,
+        ),
         Rule::Subset { .. } => Point { n, estimate: f64::NAN, ci95: None },
     }
 }
 
-fn probability_point(events: &[(u64, bool)], confidence: f64, method: &Method) -> Point {
-    let n = events.len() as u64;
-    let k = events.iter().filter(|e| e.1).count();
+fn probability_point(events: &Pop<'_>, confidence: f64, method: &Method) -> Point {
+    let n = events.n;
+    let k = super::intervals::count(events);
     // The two-sided interval at 2c − 1, whose upper end is the gate's one-sided bound, for a
     // gate at c > 1/2; at c ≤ 1/2 (a bound below the estimate) the two-sided 95 % interval.
     let conf = if confidence > 0.5 { 2.0 * confidence - 1.0 } else { 0.95 };
@@ -164,14 +165,13 @@ fn probability_point(events: &[(u64, bool)], confidence: f64, method: &Method) -
 /// The convergence series of a run's results (every run, in index order): one per gate (in
 /// file order, named as its verdict), then with Sobol' indices one per metric, parameter and
 /// index (first, then total).
-pub fn series(robust: &Robust, all: &[SampleResult], gates: &[Verdict]) -> Vec<Series> {
-    let s = samples(robust, all);
+pub fn series(robust: &Robust, cols: &Columns, gates: &[Verdict]) -> Vec<Series> {
     let method = Method::of(robust);
-    let pre = prefixes(s.len() as u64, robust.replicates);
+    let pre = prefixes(cols.samples(), robust.replicates);
     let mut out = Vec::new();
     // A subset-simulation gate's estimate does not come from the samples: no series.
     for (g, v) in robust.gates.iter().zip(gates).filter(|(g, _)| !matches!(g.rule, Rule::Subset { .. })) {
-        let points = pre.iter().map(|&n| gate_point(&g.rule, &s[..n as usize], &method)).collect();
+        let points = pre.iter().map(|&n| gate_point(&g.rule, cols, n, &method)).collect();
         let metric = match &g.rule {
             Rule::Statistic { metric, .. } | Rule::Exceedance { metric, .. } => {
                 Some(robust.metrics[*metric].name)
@@ -184,15 +184,9 @@ pub fn series(robust: &Robust, all: &[SampleResult], gates: &[Verdict]) -> Vec<S
     }
     if robust.sobol_indices {
         let names = robust.parameter_names();
-        let d = names.len();
         for m in 0..robust.metrics.len() {
-            let blocks = sobol::blocks(all, d, m);
-            let at: Vec<(u64, Option<sobol::Indices>)> = pre
-                .iter()
-                .map(|&n| {
-                    (n, sobol::indices(&blocks, (n as usize).min(blocks.len()), &names, robust.replicates))
-                })
-                .collect();
+            let at: Vec<(u64, Option<sobol::Indices>)> =
+                pre.iter().map(|&n| (n, sobol::indices(cols, m, n, &names, robust.replicates))).collect();
             let metric = robust.metrics[m].name;
             for (kind, label) in [("first", "S"), ("total", "S_T")] {
                 for p in &names {

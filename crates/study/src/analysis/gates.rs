@@ -11,8 +11,8 @@ use serde::Serialize;
 
 use super::intervals::Method;
 use super::rare::Rare;
-use super::stats;
-use crate::exec::SampleResult;
+use super::stats::{self, Pop};
+use crate::exec::columns::{Col, Columns};
 use crate::spec::{Gate, Robust, Rule, Statistic};
 
 /// A gate's verdict.
@@ -35,8 +35,7 @@ pub struct Verdict {
 
 /// Evaluates the gates on a run's results (every run, in index order).
 /// A subset-simulation gate's verdict is its estimate's ([`super::rare`]): `rare` holds them.
-pub fn verdicts(robust: &Robust, all: &[SampleResult], rare: &[Rare]) -> Vec<Verdict> {
-    let results = crate::exec::results::samples(robust, all);
+pub fn verdicts(robust: &Robust, cols: &Columns, rare: &[Rare]) -> Vec<Verdict> {
     let method = Method::of(robust);
     robust
         .gates
@@ -44,7 +43,7 @@ pub fn verdicts(robust: &Robust, all: &[SampleResult], rare: &[Rare]) -> Vec<Ver
         .enumerate()
         .map(|(i, g)| match rare.iter().find(|r| r.gate == i) {
             Some(r) => subset_verdict(r, g),
-            None => verdict(g, &results, robust.metrics, &method),
+            None => verdict(g, cols, robust.metrics, &method),
         })
         .collect()
 }
@@ -98,62 +97,58 @@ fn subset_verdict(rare: &Rare, gate: &Gate) -> Verdict {
     }
 }
 
-/// The statistic of `vals` (failed samples already ±∞).
-fn statistic_of(stat: Statistic, vals: &[f64], worst: f64) -> f64 {
-    let i = Statistic::ALL.iter().position(|s| *s == stat).unwrap_or(0);
-    statistics(&mut vals.to_vec(), worst)[i]
-}
-
 /// Every statistic of `vals` (failed samples already ±∞), in [`Statistic::ALL`] order: a mean or
-/// std over a ±∞ value is `worst`. `vals` is sorted in place; NaN for every statistic when empty.
-pub fn statistics(vals: &mut [f64], worst: f64) -> [f64; 8] {
-    if vals.is_empty() {
+/// std over a ±∞ value is `worst`. NaN for every statistic when empty.
+pub fn statistics(vals: &Pop<'_>, worst: f64) -> [f64; 8] {
+    if vals.n == 0 {
         return [f64::NAN; 8];
     }
-    let infinite = vals.iter().any(|v| v.is_infinite());
-    // Moments in index order, before sorting (the sums' order is part of the bits).
-    let (mean, std) = match (infinite, stats::summarize(vals)) {
-        (false, Some(s)) => (s.mean, s.std),
-        _ => (worst, worst),
+    let mut infinite = false;
+    vals.each(&mut |_, v| infinite |= v.is_infinite());
+    // Moments in sample order (the sums' order is part of the bits).
+    let (mean, std) = if infinite { (worst, worst) } else { stats::mean_std(vals) };
+    let q = vals.quantiles(&[0.0, 1.0, 0.05, 0.50, 0.95, 0.99]);
+    [mean, std, q[0], q[1], q[2], q[3], q[4], q[5]]
+}
+
+/// The values a statistic gate reads over the first `prefix` samples: each sample's metric, a
+/// failed sample or an undefined metric as `worst` (±∞), in sample order.
+pub fn gated_values(cols: &Columns, metric: usize, worst: f64, prefix: u64) -> Pop<'_> {
+    Pop::new(move |f| {
+        cols.samples_pass(&[Col::Metric(metric)], prefix, &mut |s, st, v| {
+            f(s, if st.failed() || !v[0].is_finite() { worst } else { v[0] })
+        })
+    })
+}
+
+/// The events a probability gate counts over the first `prefix` samples, 1 for an event and 0
+/// for none, in sample order: a failure, or for an exceedance gate also an undefined metric or
+/// one above the threshold; None for a statistic gate.
+pub fn gated_events<'a>(rule: &'a Rule, cols: &'a Columns, prefix: u64) -> Option<Pop<'a>> {
+    let (metric, threshold) = match rule {
+        Rule::Statistic { .. } => return None,
+        Rule::Exceedance { metric, threshold, .. } => (Some(*metric), *threshold),
+        _ => (None, 0.0),
     };
-    vals.sort_by(f64::total_cmp);
-    let q = |p: f64| stats::quantile_sorted(vals, p);
-    [mean, std, vals[0], vals[vals.len() - 1], q(0.05), q(0.50), q(0.95), q(0.99)]
+    let read: Vec<Col> = metric.map(Col::Metric).into_iter().collect();
+    Some(Pop::new(move |f| {
+        cols.samples_pass(&read, prefix, &mut |s, st, v| {
+            let event = st.failed() || v.first().is_some_and(|x| !x.is_finite() || *x > threshold);
+            f(s, if event { 1.0 } else { 0.0 })
+        })
+    }))
 }
 
-/// The values a statistic gate reads: each sample's metric, a failed sample or an undefined
-/// metric as `worst` (±∞), in sample order.
-pub fn gated_values(results: &[&SampleResult], metric: usize, worst: f64) -> Vec<f64> {
-    results
-        .iter()
-        .map(|r| if r.failed() || !r.metrics[metric].is_finite() { worst } else { r.metrics[metric] })
-        .collect()
-}
-
-/// The events a probability gate counts, (sample index, event) in sample order: a failure, or
-/// for an exceedance gate also an undefined metric or one above the threshold; None for a
-/// statistic gate.
-pub fn gated_events(rule: &Rule, results: &[&SampleResult]) -> Option<Vec<(u64, bool)>> {
-    let event = |r: &SampleResult| match rule {
-        Rule::Exceedance { metric, threshold, .. } => {
-            r.failed() || !r.metrics[*metric].is_finite() || r.metrics[*metric] > *threshold
-        }
-        _ => r.failed(),
-    };
-    match rule {
-        Rule::Statistic { .. } => None,
-        _ => Some(results.iter().enumerate().map(|(s, r)| (s as u64, event(r))).collect()),
-    }
-}
-
-fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], method: &Method) -> Verdict {
+fn verdict(g: &Gate, cols: &Columns, metrics: &[clutch::MetricInfo], method: &Method) -> Verdict {
     match &g.rule {
         Rule::Statistic { metric, statistic: stat, limit, upper } => {
             let worst = if *upper { f64::INFINITY } else { f64::NEG_INFINITY };
-            let vals = gated_values(results, *metric, worst);
-            let value = statistic_of(*stat, &vals, worst);
+            let vals = gated_values(cols, *metric, worst, u64::MAX);
+            let i = Statistic::ALL.iter().position(|s| s == stat).unwrap_or(0);
+            let value = statistics(&vals, worst)[i];
             let passed = if *upper { value <= *limit } else { value >= *limit };
-            let failed = results.iter().filter(|r| r.failed()).count();
+            let mut failed = 0;
+            cols.samples_pass(&[], u64::MAX, &mut |_, st, _| failed += usize::from(st.failed()));
             Verdict {
                 name: g.name.clone(),
                 passed,
@@ -178,7 +173,7 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
         }
         Rule::Exceedance { threshold, limit, confidence, .. } => probability_verdict(
             g,
-            &gated_events(&g.rule, results).unwrap_or_default(),
+            &gated_events(&g.rule, cols, u64::MAX).unwrap_or_else(|| Pop::of(&[])),
             *limit,
             *confidence,
             method,
@@ -194,7 +189,7 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
         },
         Rule::Failure { limit, confidence } => probability_verdict(
             g,
-            &gated_events(&g.rule, results).unwrap_or_default(),
+            &gated_events(&g.rule, cols, u64::MAX).unwrap_or_else(|| Pop::of(&[])),
             *limit,
             *confidence,
             method,
@@ -206,14 +201,14 @@ fn verdict(g: &Gate, results: &[&SampleResult], metrics: &[clutch::MetricInfo], 
 /// A probability gate decided on the one-sided upper bound of the probability of `events`.
 fn probability_verdict(
     g: &Gate,
-    events: &[(u64, bool)],
+    events: &Pop<'_>,
     limit: f64,
     confidence: f64,
     method: &Method,
     what: &str,
 ) -> Verdict {
-    let n = events.len() as u64;
-    let k = events.iter().filter(|e| e.1).count() as u64;
+    let n = events.n;
+    let k = super::intervals::count(events);
     let upper = method.probability_upper(events, confidence);
     Verdict {
         name: g.name.clone(),
@@ -233,6 +228,12 @@ fn probability_verdict(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::exec::SampleResult;
+
+    /// The verdicts of results held in memory.
+    fn verdicts(robust: &Robust, results: &[SampleResult], rare: &[Rare]) -> Vec<Verdict> {
+        crate::analysis::gates::verdicts(robust, &Columns::of(robust, results), rare)
+    }
     use crate::spec::Design;
     use crate::spec::robust::QuantileName;
     use clutch::{Metrics, Status};

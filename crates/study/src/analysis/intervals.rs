@@ -36,7 +36,7 @@
 
 use statrs::distribution::{ContinuousCDF, StudentsT};
 
-use super::stats;
+use super::stats::{self, Pop};
 
 /// Points a replicate needs beyond a quantile, on average, for Woodruff's interval; below it
 /// the independent-sample one. At 1.6 a replicate (p95 of 256 samples in 8 replicates) it
@@ -61,7 +61,7 @@ pub fn replicate_interval(pooled: f64, reps: &[f64], conf: f64) -> Option<[f64; 
         return None;
     }
     let n = r.len() as f64;
-    let (_, sd) = stats::mean_std(&r);
+    let (_, sd) = stats::mean_std(&Pop::of(&r));
     let h = t_quantile(n - 1.0, conf) * sd / n.sqrt();
     Some([pooled - h, pooled + h])
 }
@@ -97,31 +97,31 @@ impl Method {
         }
     }
 
-    /// The values of `vals` (in sample order) of each replicate.
-    fn split<'v>(&self, vals: &'v [(u64, f64)]) -> Vec<Vec<f64>> {
-        let mut out = vec![Vec::new(); self.replicates as usize];
-        for &(s, v) in vals {
-            out[(s % self.replicates) as usize].push(v);
-        }
-        out
+    /// The replicate of sample s.
+    fn rep(&self, s: u64) -> usize {
+        (s % self.replicates) as usize
     }
 
-    /// The 95 % interval of the mean of `vals`: (sample index, finite value) pairs.
-    pub fn mean(&self, vals: &[(u64, f64)]) -> Option<[f64; 2]> {
-        let n = vals.len();
+    /// The 95 % interval of the mean of `vals`: (sample number, finite value) pairs.
+    pub fn mean(&self, vals: &Pop<'_>) -> Option<[f64; 2]> {
+        let n = vals.n;
         if n < 2 {
             return None;
         }
-        let (mean, sd) = stats::mean_std(&vals.iter().map(|p| p.1).collect::<Vec<_>>());
+        let (mean, sd) = stats::mean_std(vals);
         if self.qmc {
-            let reps: Vec<f64> = self
-                .split(vals)
-                .iter()
-                .map(|v| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 })
-                .collect();
+            // Each replicate's mean, summed in sample order.
+            let mut sums = vec![(-0.0f64, 0u64); self.replicates as usize];
+            vals.each(&mut |s, v| {
+                let r = &mut sums[self.rep(s)];
+                r.0 += v;
+                r.1 += 1;
+            });
+            let reps: Vec<f64> =
+                sums.iter().map(|&(sum, k)| if k == 0 { f64::NAN } else { sum / k as f64 }).collect();
             // Replicate means equal to rounding (a function of one stratified discrete input)
             // have no spread: the independent-sample interval instead.
-            let (_, s_r) = stats::mean_std(&reps);
+            let (_, s_r) = stats::mean_std(&Pop::of(&reps));
             if s_r > 1e-12 * mean.abs().max(sd) {
                 return replicate_interval(mean, &reps, 0.95);
             }
@@ -130,71 +130,72 @@ impl Method {
         Some([mean - h, mean + h])
     }
 
-    /// The 95 % interval of the type-7 p-quantile of `vals` ((sample index, value) pairs; a
-    /// value may be ±∞, a failed sample counted against a gate); `sorted` is the values sorted.
-    pub fn quantile(&self, vals: &[(u64, f64)], sorted: &[f64], p: f64) -> Option<[f64; 2]> {
-        let m = vals.len() as f64 / self.replicates as f64;
+    /// The 95 % interval of the type-7 p-quantile of `vals` ((sample number, value) pairs; a
+    /// value may be ±∞, a failed sample counted against a gate); `q` is its pooled p-quantile.
+    pub fn quantile(&self, vals: &Pop<'_>, q: f64, p: f64) -> Option<[f64; 2]> {
+        let m = vals.n as f64 / self.replicates as f64;
         if self.qmc && m * p.min(1.0 - p) >= QUANTILE_TAIL {
             // Woodruff (1952): the replicates' interval of the CDF at the pooled quantile,
             // F̂(q̂) ± t s_R/√R, mapped back through the pooled quantile function.
-            let q = stats::quantile_sorted(sorted, p);
-            let split = self.split(vals);
-            let counts: Vec<usize> = split.iter().map(|v| v.iter().filter(|x| **x <= q).count()).collect();
-            let reps: Vec<f64> =
-                counts.iter().zip(&split).map(|(k, v)| *k as f64 / v.len().max(1) as f64).collect();
+            let mut counts = vec![(0usize, 0usize); self.replicates as usize];
+            vals.each(&mut |s, x| {
+                let c = &mut counts[self.rep(s)];
+                c.0 += usize::from(x <= q);
+                c.1 += 1;
+            });
+            let reps: Vec<f64> = counts.iter().map(|(k, n)| *k as f64 / (*n).max(1) as f64).collect();
+            let below: Vec<usize> = counts.iter().map(|c| c.0).collect();
             // Equal fractions (one stratified parameter: every replicate holds the same count
             // below the quantile) have no spread: the independent-sample interval instead.
-            if spread(&counts)
+            if spread(&below)
                 && let Some([lo, hi]) = replicate_interval(p, &reps, 0.95)
             {
-                return Some([
-                    stats::quantile_sorted(sorted, lo.max(0.0)),
-                    stats::quantile_sorted(sorted, hi.min(1.0)),
-                ]);
+                let v = vals.quantiles(&[lo.max(0.0), hi.min(1.0)]);
+                return Some([v[0], v[1]]);
             }
         }
-        stats::quantile_ci(sorted, p, 0.95).map(|(a, b)| [a, b])
+        stats::quantile_ci(vals, p, 0.95).map(|(a, b)| [a, b])
     }
 
-    /// The probability of `events` on all samples and on each replicate, when the replicates'
-    /// interval applies: a QMC design, enough events a replicate ([`PROBABILITY_EVENTS`]), and
-    /// replicate estimates that differ (with one stratified parameter every replicate can hold
-    /// the same count, and R equal estimates have no spread to make an interval from).
-    fn replicate_probability(&self, events: &[(u64, bool)]) -> Option<(f64, Vec<f64>)> {
-        let n = events.len() as u64;
-        let k = events.iter().filter(|e| e.1).count() as u64;
+    /// The probability of `events` (1 for an event, 0 for none, by sample) on all samples and on
+    /// each replicate, when the replicates' interval applies: a QMC design, enough events a
+    /// replicate ([`PROBABILITY_EVENTS`]), and replicate estimates that differ (with one
+    /// stratified parameter every replicate can hold the same count, and R equal estimates have
+    /// no spread to make an interval from).
+    fn replicate_probability(&self, events: &Pop<'_>) -> Option<(f64, Vec<f64>)> {
+        let n = events.n;
+        let k = count(events);
         let per = k.min(n - k) as f64 / self.replicates as f64;
         if !(self.qmc && per >= PROBABILITY_EVENTS) {
             return None;
         }
         let mut hits = vec![(0u64, 0u64); self.replicates as usize];
-        for &(s, e) in events {
-            let h = &mut hits[(s % self.replicates) as usize];
-            h.0 += u64::from(e);
+        events.each(&mut |s, e| {
+            let h = &mut hits[self.rep(s)];
+            h.0 += u64::from(e == 1.0);
             h.1 += 1;
-        }
+        });
         let reps: Vec<f64> = hits.iter().map(|&(k, n)| k as f64 / n as f64).collect();
         let counts: Vec<u64> = hits.iter().map(|h| h.0).collect();
         spread(&counts).then_some((k as f64 / n as f64, reps))
     }
 
     /// The two-sided interval of a probability at confidence `conf` from the events of each
-    /// sample (sample index, whether the event happened): the replicates' t interval, or
+    /// sample (1 where the event happened, 0 where not): the replicates' t interval, or
     /// Clopper–Pearson (module docs), clipped to [0, 1].
-    pub fn probability(&self, events: &[(u64, bool)], conf: f64) -> [f64; 2] {
+    pub fn probability(&self, events: &Pop<'_>, conf: f64) -> [f64; 2] {
         if let Some((p, reps)) = self.replicate_probability(events)
             && let Some([lo, hi]) = replicate_interval(p, &reps, conf)
         {
             return [lo.max(0.0), hi.min(1.0)];
         }
-        let k = events.iter().filter(|e| e.1).count() as u64;
-        let (lo, hi) = stats::clopper_pearson(k, events.len() as u64, conf);
+        let (lo, hi) = stats::clopper_pearson(count(events), events.n, conf);
         [lo, hi]
     }
 
     /// The one-sided upper bound of a probability at confidence `conf` (any in (0, 1)): the
     /// replicates' p + t_{R−1}(conf) s_R/√R, or Clopper–Pearson's.
-    pub fn probability_upper(&self, events: &[(u64, bool)], conf: f64) -> f64 {
+    pub fn probability_upper(&self, events: &Pop<'_>, conf: f64) -> f64 {
         if let Some((p, reps)) = self.replicate_probability(events) {
             let r = reps.len() as f64;
             let mean = reps.iter().sum::<f64>() / r;
@@ -202,9 +203,15 @@ impl Method {
             let t = StudentsT::new(0.0, 1.0, r - 1.0).map_or(f64::NAN, |t| t.inverse_cdf(conf));
             return (p + t * sd / r.sqrt()).clamp(0.0, 1.0);
         }
-        let k = events.iter().filter(|e| e.1).count() as u64;
-        stats::clopper_pearson_upper(k, events.len() as u64, conf)
+        stats::clopper_pearson_upper(count(events), events.n, conf)
     }
+}
+
+/// The events of a 0/1 population.
+pub fn count(events: &Pop<'_>) -> u64 {
+    let mut k = 0;
+    events.each(&mut |_, e| k += u64::from(e == 1.0));
+    k
 }
 
 /// Whether the replicates' counts differ (an interval from their fractions then has a width that

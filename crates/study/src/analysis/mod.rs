@@ -2,6 +2,12 @@
 //! the same samples give the same bytes, however they were computed or sharded), as typed
 //! structs: [`Summary`] serialised is `summary.json`, and the HTML and JUnit writers read it.
 //!
+//! The results are never held: every statistic reads its population ([`stats::Pop`]) in passes
+//! over the run's columns ([`crate::exec::columns`]), sums in sample order (the bits of sums over
+//! a slice), order statistics and average ranks by selection with at most [`select::BUDGET`]
+//! values in memory ([`select`]), rank files in a scratch folder. A merge of 10⁸ runs needs
+//! buffers, not the runs.
+//!
 //! - Per metric, over the samples where it is defined (finite): moments and type-7 quantiles, and
 //!   distribution-free 95 % confidence intervals of the quantiles from order statistics.
 //! - Failure probability (any status but `locked`) with its 95 % Clopper–Pearson interval.
@@ -21,16 +27,19 @@ pub mod convergence;
 pub mod gates;
 pub mod intervals;
 pub mod rare;
+pub mod select;
 pub mod sobol;
 pub mod stats;
 pub mod tuning;
 
 pub use gates::{Verdict, verdicts};
 
+use crate::exec::Fan;
+use crate::exec::columns::{Col, Columns};
 use crate::exec::fan::FAN_DT;
-use crate::exec::{Fan, SampleResult};
 use crate::spec::Robust;
 use crate::spec::robust::QuantileName;
+use stats::{Pop, Ranks};
 
 /// One metric's statistics over the samples where it is defined.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -124,88 +133,111 @@ pub struct Summary {
     pub subset: Vec<rare::Rare>,
 }
 
-pub use crate::exec::results::samples;
-
-/// Most results whose statistics (all runs), and whose report's charts (the samples), are computed in parallel:
-/// above it one metric at a time, so that the columns of only one are held at once (at 10^6
-/// samples drawing a metric's charts at once took the peak memory from 263 to 358 MB).
+/// Most results whose statistics (all runs), and whose report's charts (the samples), are
+/// computed in parallel: above it one metric at a time, so that the scratch files and buffers of
+/// only one are in use at once.
 pub const PARALLEL_MAX: usize = 200_000;
 
 impl Summary {
-    /// The statistics of a study's results (in index order) with its gate verdicts.
-    pub fn new(study: &str, robust: &Robust, all: &[SampleResult], gates: Vec<Verdict>) -> Summary {
-        let results = samples(robust, all);
+    /// The statistics of a study's results (the columns of every run, in index order) with its
+    /// gate verdicts; `scratch` takes the rank files of the sensitivities (removed after).
+    pub fn new(
+        study: &str,
+        robust: &Robust,
+        cols: &Columns,
+        gates: Vec<Verdict>,
+        scratch: &std::path::Path,
+    ) -> crate::Result<Summary> {
         let method = intervals::Method::of(robust);
-        let n = results.len();
-        let failed = results.iter().filter(|r| r.failed()).count();
+        let n = cols.samples() as usize;
+        let mut failed = 0;
         let mut status_counts = BTreeMap::new();
-        for r in &results {
-            *status_counts.entry(r.status.name()).or_default() += 1;
-        }
-        let events: Vec<(u64, bool)> =
-            results.iter().enumerate().map(|(s, r)| (s as u64, r.failed())).collect();
+        cols.samples_pass(&[], u64::MAX, &mut |_, st, _| {
+            failed += usize::from(st.failed());
+            *status_counts.entry(st.name()).or_default() += 1;
+        });
+        let mut failed_runs = 0;
+        cols.runs_pass(&[], &mut |_, st, _| failed_runs += usize::from(st.failed()));
+        let events = Pop::new(|f| {
+            cols.samples_pass(&[], u64::MAX, &mut |s, st, _| f(s, if st.failed() { 1.0 } else { 0.0 }))
+        });
         let [lo, hi] = method.probability(&events, 0.95);
         let names = robust.parameter_names();
+        let d = names.len();
+        let io = |e| crate::Error::io(scratch, "cannot write the ranks of the sensitivities")(e);
         // Each metric's statistics, sensitivities and Sobol' indices, and the convergence series,
         // are independent: computed on the rayon pool (collected in metric order, so the numbers
-        // do not depend on the threads) up to PARALLEL_MAX samples, one metric at a time above
-        // (each metric's columns take 7 × 8 bytes a sample, and two at once would break the
-        // memory bound at 10^6 samples).
-        let parallel = all.len() <= PARALLEL_MAX;
-        let per_metric = |m: usize| {
+        // do not depend on the threads) up to PARALLEL_MAX runs, one metric at a time above.
+        let parallel = cols.runs as usize <= PARALLEL_MAX;
+        let per_metric = |m: usize| -> crate::Result<_> {
             // The samples where the metric is defined: its values and the parameters'.
-            let defined = || results.iter().filter(|r| r.metrics[m].is_finite());
-            let vals: Vec<f64> = defined().map(|r| r.metrics[m]).collect();
-            let indexed: Vec<(u64, f64)> = results
-                .iter()
-                .enumerate()
-                .filter(|(_, r)| r.metrics[m].is_finite())
-                .map(|(s, r)| (s as u64, r.metrics[m]))
-                .collect();
-            let summary = metric_summary(&indexed, &method);
-            let xs: Vec<Vec<f64>> =
-                (0..names.len()).map(|j| defined().map(|r| r.values[j]).collect()).collect();
-            let ranked = stats::ranks(&vals);
-            let sensitivity: BTreeMap<String, Option<f64>> = names
-                .iter()
-                .zip(&xs)
-                .map(|(p, x)| (p.clone(), stats::spearman_of_ranks(&stats::ranks(x), &ranked)))
-                .collect();
+            let defined = Pop::new(|f| {
+                cols.samples_pass(&[Col::Metric(m)], u64::MAX, &mut |s, _, v| {
+                    if v[0].is_finite() {
+                        f(s, v[0])
+                    }
+                })
+            });
+            let summary = metric_summary(&defined, &method);
+            let ranked = Ranks::new(&defined, scratch, &format!("ranks-{m}")).map_err(io)?;
+            let mut sensitivity = BTreeMap::new();
+            for (j, p) in names.iter().enumerate() {
+                let x = Pop::new(|f| {
+                    cols.samples_pass(&[Col::Metric(m), Col::Param(j)], u64::MAX, &mut |s, _, v| {
+                        if v[0].is_finite() {
+                            f(s, v[1])
+                        }
+                    })
+                });
+                let rx = Ranks::new(&x, scratch, &format!("ranks-{m}-{j}")).map_err(io)?;
+                sensitivity.insert(p.clone(), rx.spearman(&ranked).map_err(io)?);
+            }
+            let read: Vec<Col> = std::iter::once(Col::Metric(m)).chain((0..d).map(Col::Param)).collect();
+            let rows = |f: &mut dyn FnMut(&[f64])| {
+                let mut row = vec![0.0; d + 1];
+                cols.samples_pass(&read, u64::MAX, &mut |_, _, v| {
+                    if v[0].is_finite() {
+                        row[..d].copy_from_slice(&v[1..]);
+                        row[d] = v[0];
+                        f(&row)
+                    }
+                })
+            };
             let mut src = BTreeMap::new();
-            if let Some((coef, r2)) = stats::src(&xs, &vals) {
+            if let Some((coef, r2)) = stats::src(&rows, d) {
                 src.extend(names.iter().cloned().zip(coef));
                 src.insert("r2".into(), r2);
             }
-            let sobol = robust.sobol_indices.then(|| {
-                let b = sobol::blocks(all, robust.uncertain.len(), m);
-                sobol::indices(&b, b.len(), &names, robust.replicates)
-            });
-            (summary, sensitivity, src, sobol)
+            let sobol = robust
+                .sobol_indices
+                .then(|| sobol::indices(cols, m, cols.samples(), &names, robust.replicates));
+            Ok((summary, sensitivity, src, sobol))
         };
         let metric_count = robust.metrics.len();
-        let (per, convergence) = if parallel {
+        let (per, convergence): (crate::Result<Vec<_>>, _) = if parallel {
             rayon::join(
-                || (0..metric_count).into_par_iter().map(per_metric).collect::<Vec<_>>(),
-                || convergence::series(robust, all, &gates),
+                || (0..metric_count).into_par_iter().map(per_metric).collect(),
+                || convergence::series(robust, cols, &gates),
             )
         } else {
-            ((0..metric_count).map(per_metric).collect(), convergence::series(robust, all, &gates))
+            ((0..metric_count).map(per_metric).collect(), convergence::series(robust, cols, &gates))
         };
         let (mut metrics, mut sensitivity, mut regression, mut sobol) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for (a, b, c, d) in per {
+        for (a, b, c, d) in per? {
             metrics.push(a);
             sensitivity.push(b);
             regression.push(c);
             sobol.push(d);
         }
+        cols.check()?;
         let sobol =
             robust.sobol_indices.then(|| PerMetric(sobol.into_iter().flatten().collect(), robust.metrics));
-        Summary {
+        Ok(Summary {
             study: study.to_string(),
             samples: n,
-            runs: all.len(),
-            failed_runs: all.iter().filter(|r| r.failed()).count(),
+            runs: cols.runs as usize,
+            failed_runs,
             replicates: robust.replicates,
             intervals: method.describe(),
             convergence,
@@ -221,7 +253,7 @@ impl Summary {
             sensitivity: PerMetric(sensitivity, robust.metrics),
             regression: PerMetric(regression, robust.metrics),
             subset: Vec::new(),
-        }
+        })
     }
 
     /// Whether every gate passed.
@@ -240,15 +272,12 @@ impl Summary {
     }
 }
 
-/// A metric's statistics from its defined values (sample index, value), in sample order.
-fn metric_summary(indexed: &[(u64, f64)], method: &intervals::Method) -> MetricSummary {
-    let vals: Vec<f64> = indexed.iter().map(|p| p.1).collect();
-    let Some(s) = stats::summarize(&vals) else { return MetricSummary { n: 0, stats: None } };
-    let mut sorted = vals;
-    sorted.sort_by(f64::total_cmp);
+/// A metric's statistics from its defined values (sample number, value), in sample order.
+fn metric_summary(vals: &Pop<'_>, method: &intervals::Method) -> MetricSummary {
+    let Some(s) = stats::summarize(vals) else { return MetricSummary { n: 0, stats: None } };
     let mut ci95: BTreeMap<&'static str, Option<[f64; 2]>> =
-        QuantileName::ALL.iter().map(|q| (q.name(), method.quantile(indexed, &sorted, q.p()))).collect();
-    ci95.insert("mean", method.mean(indexed));
+        QuantileName::ALL.iter().map(|q| (q.name(), method.quantile(vals, s.quantile(*q), q.p()))).collect();
+    ci95.insert("mean", method.mean(vals));
     MetricSummary { n: s.n, stats: Some(MetricStats { summary: s, ci95 }) }
 }
 
@@ -411,6 +440,7 @@ pub fn outside(b: &Bands, nominal: &[clutch::Sample]) -> Option<Outside> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::exec::SampleResult;
     use clutch::Metrics;
 
     #[test]
@@ -439,7 +469,10 @@ mod tests {
             metrics,
         };
         let bad = SampleResult::failure(1, Box::new([]), "stalled");
-        let s = Summary::new("t", &robust, &[ok, bad], Vec::new());
+        let scratch = std::env::temp_dir().join(format!("summary-test-{}", std::process::id()));
+        std::fs::create_dir_all(&scratch).unwrap();
+        let s = Summary::new("t", &robust, &Columns::of(&robust, &[ok, bad]), Vec::new(), &scratch).unwrap();
+        std::fs::remove_dir_all(&scratch).unwrap();
         assert_eq!((s.samples, s.failed, s.count(Status::Failed), s.count(Status::Stalled)), (2, 1, 1, 0));
         let json = s.to_json().unwrap();
         let v: serde_json::Value = serde_json::from_str(&json).unwrap();

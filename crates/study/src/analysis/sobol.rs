@@ -30,7 +30,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::intervals::replicate_interval;
-use crate::exec::SampleResult;
+use crate::exec::columns::{Col, Columns};
 
 /// An estimate with its 95 % interval (null when it cannot be computed).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -64,77 +64,121 @@ pub struct Indices {
 /// Point estimates of one set of blocks: (S_i for each i, S_Ti for each i, 1 − Σ S_i, V).
 type Point = (Vec<f64>, Vec<f64>, f64, f64);
 
-/// The estimators on blocks `rows` (each: f_A, f_B, f_AB1..f_ABd); None when fewer than two
-/// blocks or the variance is zero.
-fn point(rows: &[&[f64]], d: usize) -> Option<Point> {
-    let n = rows.len();
-    if n < 2 {
-        return None;
-    }
-    // Values so large that their squares overflow are scaled by a power of two (exact; the
-    // indices are ratios, the variance is scaled back).
-    let s = super::stats::overflow_scale(rows.iter().flat_map(|r| r.iter().copied()));
-    let scaled: Vec<Vec<f64>>;
-    let rows: Vec<&[f64]> = if s == 1.0 {
-        rows.to_vec()
-    } else {
-        scaled = rows.iter().map(|r| r.iter().map(|v| v * s).collect()).collect();
-        scaled.iter().map(|r| r.as_slice()).collect()
-    };
-    let nf = n as f64;
-    let f0 = rows.iter().map(|r| r[0] + r[1]).sum::<f64>() / (2.0 * nf);
-    let v = rows.iter().map(|r| (r[0] - f0).powi(2) + (r[1] - f0).powi(2)).sum::<f64>() / (2.0 * nf - 1.0);
-    if !(v > 0.0) {
-        return None;
-    }
-    let mut first = Vec::with_capacity(d);
-    let mut total = Vec::with_capacity(d);
-    for i in 0..d {
-        let vi = rows.iter().map(|r| (r[1] - f0) * (r[2 + i] - r[0])).sum::<f64>() / nf;
-        let vti = rows.iter().map(|r| (r[0] - r[2 + i]).powi(2)).sum::<f64>() / (2.0 * nf);
-        first.push(vi / v);
-        total.push(vti / v);
-    }
-    let interaction = 1.0 - first.iter().sum::<f64>();
-    Some((first, total, interaction, v / s / s))
+/// The sums of one group of blocks (all of a prefix, or one replicate's), accumulated in block
+/// order over three passes: count and largest |value|, then f0, then the variances.
+#[derive(Clone)]
+struct Group {
+    n: usize,
+    max: f64,
+    f0: f64,
+    v: f64,
+    vi: Vec<f64>,
+    vti: Vec<f64>,
 }
 
-/// The blocks of metric `m` in the results of a Saltelli run (every run, in index order): for
-/// each block b, its values, or None when a run failed or left the metric undefined.
-pub fn blocks(results: &[SampleResult], d: usize, m: usize) -> Vec<Option<Vec<f64>>> {
-    results
-        .chunks(d + 2)
-        .map(|c| {
-            (c.len() == d + 2 && c.iter().all(|r| !r.failed() && r.metrics[m].is_finite()))
-                .then(|| c.iter().map(|r| r.metrics[m]).collect())
+/// The point estimates of the blocks' rows (f_A, f_B, f_AB1, …, f_ABd) of each group, from the
+/// sums of [`Group`]: as over the rows of the group in block order.
+fn points(
+    groups: &mut [Group],
+    d: usize,
+    pass: &dyn Fn(&mut dyn FnMut(usize, &[f64])),
+) -> Vec<Option<Point>> {
+    pass(&mut |g, r| {
+        let gr = &mut groups[g];
+        gr.n += 1;
+        gr.max = r.iter().fold(gr.max, |m, v| m.max(v.abs()));
+    });
+    let scales: Vec<f64> = groups.iter().map(|g| super::stats::overflow_scale([g.max])).collect();
+    pass(&mut |g, r| {
+        let s = scales[g];
+        groups[g].f0 += r[0] * s + r[1] * s;
+    });
+    for g in groups.iter_mut() {
+        g.f0 /= 2.0 * g.n as f64;
+    }
+    pass(&mut |g, r| {
+        let s = scales[g];
+        let gr = &mut groups[g];
+        let (a, b, f0) = (r[0] * s, r[1] * s, gr.f0);
+        gr.v += (a - f0).powi(2) + (b - f0).powi(2);
+        for i in 0..d {
+            let ab = r[2 + i] * s;
+            gr.vi[i] += (b - f0) * (ab - a);
+            gr.vti[i] += (a - ab).powi(2);
+        }
+    });
+    groups
+        .iter()
+        .zip(&scales)
+        .map(|(g, &s)| {
+            let nf = g.n as f64;
+            if g.n < 2 {
+                return None;
+            }
+            let v = g.v / (2.0 * nf - 1.0);
+            if !(v > 0.0) {
+                return None;
+            }
+            let first: Vec<f64> = g.vi.iter().map(|x| x / nf / v).collect();
+            let total: Vec<f64> = g.vti.iter().map(|x| x / (2.0 * nf) / v).collect();
+            let interaction = 1.0 - first.iter().sum::<f64>();
+            Some((first, total, interaction, v / s / s))
         })
         .collect()
 }
 
-/// The indices of the first `n` blocks of `blocks` (in block order), with intervals from
-/// `replicates` replicates; None when no estimate exists (too few blocks, zero variance).
-pub fn indices(blocks: &[Option<Vec<f64>>], n: usize, names: &[String], replicates: u64) -> Option<Indices> {
+/// The first `n` blocks of d + 2 runs of metric m: `f(block, Some(rows))` for a block whose runs
+/// all ran cleanly with the metric defined, `f(block, None)` for the others.
+fn blocks(cols: &Columns, d: usize, m: usize, n: u64, f: &mut dyn FnMut(u64, Option<&[f64]>)) {
+    let k = d + 2;
+    let mut row = Vec::with_capacity(k);
+    let mut ok = true;
+    cols.runs_pass(&[Col::Metric(m)], &mut |i, st, v| {
+        if i / k as u64 >= n {
+            return;
+        }
+        row.push(v[0]);
+        ok &= !st.failed() && v[0].is_finite();
+        if row.len() == k {
+            f(i / k as u64, ok.then_some(row.as_slice()));
+            row.clear();
+            ok = true;
+        }
+    });
+}
+
+/// Sobol' indices of metric m from the first `n` blocks of the run (with their replicates'
+/// intervals); None without enough valid blocks or variance.
+pub fn indices(cols: &Columns, m: usize, n: u64, names: &[String], replicates: u64) -> Option<Indices> {
     let d = names.len();
-    let used: Vec<(usize, &[f64])> =
-        blocks[..n].iter().enumerate().filter_map(|(b, v)| v.as_deref().map(|v| (b, v))).collect();
-    let all: Vec<&[f64]> = used.iter().map(|u| u.1).collect();
-    let (first, total, inter, v) = point(&all, d)?;
-    let reps: Vec<Option<Point>> = (0..replicates)
-        .map(|r| {
-            let rows: Vec<&[f64]> =
-                used.iter().filter(|u| u.0 as u64 % replicates == r).map(|u| u.1).collect();
-            point(&rows, d)
+    let empty = Group { n: 0, max: 0.0, f0: -0.0, v: -0.0, vi: vec![-0.0; d], vti: vec![-0.0; d] };
+    // Group 0: every valid block; group 1 + r: replicate r's.
+    let mut groups = vec![empty; 1 + replicates as usize];
+    let (mut used, mut all) = (0usize, 0u64);
+    blocks(cols, d, m, n, &mut |_, rows| {
+        all += 1;
+        used += usize::from(rows.is_some());
+    });
+    let pass = |f: &mut dyn FnMut(usize, &[f64])| {
+        blocks(cols, d, m, n, &mut |b, rows| {
+            if let Some(r) = rows {
+                f(0, r);
+                f(1 + (b % replicates) as usize, r);
+            }
         })
-        .collect();
+    };
+    let pts = points(&mut groups, d, &pass);
+    let (first, total, inter, v) = pts[0].clone()?;
+    let reps = &pts[1..];
     let joint = 1.0 - 0.05 / (2 * d) as f64;
     let interval = |pooled: f64, conf: f64, pick: &dyn Fn(&Point) -> f64| {
         let est: Vec<f64> = reps.iter().map(|p| p.as_ref().map_or(f64::NAN, pick)).collect();
         Estimate { estimate: pooled, ci95: replicate_interval(pooled, &est, conf) }
     };
     Some(Indices {
-        blocks: used.len(),
+        blocks: used,
         confidence: joint,
-        dropped: n - used.len(),
+        dropped: all as usize - used,
         variance: v,
         first: names
             .iter()
@@ -153,6 +197,12 @@ pub fn indices(blocks: &[Option<Vec<f64>>], n: usize, names: &[String], replicat
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The point estimates of one group of rows.
+    fn point(rows: &[&[f64]], d: usize) -> Option<Point> {
+        let mut g = vec![Group { n: 0, max: 0.0, f0: -0.0, v: -0.0, vi: vec![-0.0; d], vti: vec![-0.0; d] }];
+        points(&mut g, d, &|f| rows.iter().for_each(|r| f(0, r))).remove(0)
+    }
 
     #[test]
     fn an_additive_model_by_hand() {
@@ -189,10 +239,21 @@ mod tests {
     #[test]
     fn a_block_with_a_failed_run_is_dropped_and_counted() {
         let names = vec!["x1".to_string()];
-        let mut blocks: Vec<Option<Vec<f64>>> =
-            (0..40).map(|b| Some(vec![b as f64, (b * 7 % 40) as f64, (b * 7 % 40) as f64])).collect();
-        blocks[3] = None;
-        let ix = indices(&blocks, 40, &names, 4).unwrap();
+        // 40 blocks of (f_A, f_B, f_AB1) = (b, 7b mod 40, 7b mod 40); block 3's A run failed.
+        let mut results = Vec::new();
+        for b in 0..40u64 {
+            for (k, v) in [b as f64, (b * 7 % 40) as f64, (b * 7 % 40) as f64].into_iter().enumerate() {
+                let index = 3 * b + k as u64;
+                let mut r = crate::exec::SampleResult::failure(index, Box::new([]), "");
+                if b != 3 || k != 0 {
+                    r.status = clutch::Status::Locked;
+                    r.metrics[0] = v;
+                }
+                results.push(r);
+            }
+        }
+        let blocks = crate::exec::columns::Columns::from_results(&results, 0, 1, 3);
+        let ix = indices(&blocks, 0, 40, &names, 4).unwrap();
         assert_eq!((ix.blocks, ix.dropped), (39, 1));
         // f_AB1 = f_B: y depends on x1 alone, so S_1 = S_T1 = 1 up to sampling.
         assert!(ix.total["x1"].ci95.is_some());

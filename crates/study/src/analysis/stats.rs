@@ -31,6 +31,77 @@
 use nalgebra::{DMatrix, DVector};
 use statrs::distribution::{Binomial, DiscreteCDF};
 
+/// A population of values read in passes, never held: each pass calls its argument on every
+/// (sample number, value) in sample order (sums over it in that order give the bits of sums
+/// over a slice of the values); `n` values. The statistics below take one; a slice is one too
+/// ([`Pop::of`]).
+pub struct Pop<'a> {
+    /// Values a pass yields.
+    pub n: u64,
+    pass: Box<dyn Fn(&mut dyn FnMut(u64, f64)) + Sync + 'a>,
+}
+
+impl<'a> Pop<'a> {
+    /// The population `pass` yields (one pass counts it).
+    pub fn new(pass: impl Fn(&mut dyn FnMut(u64, f64)) + Sync + 'a) -> Pop<'a> {
+        let mut n = 0;
+        pass(&mut |_, _| n += 1);
+        Pop { n, pass: Box::new(pass) }
+    }
+
+    /// The values of a slice, sample s the s-th.
+    pub fn of(values: &'a [f64]) -> Pop<'a> {
+        Pop {
+            n: values.len() as u64,
+            pass: Box::new(move |f| values.iter().enumerate().for_each(|(s, v)| f(s as u64, *v))),
+        }
+    }
+
+    /// One pass.
+    pub fn each(&self, f: &mut dyn FnMut(u64, f64)) {
+        (self.pass)(f)
+    }
+
+    /// `init` folded with `f` over the values in sample order (as `Iterator::fold`).
+    pub fn fold(&self, init: f64, f: impl Fn(f64, f64) -> f64) -> f64 {
+        let mut acc = init;
+        self.each(&mut |_, v| acc = f(acc, v));
+        acc
+    }
+
+    /// The sum in sample order (as `Iterator::sum`: from −0.0).
+    pub fn sum_of(&self, f: impl Fn(f64) -> f64) -> f64 {
+        self.fold(-0.0, |a, v| a + f(v))
+    }
+
+    /// The values at 0-based positions `at` of the ascending order (`f64::total_cmp`), with
+    /// bounded memory ([`super::select::order_statistics`]).
+    pub fn order(&self, at: &[u64]) -> Vec<f64> {
+        super::select::order_statistics(&|f: &mut dyn FnMut(f64)| self.each(&mut |_, v| f(v)), self.n, at)
+    }
+
+    /// The type-7 p-quantile ([`quantile_sorted`]).
+    pub fn quantile(&self, p: f64) -> f64 {
+        self.quantiles(&[p])[0]
+    }
+
+    /// Type-7 quantiles at each of `ps`, from one selection.
+    pub fn quantiles(&self, ps: &[f64]) -> Vec<f64> {
+        if self.n == 0 {
+            return vec![f64::NAN; ps.len()];
+        }
+        let at: Vec<u64> = ps
+            .iter()
+            .flat_map(|p| {
+                let (lo, hi, _) = type7(self.n, *p);
+                [lo, hi]
+            })
+            .collect();
+        let v = self.order(&at);
+        ps.iter().zip(v.chunks(2)).map(|(p, ab)| interpolate(ab[0], ab[1], type7(self.n, *p).2)).collect()
+    }
+}
+
 /// Summary statistics of one column of finite values (serialised without `n`, which its
 /// container states).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -75,61 +146,58 @@ impl Summary {
 /// computed on scaled values and scaled back are the unscaled ones bit for bit wherever those
 /// neither overflow nor underflow.
 pub fn overflow_scale(values: impl IntoIterator<Item = f64>) -> f64 {
-    let max = values.into_iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    scale_for(values.into_iter().fold(0.0f64, |m, v| m.max(v.abs())))
+}
+
+/// [`overflow_scale`] of values whose largest |value| is `max`.
+fn scale_for(max: f64) -> f64 {
     let out = max > 2f64.powi(500) || (max > 0.0 && max < 2f64.powi(-500));
     if out && max.is_finite() { 2f64.powi(-(max.log2().floor() as i32)) } else { 1.0 }
 }
 
 /// Mean and sample standard deviation (n − 1; NaN for one value) of finite values, two-pass, in
-/// index order, on values scaled by [`overflow_scale`].
-pub fn mean_std(values: &[f64]) -> (f64, f64) {
-    let n = values.len();
-    let s = overflow_scale(values.iter().copied());
-    let mean = values.iter().map(|v| v * s).sum::<f64>() / n as f64;
-    let std = if n > 1 {
-        (values.iter().map(|v| (v * s - mean).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
-    } else {
-        f64::NAN
-    };
+/// sample order, on values scaled by [`overflow_scale`].
+pub fn mean_std(values: &Pop<'_>) -> (f64, f64) {
+    let n = values.n;
+    let s = scale_for(values.fold(0.0f64, |m, v| m.max(v.abs())));
+    let mean = values.sum_of(|v| v * s) / n as f64;
+    let std =
+        if n > 1 { (values.sum_of(|v| (v * s - mean).powi(2)) / (n - 1) as f64).sqrt() } else { f64::NAN };
     (mean / s, std / s)
 }
 
 /// Summary of `values`, which must all be finite (the caller filters).
-/// `None` when empty. Sums run in index order (deterministic).
-pub fn summarize(values: &[f64]) -> Option<Summary> {
-    let n = values.len();
+/// `None` when empty. Sums run in sample order (deterministic).
+pub fn summarize(values: &Pop<'_>) -> Option<Summary> {
+    let n = values.n;
     if n == 0 {
         return None;
     }
     let (mean, std) = mean_std(values);
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let q = |p| quantile_sorted(&sorted, p);
+    let q = values.quantiles(&[0.0, 1.0, 0.05, 0.50, 0.95, 0.99]);
     Some(Summary {
-        n,
+        n: n as usize,
         mean,
         std,
-        min: sorted[0],
-        max: sorted[n - 1],
-        p05: q(0.05),
-        p50: q(0.50),
-        p95: q(0.95),
-        p99: q(0.99),
+        min: q[0],
+        max: q[1],
+        p05: q[2],
+        p50: q[3],
+        p95: q[4],
+        p99: q[5],
     })
 }
 
-/// Hyndman–Fan type-7 quantile (linear interpolation between order
-/// statistics, numpy's default) of ascending `sorted`. `p` is clamped to
-/// `[0, 1]`; `NaN` for an empty slice.
-pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
-    let n = sorted.len();
-    if n == 0 {
-        return f64::NAN;
-    }
+/// The two 0-based order statistics a type-7 p-quantile of n ≥ 1 values interpolates between,
+/// and the fraction of the way from the first to the second (`p` clamped to [0, 1]).
+fn type7(n: u64, p: f64) -> (u64, u64, f64) {
     let h = (n - 1) as f64 * p.clamp(0.0, 1.0);
-    let lo = h.floor() as usize;
-    let hi = (lo + 1).min(n - 1);
-    let (a, b, frac) = (sorted[lo], sorted[hi], h - lo as f64);
+    let lo = h.floor() as u64;
+    (lo, (lo + 1).min(n - 1), h - lo as f64)
+}
+
+/// The type-7 quantile between order statistics a ≤ b, a fraction `frac` of the way.
+fn interpolate(a: f64, b: f64, frac: f64) -> f64 {
     // On an order statistic, or between equal ones, the quantile is that value; between an
     // infinite value (a failed sample counted as ±∞ by a gate) and a finite one it is the
     // infinite one, the limit of the formula (which would give 0 × ∞ or ∞ − ∞, a NaN).
@@ -145,12 +213,30 @@ pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
     }
 }
 
+/// Hyndman–Fan type-7 quantile (linear interpolation between order
+/// statistics, numpy's default) of ascending `sorted`. `p` is clamped to
+/// `[0, 1]`; `NaN` for an empty slice.
+pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
+    let n = sorted.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let (lo, hi, frac) = type7(n as u64, p);
+    interpolate(sorted[lo as usize], sorted[hi as usize], frac)
+}
+
 /// Distribution-free confidence interval for the `p`-quantile from order
 /// statistics of ascending `sorted`: `(x_(l), x_(u))` with `l, u` from
 /// Binomial(n, p), equal tails, coverage `>= conf` for continuous data.
 /// `None` if `n` is too small for that coverage (or `p`, `conf` not in `(0, 1)`).
-pub fn quantile_ci(sorted: &[f64], p: f64, conf: f64) -> Option<(f64, f64)> {
-    let n = sorted.len() as u64;
+pub fn quantile_ci(values: &Pop<'_>, p: f64, conf: f64) -> Option<(f64, f64)> {
+    let (l, u) = quantile_ci_ranks(values.n, p, conf)?;
+    let v = values.order(&[l - 1, u - 1]);
+    Some((v[0], v[1]))
+}
+
+/// The 1-based order statistics `(l, u)` of [`quantile_ci`] for n values.
+fn quantile_ci_ranks(n: u64, p: f64, conf: f64) -> Option<(u64, u64)> {
     if n == 0 || !(p > 0.0 && p < 1.0 && conf > 0.0 && conf < 1.0) {
         return None;
     }
@@ -169,7 +255,7 @@ pub fn quantile_ci(sorted: &[f64], p: f64, conf: f64) -> Option<(f64, f64)> {
     let l = first(&|k| b.cdf(k) > tail);
     // u - 1 = smallest k with P(B > k) <= tail.
     let u = first(&|k| b.sf(k) <= tail) + 1;
-    (l >= 1 && u <= n).then(|| (sorted[l as usize - 1], sorted[u as usize - 1]))
+    (l >= 1 && u <= n).then_some((l, u))
 }
 
 /// Clopper–Pearson exact two-sided interval for `k` successes in `n` trials at
@@ -302,98 +388,164 @@ fn beta_reg_fraction(a: f64, b: f64, x: f64) -> f64 {
     ln_beta_front(a, b, x).exp() * h / a
 }
 
-/// Average ranks (1-based) of `x`; tied values share the mean of their ranks.
-pub fn ranks(x: &[f64]) -> Vec<f64> {
-    let mut idx: Vec<usize> = (0..x.len()).collect();
-    idx.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
-    let mut r = vec![0.0; x.len()];
-    let mut start = 0;
-    while start < idx.len() {
-        let mut end = start + 1;
-        while end < idx.len() && x[idx[end]] == x[idx[start]] {
-            end += 1;
+/// A population's average ranks (1-based; tied values share the mean of the ranks they span), in
+/// sample order, in a file of little-endian f64 (ranked with bounded memory,
+/// [`super::select::ranks`]): a column correlated with several others is ranked once.
+pub struct Ranks {
+    path: std::path::PathBuf,
+    /// Values ranked.
+    pub n: u64,
+}
+
+impl Ranks {
+    /// Ranks `values` into the file `name` of the folder `scratch`.
+    pub fn new(values: &Pop<'_>, scratch: &std::path::Path, name: &str) -> std::io::Result<Ranks> {
+        use std::io::Write;
+        let path = scratch.join(name);
+        let mut w = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(&path)?);
+        let mut failed = None;
+        super::select::ranks(
+            &|f: &mut dyn FnMut(f64)| values.each(&mut |_, v| f(v)),
+            values.n,
+            scratch,
+            &mut |r| {
+                if failed.is_none()
+                    && let Err(e) = w.write_all(&r.to_le_bytes())
+                {
+                    failed = Some(e);
+                }
+            },
+        )?;
+        if let Some(e) = failed {
+            return Err(e);
         }
-        let avg = (start + end + 1) as f64 / 2.0; // mean of ranks start+1 ..= end
-        idx[start..end].iter().for_each(|&i| r[i] = avg);
-        start = end;
+        w.flush()?;
+        Ok(Ranks { path, n: values.n })
     }
-    r
-}
 
-/// Pearson correlation; `None` if either column has zero variance.
-fn pearson(x: &[f64], y: &[f64]) -> Option<f64> {
-    let n = x.len() as f64;
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in x.iter().zip(y) {
-        let (dx, dy) = (a - mx, b - my);
-        sxy += dx * dy;
-        sxx += dx * dx;
-        syy += dy * dy;
+    /// The ranks, in sample order.
+    fn each(&self, f: &mut dyn FnMut(f64)) -> std::io::Result<()> {
+        use std::io::Read;
+        let mut r = std::io::BufReader::with_capacity(1 << 16, std::fs::File::open(&self.path)?);
+        let mut b = [0u8; 8];
+        for _ in 0..self.n {
+            r.read_exact(&mut b)?;
+            f(f64::from_le_bytes(b));
+        }
+        Ok(())
     }
-    (sxx > 0.0 && syy > 0.0).then(|| (sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0))
-}
 
-/// Spearman rank correlation (Pearson correlation of average ranks, so ties
-/// are handled exactly). `None` when lengths differ, `n < 3`, or either
-/// column is constant.
-pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
-    spearman_of_ranks(&ranks(x), &ranks(y))
-}
-
-/// [`spearman`] from the columns' [`ranks`] (a column correlated with several others is ranked
-/// once).
-pub fn spearman_of_ranks(rx: &[f64], ry: &[f64]) -> Option<f64> {
-    if rx.len() != ry.len() || rx.len() < 3 {
-        return None;
+    /// Spearman's ρ of two populations of the same samples from their ranks: Pearson's
+    /// correlation of the ranks (sums in sample order). `None` when the lengths differ, n < 3,
+    /// or either population is constant.
+    pub fn spearman(&self, other: &Ranks) -> std::io::Result<Option<f64>> {
+        use std::io::Read;
+        if self.n != other.n || self.n < 3 {
+            return Ok(None);
+        }
+        let n = self.n as f64;
+        let mean = |r: &Ranks| -> std::io::Result<f64> {
+            let mut sum = -0.0;
+            r.each(&mut |v| sum += v)?;
+            Ok(sum / n)
+        };
+        let (mx, my) = (mean(self)?, mean(other)?);
+        let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+        let mut ry = std::io::BufReader::with_capacity(1 << 16, std::fs::File::open(&other.path)?);
+        let mut b = [0u8; 8];
+        let mut err = None;
+        self.each(&mut |a| {
+            if err.is_some() {
+                return;
+            }
+            if let Err(e) = ry.read_exact(&mut b) {
+                err = Some(e);
+                return;
+            }
+            let (dx, dy) = (a - mx, f64::from_le_bytes(b) - my);
+            sxy += dx * dy;
+            sxx += dx * dx;
+            syy += dy * dy;
+        })?;
+        if let Some(e) = err {
+            return Err(e);
+        }
+        Ok((sxx > 0.0 && syy > 0.0).then(|| (sxy / (sxx * syy).sqrt()).clamp(-1.0, 1.0)))
     }
-    pearson(rx, ry)
 }
 
-/// Mean and sample sd of a column, as [`summarize`] computes them (no sorted copy); `None` if
-/// the column is constant.
-fn mean_sd(v: &[f64]) -> Option<(f64, f64)> {
-    if v.len() < 2 {
+impl Drop for Ranks {
+    fn drop(&mut self) {
+        std::fs::remove_file(&self.path).ok();
+    }
+}
+
+/// Mean and sample sd of a column, as [`summarize`] computes them (no order statistics); `None`
+/// if the column is constant.
+fn mean_sd(v: &Pop<'_>) -> Option<(f64, f64)> {
+    if v.n < 2 {
         return None;
     }
     let (mean, sd) = mean_std(v);
     (sd > 0.0).then_some((mean, sd))
 }
 
-/// Standardized regression coefficients of `y` on the columns `xs` (each of
-/// `y.len()` values): least squares of standardized `y` on standardized
+/// Rows read in passes: each pass calls its argument on every row (a slice of the same length),
+/// in sample order.
+pub type Rows<'a> = &'a (dyn Fn(&mut dyn FnMut(&[f64])) + Sync);
+
+/// Standardized regression coefficients of the last column of `rows` (y) on the `p` columns
+/// before it: least squares of standardized `y` on standardized
 /// columns, one coefficient per column, and the model's `R²`. Solved through
 /// the normal equations: the p × p correlation matrix `XᵀX` (SVD of that small
 /// matrix), the standardized values computed where they are used, so the
-/// memory is p × p, whatever `n`.
-/// `None` when a column or `y` is constant, lengths differ, `n <= columns`,
+/// memory is p × p, whatever `n`, and the rows are read in passes (each sum accumulated in
+/// sample order).
+/// `None` when a column or `y` is constant, `n <= columns`,
 /// there are no columns, or the columns are (numerically) collinear
 /// (condition number of `XᵀX` above 1e12).
-pub fn src(xs: &[Vec<f64>], y: &[f64]) -> Option<(Vec<f64>, f64)> {
-    let (n, p) = (y.len(), xs.len());
-    if p == 0 || n <= p || xs.iter().any(|c| c.len() != n) {
+pub fn src(rows: Rows<'_>, p: usize) -> Option<(Vec<f64>, f64)> {
+    let col = |j: usize| {
+        Pop::new(move |f| {
+            let mut s = 0;
+            rows(&mut |r| {
+                f(s, r[j]);
+                s += 1;
+            })
+        })
+    };
+    let y = col(p);
+    let n = y.n as usize;
+    if p == 0 || n <= p {
         return None;
     }
-    let (my, sy) = mean_sd(y)?;
-    let ms = xs.iter().map(|c| mean_sd(c)).collect::<Option<Vec<_>>>()?;
-    let z = |j: usize, i: usize| (xs[j][i] - ms[j].0) / ms[j].1;
-    let zy = |i: usize| (y[i] - my) / sy;
-    // Sums in index order: the same samples give the same bits.
-    let xtx = DMatrix::from_fn(p, p, |a, b| (0..n).map(|i| z(a, i) * z(b, i)).sum::<f64>());
-    let xty = DVector::from_fn(p, |a, _| (0..n).map(|i| z(a, i) * zy(i)).sum::<f64>());
+    let (my, sy) = mean_sd(&y)?;
+    let ms = (0..p).map(|j| mean_sd(&col(j))).collect::<Option<Vec<_>>>()?;
+    let z = |r: &[f64], j: usize| (r[j] - ms[j].0) / ms[j].1;
+    let zy = |r: &[f64]| (r[p] - my) / sy;
+    // Each sum in sample order (its own accumulator): the same samples give the same bits.
+    let mut xtx = DMatrix::from_element(p, p, -0.0);
+    let mut xty = DVector::from_element(p, -0.0);
+    rows(&mut |r| {
+        for a in 0..p {
+            for b in 0..p {
+                xtx[(a, b)] += z(r, a) * z(r, b);
+            }
+            xty[a] += z(r, a) * zy(r);
+        }
+    });
     let svd = xtx.svd(true, true);
     let (smax, smin) = (svd.singular_values.max(), svd.singular_values.min());
     if smin.is_nan() || smin <= smax * 1e-12 {
         return None;
     }
     let b = svd.solve(&xty, 0.0).ok()?;
-    let resid: f64 = (0..n)
-        .map(|i| {
-            let fit: f64 = (0..p).map(|j| b[j] * z(j, i)).sum();
-            (zy(i) - fit).powi(2)
-        })
-        .sum();
-    let total: f64 = (0..n).map(|i| zy(i) * zy(i)).sum();
+    let (mut resid, mut total) = (-0.0, -0.0);
+    rows(&mut |r| {
+        let fit: f64 = (0..p).map(|j| b[j] * z(r, j)).sum();
+        resid += (zy(r) - fit).powi(2);
+        total += zy(r) * zy(r);
+    });
     Some((b.iter().copied().collect(), 1.0 - resid / total))
 }
 
@@ -404,6 +556,52 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use rand_distr::{Normal, StandardNormal};
     use statrs::distribution::Discrete;
+
+    /// Spearman's ρ of two slices through [`Ranks`] files in a temporary folder.
+    fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
+        let dir = scratch();
+        let (rx, ry) =
+            (Ranks::new(&Pop::of(x), &dir, "x").unwrap(), Ranks::new(&Pop::of(y), &dir, "y").unwrap());
+        let r = rx.spearman(&ry).unwrap();
+        drop((rx, ry));
+        std::fs::remove_dir_all(&dir).unwrap();
+        r
+    }
+
+    /// The average ranks of a slice through a [`Ranks`] file.
+    fn ranks(x: &[f64]) -> Vec<f64> {
+        let dir = scratch();
+        let r = Ranks::new(&Pop::of(x), &dir, "x").unwrap();
+        let mut out = Vec::new();
+        r.each(&mut |v| out.push(v)).unwrap();
+        drop(r);
+        std::fs::remove_dir_all(&dir).unwrap();
+        out
+    }
+
+    /// A new temporary folder.
+    fn scratch() -> std::path::PathBuf {
+        use std::sync::atomic::{AtomicU64, Ordering};
+        static N: AtomicU64 = AtomicU64::new(0);
+        let d = std::env::temp_dir().join(format!(
+            "stats-test-{}-{}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        ));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// The SRC of columns `xs` and `y` as rows.
+    fn src(xs: &[Vec<f64>], y: &[f64]) -> Option<(Vec<f64>, f64)> {
+        let rows = |f: &mut dyn FnMut(&[f64])| {
+            for i in 0..y.len() {
+                let r: Vec<f64> = xs.iter().map(|c| c[i]).chain([y[i]]).collect();
+                f(&r)
+            }
+        };
+        crate::analysis::stats::src(&rows, xs.len())
+    }
 
     fn normals(n: usize, seed: u64) -> Vec<f64> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -426,7 +624,7 @@ mod tests {
     #[test]
     fn summary_of_standard_normal() {
         let n = 100_000;
-        let s = summarize(&normals(n, 1)).unwrap();
+        let s = summarize(&Pop::of(&normals(n, 1))).unwrap();
         let se = 1.0 / (n as f64).sqrt(); // 0.00316
         assert_eq!(s.n, n);
         assert!(close(s.mean, 0.0, 4.0 * se), "mean {}", s.mean);
@@ -444,29 +642,29 @@ mod tests {
     #[test]
     fn moments_of_huge_values_do_not_overflow() {
         // 1e300 and 3e300: mean 2e300, std √2 · 1e300 (the squares alone would be ∞).
-        let s = summarize(&[1e300, 3e300]).unwrap();
+        let s = summarize(&Pop::of(&[1e300, 3e300])).unwrap();
         assert!((s.mean / 2e300 - 1.0).abs() < 1e-15 && (s.std / (2f64.sqrt() * 1e300) - 1.0).abs() < 1e-15);
         // And tiny ones: 1e-300 and 3e-300 (the squares alone would be 0).
-        let s = summarize(&[1e-300, 3e-300]).unwrap();
+        let s = summarize(&Pop::of(&[1e-300, 3e-300])).unwrap();
         assert!((s.std / (2f64.sqrt() * 1e-300) - 1.0).abs() < 1e-15, "{}", s.std);
         // Ordinary values: exactly the unscaled formula.
         let v = [0.1, 0.7, 2.5, -3.0];
         let m = v.iter().sum::<f64>() / 4.0;
         let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 3.0).sqrt();
-        assert_eq!(mean_std(&v), (m, sd));
+        assert_eq!(mean_std(&Pop::of(&v)), (m, sd));
     }
 
     #[test]
     fn summary_small_and_deterministic() {
-        assert!(summarize(&[]).is_none());
-        let one = summarize(&[3.0]).unwrap();
+        assert!(summarize(&Pop::of(&[])).is_none());
+        let one = summarize(&Pop::of(&[3.0])).unwrap();
         assert_eq!((one.mean, one.min, one.max, one.p05, one.p99), (3.0, 3.0, 3.0, 3.0, 3.0));
         assert!(one.std.is_nan());
-        let s = summarize(&[4.0, 1.0, 3.0, 2.0]).unwrap();
+        let s = summarize(&Pop::of(&[4.0, 1.0, 3.0, 2.0])).unwrap();
         assert_eq!((s.mean, s.min, s.max, s.p50), (2.5, 1.0, 4.0, 2.5));
         assert!(close(s.std, (5.0f64 / 3.0).sqrt(), 1e-15));
         let v = normals(1000, 9);
-        assert_eq!(summarize(&v), summarize(&v));
+        assert_eq!(summarize(&Pop::of(&v)), summarize(&Pop::of(&v)));
     }
 
     #[test]
@@ -488,16 +686,16 @@ mod tests {
     fn quantile_ci_small_cases() {
         let x: Vec<f64> = (1..=5).map(f64::from).collect();
         // n = 5, median: P(B <= 0) = 1/32 = 0.03125 > 0.025, so no 95 % CI.
-        assert!(quantile_ci(&x, 0.5, 0.95).is_none());
+        assert!(quantile_ci(&Pop::of(&x), 0.5, 0.95).is_none());
         // At 90 %: l = 1, u = 5, coverage 1 - 2/32 = 0.9375.
-        assert_eq!(quantile_ci(&x, 0.5, 0.90), Some((1.0, 5.0)));
+        assert_eq!(quantile_ci(&Pop::of(&x), 0.5, 0.90), Some((1.0, 5.0)));
         // n = 100 median 95 %: classical order statistics 40 and 61.
         let y: Vec<f64> = (1..=100).map(f64::from).collect();
-        assert_eq!(quantile_ci(&y, 0.5, 0.95), Some((40.0, 61.0)));
+        assert_eq!(quantile_ci(&Pop::of(&y), 0.5, 0.95), Some((40.0, 61.0)));
         // p95 with n = 59 at 95 % needs more data on the upper side.
         let z: Vec<f64> = (1..=59).map(f64::from).collect();
-        assert!(quantile_ci(&z, 0.95, 0.95).is_none());
-        assert!(quantile_ci(&[], 0.5, 0.9).is_none());
+        assert!(quantile_ci(&Pop::of(&z), 0.95, 0.95).is_none());
+        assert!(quantile_ci(&Pop::of(&[]), 0.5, 0.9).is_none());
     }
 
     #[test]
@@ -508,7 +706,7 @@ mod tests {
         for _ in 0..reps {
             let mut v: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
             v.sort_by(f64::total_cmp);
-            let (lo, hi) = quantile_ci(&v, 0.5, 0.95).unwrap();
+            let (lo, hi) = quantile_ci(&Pop::of(&v), 0.5, 0.95).unwrap();
             assert!(lo < hi);
             covered += usize::from(lo <= 0.5 && 0.5 <= hi);
         }
@@ -705,7 +903,7 @@ mod tests {
         assert!(close(r2, 13.0 / 13.01, 2e-4), "{r2}");
         // Exact identity with the sample moments: SRC_j = b_j · sd(x_j) / sd(y)
         // where b are the raw OLS slopes; with b ≈ (2, -1) to within noise.
-        let sd = |v: &[f64]| summarize(v).unwrap().std;
+        let sd = |v: &[f64]| summarize(&Pop::of(v)).unwrap().std;
         assert!(close(b[0] * sd(&y) / sd(&x1), 2.0, 0.01));
         assert!(close(b[1] * sd(&y) / sd(&x2), -1.0, 0.01));
         // An irrelevant column gets ≈ 0.
@@ -725,6 +923,5 @@ mod tests {
         assert!(src(&[x.clone(), vec![1.0; 10]], &y).is_none()); // constant column
         assert!(src(&[x[..2].to_vec(), x[..2].to_vec()], &y[..2]).is_none()); // n <= p
         assert!(src(&[], &y).is_none());
-        assert!(src(&[x[..9].to_vec()], &y).is_none()); // length mismatch
     }
 }

@@ -21,6 +21,7 @@ use std::path::Path;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
+pub mod columns;
 pub mod fan;
 pub mod out;
 pub mod results;
@@ -153,10 +154,9 @@ pub fn block_start(n: u64, k: u64, m: u64) -> u64 {
     (k as u128 * n as u128 / m as u128) as u64
 }
 
-/// What a run computed: every sample of its block in index order, and their fan counts.
+/// What a run computed besides its samples.csv (the results, in index order): their fan counts
+/// and the run's identity.
 pub struct Run {
-    /// Results in index order.
-    pub results: Vec<SampleResult>,
     /// Fan-chart counts of every result.
     pub fan: Fan,
     /// The run's identity.
@@ -514,8 +514,9 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
 
     let have: std::collections::HashSet<u64> = done.iter().map(|r| r.index).collect();
     let todo: Vec<u64> = (lo..hi).filter(|i| !have.contains(i)).collect();
-    // Room for every result at once: growing by doubling would hold two copies at the end.
-    done.reserve_exact(todo.len());
+    drop(have);
+    // Rows in the journal.
+    let mut rows_done = done.len();
     let bar = progress(opts.quiet, hi - lo, done.len() as u64);
     // The counts of the rows kept (none on a fresh run: then an earlier run's file must go, or
     // a later resume would read it).
@@ -531,6 +532,12 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
         (Some(kept), Some(first)) => kept.index < *first,
         _ => true,
     };
+    // Then the results need not be held: samples.csv is the journal, and the statistics read it
+    // (kinds::robustness). Otherwise (a resume whose kept rows interleave with the rows to
+    // compute) they are held to be written in index order.
+    if journal_is_csv {
+        done = Vec::new();
+    }
     // The journal work of a chunk (its fan counts, the append of its rows and the flush) runs
     // beside the simulation of the next chunk (rayon::join; first, so that one thread appends
     // before it simulates), so no core waits on it; a kill loses at most the two chunks in
@@ -559,7 +566,10 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
                 }
                 appender.append(&bytes)?;
                 bar.inc(rows.len() as u64);
-                done.extend(rows.into_iter().map(|(r, _, _)| r));
+                rows_done += rows.len();
+                if !journal_is_csv {
+                    done.extend(rows.into_iter().map(|(r, _, _)| r));
+                }
                 phase::add(&phase::JOURNAL, t0);
                 Ok(())
             },
@@ -584,7 +594,7 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
         // keeps the journal rows the saved counts include and recomputes the rest, so a kill
         // costs at most that much work.
         if last_fan_save.elapsed() >= FAN_SAVE {
-            journal.save_fan(&fan, done.len())?;
+            journal.save_fan(&fan, rows_done)?;
             last_fan_save = std::time::Instant::now();
         }
         match simulated {
@@ -612,12 +622,12 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     })?;
     if opts.shard.is_some() {
         // The shard's data files with their SHA-256, which a merge checks.
-        let fan_bytes = fan.to_bytes(done.len() as u64);
+        let fan_bytes = fan.to_bytes(rows_done as u64);
         let mut shard_meta = meta.clone();
         shard_meta.sha256.insert("samples.csv".into(), hex(&csv_sum.finalize()));
         shard_meta.sha256.insert("fan.bin".into(), hex(&Sha256::digest(&fan_bytes)));
         out.write("fan.bin", fan_bytes)?;
         out.write("shard.json", shard_meta.to_json()? + "\n")?;
     }
-    Ok(Run { results: done, fan, meta })
+    Ok(Run { fan, meta })
 }

@@ -205,6 +205,21 @@ impl OutDir {
         self.dir.join(name)
     }
 
+    /// A scratch folder `name` inside the staging folder (made, emptied first), removed with it
+    /// when the run finishes or fails: for the files a run reads back (its result columns, rank
+    /// files), never an output.
+    pub fn scratch(&self, name: &str) -> Result<PathBuf> {
+        let d = self.staging()?.join(format!(".{name}"));
+        std::fs::remove_dir_all(&d).ok();
+        std::fs::create_dir(&d).map_err(Error::io(&d, "cannot create"))?;
+        Ok(d)
+    }
+
+    /// Where the output `name` is staged ([`OutDir::write_with`] puts it there).
+    pub fn staged(&self, name: &str) -> Result<PathBuf> {
+        Ok(self.staging()?.join(name))
+    }
+
     /// The staging folder, made on first use.
     fn staging(&self) -> Result<PathBuf> {
         let s = self.file(STAGING);

@@ -116,31 +116,27 @@ pub fn parse_rows(text: &str, params: usize, m: usize) -> (Vec<String>, Vec<Samp
     let mut rdr = csv::ReaderBuilder::new().flexible(true).from_reader(text.as_bytes());
     let header: Vec<String> = rdr.headers().map(|h| h.iter().map(String::from).collect()).unwrap_or_default();
     let mut out = Vec::new();
-    let want = 1 + params + m + 2;
     for rec in rdr.records() {
         let Ok(rec) = rec else { break };
-        if rec.len() != want {
-            continue;
-        }
-        let f = |s: &str| if s.is_empty() { Some(f64::NAN) } else { s.parse::<f64>().ok() };
-        let Ok(index) = rec[0].parse::<u64>() else { continue };
-        let values: Option<Vec<f64>> = (1..1 + params).map(|i| f(&rec[i])).collect();
-        let metrics: Option<Vec<f64>> = (1 + params..1 + params + m).map(|i| f(&rec[i])).collect();
-        let (Some(values), Some(read)) = (values, metrics) else {
-            continue;
-        };
-        let mut metrics = [f64::NAN; MAX_METRICS];
-        metrics[..m].copy_from_slice(&read);
-        let Some(status) = Status::from_name(&rec[want - 2]) else { continue };
-        out.push(SampleResult {
-            index,
-            values: values.into(),
-            status,
-            reason: rec[want - 1].into(),
-            metrics,
-        });
+        out.extend(parse_record(&rec, params, m));
     }
     (header, out)
+}
+
+/// One result row of `params` parameters and `m` metrics; None if it does not parse.
+pub fn parse_record(rec: &csv::StringRecord, params: usize, m: usize) -> Option<SampleResult> {
+    let want = 1 + params + m + 2;
+    if rec.len() != want {
+        return None;
+    }
+    let f = |s: &str| if s.is_empty() { Some(f64::NAN) } else { s.parse::<f64>().ok() };
+    let index = rec[0].parse::<u64>().ok()?;
+    let values: Vec<f64> = (1..1 + params).map(|i| f(&rec[i])).collect::<Option<_>>()?;
+    let read: Vec<f64> = (1 + params..1 + params + m).map(|i| f(&rec[i])).collect::<Option<_>>()?;
+    let mut metrics = [f64::NAN; MAX_METRICS];
+    metrics[..m].copy_from_slice(&read);
+    let status = Status::from_name(&rec[want - 2])?;
+    Some(SampleResult { index, values: values.into(), status, reason: rec[want - 1].into(), metrics })
 }
 
 #[cfg(test)]

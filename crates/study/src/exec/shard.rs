@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::fan::Fan;
-use super::results::{SampleResult, header, parse_rows};
+use super::results::{SampleResult, header, parse_record};
 use crate::spec::Study;
 use crate::{Error, Result, refuse};
 
@@ -74,8 +74,8 @@ pub struct Shards {
     pub meta: RunMeta,
     /// The study file they ran.
     pub study: Study,
-    /// Every sample, in index order.
-    pub results: Vec<SampleResult>,
+    /// The first row of each shard's samples.csv (a merge recomputes them).
+    pub firsts: Vec<SampleResult>,
     /// The fan counts of all shards.
     pub fan: Fan,
     /// Each shard's samples.csv with the SHA-256 its shard.json records, in the order of their
@@ -175,10 +175,15 @@ pub fn check_metas(dirs: &[PathBuf], metas: &[RunMeta]) -> Result<RunMeta> {
 
 /// Checks a shard's data file against the SHA-256 its shard.json records.
 fn check_sum(dir: &Path, meta: &RunMeta, name: &str, bytes: &[u8]) -> Result<()> {
+    check_digest(dir, meta, name, &hex(&Sha256::digest(bytes)))
+}
+
+/// [`check_sum`] of a file whose SHA-256 is `digest` (hex).
+fn check_digest(dir: &Path, meta: &RunMeta, name: &str, digest: &str) -> Result<()> {
     let path = dir.join(name);
     match meta.sha256.get(name) {
         None => refuse!("{}: shard.json records no SHA-256 of {name}: rerun the shard", dir.display()),
-        Some(sum) if *sum != hex(&Sha256::digest(bytes)) => refuse!(
+        Some(sum) if sum != digest => refuse!(
             "{}: its SHA-256 differs from the one shard.json records: the file was changed after the shard ran",
             path.display()
         ),
@@ -206,19 +211,12 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
             study.robust.runs(meta.samples)
         );
     }
-    if study.robust.runs(meta.samples) > super::results::MAX_IN_MEMORY {
-        refuse!(
-            "the shards hold {} runs: a merge holds every result in memory, at most {}",
-            study.robust.runs(meta.samples),
-            super::results::MAX_IN_MEMORY
-        );
-    }
     if study.fingerprint != meta.fingerprint {
         refuse!("{}: the study file or its input table changed since the shards ran", file.display());
     }
     let params = study.robust.parameter_names();
     let header = header(&params, study.robust.metrics);
-    let mut results = Vec::new();
+    let mut firsts = Vec::new();
     let mut fan = Fan::of(&study);
     let mut csvs = Vec::new();
     for (d, m) in dirs.iter().zip(&metas) {
@@ -229,22 +227,46 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
             refuse!("{}: not a fan file of this study", fp.display());
         };
         fan.merge(&f);
+        // The rows are read as a stream, twice: hashed, then parsed (only the first is kept).
         let p = d.join("samples.csv");
-        let raw = std::fs::read(&p).map_err(Error::io(&p, "cannot read"))?;
-        check_sum(d, m, "samples.csv", &raw)?;
-        let text = String::from_utf8_lossy(&raw);
-        let (h, rows) = parse_rows(&text, params.len(), study.robust.metrics.len());
+        let open = || -> Result<std::io::BufReader<std::fs::File>> {
+            let file = std::fs::File::open(&p).map_err(Error::io(&p, "cannot read"))?;
+            Ok(std::io::BufReader::with_capacity(1 << 20, file))
+        };
+        let mut hasher = Sha256::new();
+        std::io::copy(&mut open()?, &mut hasher).map_err(Error::io(&p, "cannot read"))?;
+        check_digest(d, m, "samples.csv", &hex(&hasher.finalize()))?;
+        let mut rdr = csv::ReaderBuilder::new().flexible(true).from_reader(open()?);
+        let h: Vec<String> = rdr.headers().map(|h| h.iter().map(String::from).collect()).unwrap_or_default();
         if h != header {
             refuse!("{}: unexpected header", p.display());
         }
-        // The files are concatenated in the order of their rows (not of their shard labels,
-        // which an edit of shard.json could swap): each file's rows must ascend.
-        if rows.windows(2).any(|w| w[0].index >= w[1].index) {
-            refuse!("{}: its rows are not in index order", p.display());
+        let (mut span, mut count, mut rec) = (None::<(u64, u64)>, 0u64, csv::StringRecord::new());
+        while rdr.read_record(&mut rec).map_err(|e| Error::Context {
+            what: format!("{}: cannot read", p.display()),
+            source: Box::new(e),
+        })? {
+            // A row that does not parse is not a row of this study (a torn row of a finished
+            // shard does not exist: its hash would not match).
+            let Some(r) = parse_record(&rec, params.len(), study.robust.metrics.len()) else {
+                refuse!("{}: line {} is not a result row of this study", p.display(), count + 2);
+            };
+            // The files are concatenated in the order of their rows (not of their shard labels,
+            // which an edit of shard.json could swap): each file's rows must ascend.
+            span = match span {
+                None => {
+                    firsts.push(r.clone());
+                    Some((r.index, r.index))
+                }
+                Some((first, last)) if r.index > last => Some((first, r.index)),
+                Some(_) => refuse!("{}: its rows are not in index order", p.display()),
+            };
+            count += 1;
         }
-        let span = rows.first().zip(rows.last()).map(|(f, l)| (f.index, l.index));
-        csvs.push((span, p, m.sha256.get("samples.csv").cloned().unwrap_or_default()));
-        results.extend(rows);
+        if span.is_some_and(|(first, last)| last - first + 1 != count) {
+            refuse!("{}: its rows skip runs", p.display());
+        }
+        csvs.push((span, count, p, m.sha256.get("samples.csv").cloned().unwrap_or_default()));
     }
     csvs.sort_by_key(|c| c.0);
     if csvs
@@ -253,13 +275,17 @@ pub fn read(dirs: &[PathBuf]) -> Result<Shards> {
     {
         refuse!("the shards' rows overlap: some runs are repeated");
     }
-    let csvs = csvs.into_iter().map(|(_, p, sum)| (p, sum)).collect();
-    results.sort_by_key(|r| r.index);
     let n = study.robust.runs(meta.samples);
-    if results.len() as u64 != n || results.iter().enumerate().any(|(i, r)| r.index != i as u64) {
-        refuse!("the shards hold {} rows for {n} runs: some runs are missing or repeated", results.len());
+    let rows: u64 = csvs.iter().map(|c| c.1).sum();
+    let contiguous = csvs
+        .iter()
+        .filter_map(|c| c.0)
+        .try_fold(0u64, |next, (first, last)| (first == next).then_some(last + 1));
+    if rows != n || contiguous != Some(n) {
+        refuse!("the shards hold {rows} rows for {n} runs: some runs are missing or repeated");
     }
-    Ok(Shards { meta, study, results, fan, csvs })
+    let csvs = csvs.into_iter().map(|(_, _, p, sum)| (p, sum)).collect();
+    Ok(Shards { meta, study, firsts, fan, csvs })
 }
 
 #[cfg(test)]

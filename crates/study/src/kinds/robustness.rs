@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
 use crate::analysis::{Summary, verdicts};
-use crate::exec::{self, Fan, OutDir, RunOptions, SampleResult, phase, shard};
+use crate::exec::columns::Columns;
+use crate::exec::{self, Fan, OutDir, RunOptions, phase, shard};
 use crate::plan::Plan;
 use crate::spec::Study;
 use crate::write::{junit_xml, report};
@@ -65,7 +66,7 @@ pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
     let (lo, hi) = opts.block(runs);
     if hi - lo > exec::MAX_IN_MEMORY {
         refuse!(
-            "--samples {}: a run holds the results of its samples in memory (about 200 bytes each), at most {} of them; split it with --shard K/N (N ≥ {})",
+            "--samples {}: one run computes at most {} of them (a resume reads its journal back into memory); split it with --shard K/N (N ≥ {}) and merge the shards",
             opts.samples,
             exec::MAX_IN_MEMORY,
             runs.div_ceil(exec::MAX_IN_MEMORY)
@@ -84,25 +85,41 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
     let subset = exec::subset::run_gates(&plan, out, opts, &run.meta)?;
     let passed = match opts.shard {
         Some(_) => true,
-        None => finish(study, study_path, &run.results, &run.fan, &subset, out)?,
+        None => finish(study, study_path, &columns(study, out)?, &run.fan, &subset, out)?,
     };
     Ok(passed)
 }
 
-/// Writes summary.json, junit.xml and the report from complete results; prints the verdicts;
-/// returns whether all gates passed.
+/// The columns of the run's results, read from the samples.csv it staged (into a scratch
+/// folder of the staging, removed with it).
+fn columns(study: &Study, out: &OutDir) -> Result<Columns> {
+    let r = &study.robust;
+    let header = exec::results::header(&r.parameter_names(), r.metrics);
+    let csv = out.staged("samples.csv")?;
+    Columns::from_csv(
+        &csv,
+        &header,
+        r.uncertain.len(),
+        r.metrics.len(),
+        r.block_runs(),
+        &out.scratch("columns")?,
+    )
+}
+
+/// Writes summary.json, junit.xml and the report from complete results (the columns of every
+/// run); prints the verdicts; returns whether all gates passed.
 pub fn finish(
     study: &Study,
     study_path: &Path,
-    results: &[SampleResult],
+    cols: &Columns,
     fan: &Fan,
     subset: &[exec::subset::GateRuns],
     out: &OutDir,
 ) -> Result<bool> {
     let t0 = std::time::Instant::now();
     let rare = crate::analysis::rare::summaries(&study.robust, subset, study.function.is_some());
-    let mut summary =
-        Summary::new(&study.name, &study.robust, results, verdicts(&study.robust, results, &rare));
+    let gates = verdicts(&study.robust, cols, &rare);
+    let mut summary = Summary::new(&study.name, &study.robust, cols, gates, &out.scratch("ranks")?)?;
     summary.subset = rare;
     phase::add(&phase::STATISTICS, t0);
     let t0 = std::time::Instant::now();
@@ -111,13 +128,8 @@ pub fn finish(
     let path = study_path.display().to_string();
     let rare_html = crate::write::rare::subset_html(study, &path, &summary, subset, out)?;
     // The charts show the distribution's samples (with Sobol' indices, the A rows).
-    let samples: std::borrow::Cow<[SampleResult]> = if study.robust.sobol_indices {
-        crate::analysis::samples(&study.robust, results).into_iter().cloned().collect::<Vec<_>>().into()
-    } else {
-        results.into()
-    };
     if study.function.is_some() {
-        report::write(study, &path, &samples, &summary, None, &rare_html, out)?;
+        report::write(study, &path, cols, &summary, None, &rare_html, out)?;
     } else {
         let mut nominal = Vec::new();
         // Recorded as the samples are, so the nominal line and the bands read the same jerk.
@@ -130,7 +142,7 @@ pub fn finish(
                 crate::write::visible(&o.reason, &[])
             );
         }
-        report::write(study, &path, &samples, &summary, Some((fan, &nominal)), &rare_html, out)?;
+        report::write(study, &path, cols, &summary, Some((fan, &nominal)), &rare_html, out)?;
     }
     phase::add(&phase::REPORT, t0);
     for v in &summary.gates {
@@ -160,12 +172,12 @@ pub fn merge(dirs: &[PathBuf], out: &Path) -> Result<bool> {
     let shards = s.meta.shard.map_or(1, |(_, m)| m);
     let plan = Plan::new(&s.study, n, s.meta.seed)?;
     let firsts: Vec<u64> = (0..shards).map(|k| exec::block_start(plan.runs(), k, shards)).collect();
-    exec::verify_rows(&plan, &s.results, &firsts, &dirs[0].display().to_string())?;
+    exec::verify_rows(&plan, &s.firsts, &firsts, &dirs[0].display().to_string())?;
     // The output folder is made only once the shards are known to be complete and consistent.
     let out = OutDir::create(out)?;
     out.transaction(|| {
         out.write_with("samples.csv", |w| s.write_samples(w))?;
-        finish(&s.study, &s.meta.file, &s.results, &s.fan, &[], &out)
+        finish(&s.study, &s.meta.file, &columns(&s.study, &out)?, &s.fan, &[], &out)
     })
 }
 

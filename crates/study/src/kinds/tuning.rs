@@ -74,7 +74,7 @@ pub fn measure(t: &Tuning, set: &[(String, f64)]) -> Result<Measures> {
     };
     robust.gates.push(stat(&t.objective, !t.maximise));
     robust.gates.push(stat(&t.pareto, !t.pareto_maximise));
-    let v = verdicts(&robust, &results, &[]);
+    let v = verdicts(&robust, &crate::exec::columns::Columns::of(&robust, &results), &[]);
     let g = robust.gates.len() - 2;
     Ok(Measures {
         objective: v[g].value,
@@ -479,8 +479,16 @@ pub fn revalidate(
     let (compared, base, cand) =
         super::compare::run_studies(&c, start, cand, (staging, final_dir), threads, quiet)?;
     Ok(Revalidated {
-        start: verdicts(&base.study.robust, &base.results, &[]),
-        tuned: verdicts(&cand.study.robust, &cand.results, &[]),
+        start: verdicts(
+            &base.study.robust,
+            &crate::exec::columns::Columns::of(&base.study.robust, &base.results),
+            &[],
+        ),
+        tuned: verdicts(
+            &cand.study.robust,
+            &crate::exec::columns::Columns::of(&cand.study.robust, &cand.results),
+            &[],
+        ),
         compared,
     })
 }

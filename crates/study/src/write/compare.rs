@@ -61,7 +61,7 @@ fn ecdf(m: usize, base: &Side, cand: &Side) -> Result<String> {
 fn differences(m: usize, d: &[f64]) -> Result<String> {
     let (e0, e1) = extremes(d.iter().copied());
     let (lo, hi) = axis(e0, e1, 0.05);
-    let (boxes, top, n) = histogram_bars(d, (lo, hi));
+    let (boxes, top, n) = histogram_bars(&|f| d.iter().for_each(|v| f(*v)), (lo, hi));
     let info = &Metrics::TABLE[m];
     let frame = Frame {
         title: format!("Paired differences — {}", info.label),

@@ -144,12 +144,17 @@ pub const HISTOGRAM_BINS: usize = 40;
 /// A histogram of the drawable values of `vals` over `[lo, hi]` in [`HISTOGRAM_BINS`] bins: its
 /// non-empty bars (corners for [`Canvas::boxes`]), the top of a count axis above them, and how
 /// many values it counts.
-pub fn histogram_bars(vals: &[f64], (lo, hi): (f64, f64)) -> (Vec<((f64, f64), (f64, f64))>, f64, usize) {
+pub fn histogram_bars(
+    vals: &dyn Fn(&mut dyn FnMut(f64)),
+    (lo, hi): (f64, f64),
+) -> (Vec<((f64, f64), (f64, f64))>, f64, usize) {
     let w = (hi - lo) / HISTOGRAM_BINS as f64;
-    let mut counts = vec![0u32; HISTOGRAM_BINS];
-    for v in vals.iter().filter(|v| drawable(**v)) {
-        counts[(((v - lo) / w) as usize).min(HISTOGRAM_BINS - 1)] += 1;
-    }
+    let mut counts = vec![0u64; HISTOGRAM_BINS];
+    vals(&mut |v| {
+        if drawable(v) {
+            counts[(((v - lo) / w) as usize).min(HISTOGRAM_BINS - 1)] += 1;
+        }
+    });
     let top = *counts.iter().max().unwrap_or(&1) as f64 * 1.1 + 1.0;
     let bars = counts
         .iter()

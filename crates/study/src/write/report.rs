@@ -21,9 +21,11 @@ use clutch::{MetricInfo, Sample, Status};
 use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, drawable, extremes, histogram_bars};
 use super::{escape as esc, number};
 use crate::Result;
+use crate::analysis::stats::Pop;
 use crate::analysis::{Bands, NOTABLE_OUTSIDE, Outside, Summary, bands, outside};
+use crate::exec::OutDir;
+use crate::exec::columns::{Col, Columns};
 use crate::exec::fan::{FAN_DT, FAN_SIGNALS, Fan, signal_value};
-use crate::exec::{OutDir, SampleResult};
 use crate::spec::params::{metric_label, param, param_label, shown};
 use crate::spec::robust::QuantileName;
 use crate::spec::{Robust, Rule, Study};
@@ -31,6 +33,18 @@ use crate::spec::{Robust, Rule, Study};
 fn range(vals: &[f64], extra: &[f64]) -> (f64, f64) {
     let (lo, hi) = extremes(vals.iter().chain(extra).copied());
     axis(lo, hi, 0.05)
+}
+
+/// [`range`] of a population's values and `extra`.
+fn pop_range(vals: &Pop<'_>, extra: &[f64]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    vals.each(&mut |_, v| {
+        if drawable(v) {
+            (lo, hi) = (lo.min(v), hi.max(v));
+        }
+    });
+    let (elo, ehi) = extremes(extra.iter().copied());
+    axis(lo.min(elo), hi.max(ehi), 0.05)
 }
 
 /// Gate limits drawn on a metric's axis: (value, legend label in the metric's unit, e.g.
@@ -75,10 +89,10 @@ fn draw_gates(c: &mut super::plot::Canvas, gates: &[(f64, String)], y: (f64, f64
 }
 
 /// Histogram of metric m with gate lines.
-pub fn histogram(m: &MetricInfo, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
+pub fn histogram(m: &MetricInfo, vals: &Pop<'_>, gates: &[(f64, String)]) -> Result<String> {
     let lines: Vec<f64> = gates.iter().map(|g| g.0).collect();
-    let (lo, hi) = range(vals, &lines);
-    let (bars, top, n) = histogram_bars(vals, (lo, hi));
+    let (lo, hi) = pop_range(vals, &lines);
+    let (bars, top, n) = histogram_bars(&|f| vals.each(&mut |_, v| f(v)), (lo, hi));
     let frame = Frame {
         title: format!("Histogram — {}", m.label),
         x: Axis::values(metric_label(m), (lo, hi)),
@@ -93,13 +107,25 @@ pub fn histogram(m: &MetricInfo, vals: &[f64], gates: &[(f64, String)]) -> Resul
 }
 
 /// Empirical CDF of metric m with p05/p50/p95 markers, the 95 % DKW band and the gate limits.
-pub fn ecdf(m: &MetricInfo, vals: &[f64], gates: &[(f64, String)]) -> Result<String> {
-    let mut sorted: Vec<f64> = vals.iter().copied().filter(|v| drawable(*v)).collect();
-    sorted.sort_by(f64::total_cmp);
-    let n = sorted.len().max(1) as f64;
+pub fn ecdf(m: &MetricInfo, vals: &Pop<'_>, gates: &[(f64, String)]) -> Result<String> {
+    let drawn = Pop::new(|f| {
+        vals.each(&mut |s, v| {
+            if drawable(v) {
+                f(s, v)
+            }
+        })
+    });
+    let len = drawn.n as usize;
+    let n = len.max(1) as f64;
     let eps = ((2.0f64 / 0.05).ln() / (2.0 * n)).sqrt();
     let lines: Vec<f64> = gates.iter().map(|g| g.0).collect();
-    let (lo, hi) = range(&sorted, &lines);
+    let (lo, hi) = pop_range(&drawn, &lines);
+    // At most MAX_POINTS vertices: every k-th order statistic (and the last), so the file
+    // stays small at a million samples; the step between two drawn vertices is below 1/MAX_POINTS.
+    let k = len.div_ceil(MAX_POINTS).max(1);
+    let at: Vec<u64> = (0..len).filter(|i| i % k == 0 || *i + 1 == len).map(|i| i as u64).collect();
+    let vertices: Vec<(usize, f64)> = at.iter().map(|i| *i as usize).zip(drawn.order(&at)).collect();
+    let markers = drawn.quantiles(&[0.05, 0.5, 0.95]);
     let frame = Frame {
         title: format!("Empirical CDF — {}", m.label),
         x: Axis::values(metric_label(m), (lo, hi)),
@@ -107,16 +133,8 @@ pub fn ecdf(m: &MetricInfo, vals: &[f64], gates: &[(f64, String)]) -> Result<Str
     };
     let unit = m.unit;
     draw(&frame, |c| {
-        // At most MAX_POINTS vertices: every k-th order statistic (and the last), so the file
-        // stays small at a million samples; the step between two drawn vertices is below 1/MAX_POINTS.
-        let k = sorted.len().div_ceil(MAX_POINTS).max(1);
         let step = |off: f64| -> Vec<(f64, f64)> {
-            sorted
-                .iter()
-                .enumerate()
-                .filter(|(i, _)| i % k == 0 || *i + 1 == sorted.len())
-                .map(|(i, &v)| (v, ((i + 1) as f64 / n + off).clamp(0.0, 1.0)))
-                .collect()
+            vertices.iter().map(|&(i, v)| (v, ((i + 1) as f64 / n + off).clamp(0.0, 1.0))).collect()
         };
         c.line(&step(eps), Palette::GREY, 1.0, false)?;
         c.line(&step(-eps), Palette::GREY, 1.0, false)?;
@@ -124,11 +142,12 @@ pub fn ecdf(m: &MetricInfo, vals: &[f64], gates: &[(f64, String)]) -> Result<Str
         c.line(&step(0.0), Palette::BLUE, 2.0, false)?;
         c.entry("empirical CDF", Glyph::Line(Palette::BLUE.to_rgba(), 2.0, false));
         draw_gates(c, gates, (0.0, 1.0))?;
-        if sorted.is_empty() {
+        if len == 0 {
             return Ok(());
         }
-        for (p, label) in [(0.05, "p05"), (0.5, "p50"), (0.95, "p95")] {
-            let q = crate::analysis::stats::quantile_sorted(&sorted, p);
+        for ((p, label), q) in
+            [(0.05, "p05"), (0.5, "p50"), (0.95, "p95")].into_iter().zip(markers.iter().copied())
+        {
             c.dots(&[(q, p)], 5.0, Palette::BLACK.to_rgba())?;
             // Below and right of the marker, where neither the curve (≥ p right of q) nor its
             // band (≥ p − ε) passes; above and left (≤ p, ≤ p + ε there) in the right quarter.
@@ -151,14 +170,19 @@ pub const MAX_POINTS: usize = 4000;
 /// shown one), titled with their Spearman ρ over every sample (the summary's, `rho`); the chart
 /// draws the first [`MAX_POINTS`] samples by index (a design's leading points cover the ranges
 /// evenly).
-fn scatter(m: &MetricInfo, path: &str, xs: &[f64], ys: &[f64], rho: Option<f64>) -> Result<String> {
-    let all: Vec<(f64, f64)> = xs
-        .iter()
-        .zip(ys)
-        .map(|(x, y)| (shown(path, *x), *y))
-        .filter(|(x, y)| drawable(*x) && drawable(*y))
-        .collect();
-    let pts: Vec<(f64, f64)> = all.into_iter().take(MAX_POINTS).collect();
+fn scatter(
+    m: &MetricInfo,
+    path: &str,
+    pairs: &dyn Fn(&mut dyn FnMut(f64, f64)),
+    rho: Option<f64>,
+) -> Result<String> {
+    let mut pts: Vec<(f64, f64)> = Vec::with_capacity(MAX_POINTS);
+    pairs(&mut |x, y| {
+        let p = (shown(path, x), y);
+        if pts.len() < MAX_POINTS && drawable(p.0) && drawable(p.1) {
+            pts.push(p);
+        }
+    });
     let (px, py): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
     let frame = Frame {
         title: format!(
@@ -203,12 +227,10 @@ pub fn tornado(m: &MetricInfo, params: &[String], rho: &[Option<f64>]) -> Result
 }
 
 /// Samples by status.
-pub fn status_chart(results: &[SampleResult]) -> Result<String> {
+pub fn status_chart(count: &dyn Fn(Status) -> usize) -> Result<String> {
     // Every status, in name order (the bars' order since the first report).
-    let mut rows: Vec<(String, usize)> = Status::ALL
-        .iter()
-        .map(|s| (s.name().to_string(), results.iter().filter(|r| r.status == *s).count()))
-        .collect();
+    let mut rows: Vec<(String, usize)> =
+        Status::ALL.iter().map(|s| (s.name().to_string(), count(*s))).collect();
     rows.sort();
     let top = rows.iter().map(|r| r.1).max().unwrap_or(1) as f64 * 1.15 + 1.0;
     let frame = Frame {
@@ -277,7 +299,7 @@ fn jobs<T: Send>(n: usize, parallel: bool, f: impl Fn(usize) -> T + Sync + Send)
 pub fn write(
     study: &Study,
     study_path: &str,
-    results: &[SampleResult],
+    cols: &Columns,
     summary: &Summary,
     fan: Option<(&Fan, &[Sample])>,
     subset_html: &str,
@@ -286,10 +308,10 @@ pub fn write(
     // A metric's charts (and the fan charts) are drawn in parallel up to analysis::PARALLEL_MAX
     // samples, one at a time above: at 10^6 samples drawing them at once took the peak memory
     // from 263 to 358 MB (the target is 300); at 10^4 it takes the report from ~0.16 to ~0.12 s.
-    let parallel = results.len() <= crate::analysis::PARALLEL_MAX;
-    let mut body = header_html(study, study_path, results, summary);
+    let parallel = cols.samples() as usize <= crate::analysis::PARALLEL_MAX;
+    let mut body = header_html(study, study_path, cols, summary);
     body.push_str("<h2>Samples by status</h2>\n");
-    out.write("status.svg", status_chart(results)?)?;
+    out.write("status.svg", status_chart(&|s| summary.count(s))?)?;
     body.push_str("<img src=\"status.svg\" alt=\"samples by status\">\n");
     if let Some((fan, nominal)) = fan {
         body.push_str("<h2>Launch signals over all samples</h2>\n");
@@ -313,7 +335,7 @@ pub fn write(
             }
         }
         if !notes.is_empty() {
-            body.push_str(&outside_note(study, results, &notes));
+            body.push_str(&outside_note(study, cols, &notes));
         }
         body.push_str(&imgs);
     }
@@ -325,15 +347,16 @@ pub fn write(
     // One metric at a time: at 10^6 samples each metric's column is 8 MB, and the memory target
     // leaves no room to hold two metrics' at once.
     for m in 0..study.robust.metrics.len() {
-        body.push_str(&metric_charts(study, results, summary, m, parallel, out)?);
+        body.push_str(&metric_charts(study, cols, summary, m, parallel, out)?);
     }
+    cols.check()?;
     out.write("index.html", super::page(&format!("{} — robustness study", study.name), &body))
 }
 
 /// Why the nominal launch lies outside the 5–95 % band of the signals in `notes`: it is not a
 /// sample, and (unless the controller's model follows each sample's plant) the only launch
 /// whose plant is the controller's own model; where its parameter values lie among the samples'.
-fn outside_note(study: &Study, results: &[SampleResult], notes: &[(usize, Outside)]) -> String {
+fn outside_note(study: &Study, cols: &Columns, notes: &[(usize, Outside)]) -> String {
     let spans = |o: &Outside| {
         let mut s: Vec<String> = o.spans.iter().take(3).map(|(a, b)| format!("{a:.2}–{b:.2} s")).collect();
         if o.spans.len() > 3 {
@@ -360,11 +383,17 @@ fn outside_note(study: &Study, results: &[SampleResult], notes: &[(usize, Outsid
         let Some(v) = nominal.iter().find(|r| r.path == u.path).and_then(|r| r.value.as_float()) else {
             continue;
         };
-        let vals: Vec<f64> = results.iter().map(|r| r.values[j]).filter(|x| x.is_finite()).collect();
-        if vals.is_empty() {
+        let (mut finite, mut below) = (0u64, 0u64);
+        cols.samples_pass(&[Col::Param(j)], u64::MAX, &mut |_, _, x| {
+            if x[0].is_finite() {
+                finite += 1;
+                below += u64::from(x[0] < v);
+            }
+        });
+        if finite == 0 {
             continue;
         }
-        let below = vals.iter().filter(|x| **x < v).count() as f64 / vals.len() as f64;
+        let below = below as f64 / finite as f64;
         where_.push(format!(
             "{} ({:.0} % of the samples below it)",
             esc(&super::param_value(&u.path, v)),
@@ -403,7 +432,7 @@ fn num(v: f64) -> String {
 
 /// The page down to the statistics table: title, run, gates, worst samples, parameters, the
 /// study file, the statistics.
-fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summary: &Summary) -> String {
+fn header_html(study: &Study, study_path: &str, cols: &Columns, summary: &Summary) -> String {
     let function = study.function.as_ref();
     let mut body = super::heading(
         if function.is_some() { "Function study" } else { "Robustness study" },
@@ -448,10 +477,16 @@ fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summar
         ));
     }
     body.push_str("</table>\n");
-    body.push_str(&worst_html(study, study_path, results));
+    body.push_str(&worst_html(study, study_path, cols));
     body.push_str("<h2>Uncertain parameters</h2>\n<table><tr><th>parameter</th><th>path</th><th>also sets</th><th>distribution (as in the file, in the file's unit)</th><th>sampled from</th><th>to</th></tr>\n");
     for (j, u) in study.robust.uncertain.iter().enumerate() {
-        let (lo, hi) = extremes(results.iter().map(|r| shown(&u.path, r.values[j])));
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        cols.samples_pass(&[Col::Param(j)], u64::MAX, &mut |_, _, x| {
+            let v = shown(&u.path, x[0]);
+            if drawable(v) {
+                (lo, hi) = (lo.min(v), hi.max(v));
+            }
+        });
         body.push_str(&format!(
             "<tr><td>{}</td><td><code>{}</code></td><td>{}</td><td>{}</td>{}{}</tr>\n",
             esc(&param_label(&u.path)),
@@ -470,7 +505,7 @@ fn header_html(study: &Study, study_path: &str, results: &[SampleResult], summar
 
 /// The worst sample of each gated metric and the first failed sample: their values, parameters
 /// (in the shown units) and the command that replays each.
-fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> String {
+fn worst_html(study: &Study, study_path: &str, cols: &Columns) -> String {
     let mut gated: Vec<usize> = study
         .robust
         .gates
@@ -483,21 +518,33 @@ fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> Stri
         .collect();
     gated.sort();
     gated.dedup();
-    let mut rows: Vec<(String, &SampleResult)> = Vec::new();
+    // (why, run index).
+    let mut rows: Vec<(String, u64)> = Vec::new();
     for m in gated {
         let info = &study.robust.metrics[m];
         let lower_is_better = info.lower_is_better;
-        let worst = results.iter().filter(|r| r.metrics[m].is_finite()).max_by(|a, b| {
-            let (x, y) = (a.metrics[m], b.metrics[m]);
-            if lower_is_better { x.total_cmp(&y) } else { y.total_cmp(&x) }
+        // The last of the equally worst, as `Iterator::max_by`.
+        let mut worst: Option<(u64, f64)> = None;
+        cols.samples_pass(&[Col::Metric(m)], u64::MAX, &mut |s, _, v| {
+            let x = v[0];
+            if !x.is_finite() {
+                return;
+            }
+            let take = worst.is_none_or(|(_, w)| {
+                let order = if lower_is_better { x.total_cmp(&w) } else { w.total_cmp(&x) };
+                order != std::cmp::Ordering::Less
+            });
+            if take {
+                worst = Some((s, x));
+            }
         });
-        if let Some(w) = worst {
+        if let Some((s, w)) = worst {
             let what = if lower_is_better { "highest" } else { "lowest" };
-            rows.push((format!("{what} {} = {} {}", info.label, number(w.metrics[m]), info.unit), w));
+            rows.push((format!("{what} {} = {} {}", info.label, number(w), info.unit), s * cols.block));
         }
     }
-    if let Some(f) = results.iter().find(|r| r.failed()) {
-        rows.push((format!("first failed sample ({}: {})", f.status.name(), f.reason), f));
+    if let Some((index, status, reason)) = &cols.first_failed {
+        rows.push((format!("first failed sample ({}: {reason})", status.name()), *index));
     }
     if rows.is_empty() {
         return String::new();
@@ -516,16 +563,14 @@ fn worst_html(study: &Study, study_path: &str, results: &[SampleResult]) -> Stri
         t.push_str("<th>replay</th>");
     }
     t.push_str("</tr>\n");
-    for (why, r) in rows {
-        t.push_str(&format!("<tr><td class=\"num\">{}</td><td>{}</td>", r.index, esc(&why)));
-        for (p, v) in params.iter().zip(&r.values) {
-            t.push_str(&num(shown(p, *v)));
+    let all: Vec<Col> = (0..params.len()).map(Col::Param).collect();
+    for (why, index) in rows {
+        t.push_str(&format!("<tr><td class=\"num\">{index}</td><td>{}</td>", esc(&why)));
+        for (p, v) in params.iter().zip(cols.row(index, &all)) {
+            t.push_str(&num(shown(p, v)));
         }
         if replay {
-            t.push_str(&format!(
-                "<td><code>{}</code></td>",
-                esc(&replay_command(study, study_path, r.index))
-            ));
+            t.push_str(&format!("<td><code>{}</code></td>", esc(&replay_command(study, study_path, index))));
         }
         t.push_str("</tr>\n");
     }
@@ -573,7 +618,7 @@ fn statistics_html(summary: &Summary) -> String {
 /// Draws metric m's histogram, ECDF, tornado and scatters; returns its section of the page.
 fn metric_charts(
     study: &Study,
-    results: &[SampleResult],
+    cols: &Columns,
     summary: &Summary,
     m: usize,
     parallel: bool,
@@ -582,7 +627,7 @@ fn metric_charts(
     let info = &study.robust.metrics[m];
     let name = info.name;
     let params = &summary.parameters;
-    let col: Vec<f64> = results.iter().map(|r| r.metrics[m]).collect();
+    let col = Pop::new(|f| cols.samples_pass(&[Col::Metric(m)], u64::MAX, &mut |s, _, v| f(s, v[0])));
     let (h, e, t) = (format!("hist_{name}.svg"), format!("ecdf_{name}.svg"), format!("tornado_{name}.svg"));
     let rho: Vec<Option<f64>> = params.iter().map(|p| summary.sensitivity.0[m][p]).collect();
     let scatters: Vec<String> = params.iter().map(|p| format!("scatter_{name}_{}.svg", slug(p))).collect();
@@ -593,8 +638,10 @@ fn metric_charts(
         2 => tornado(info, params, &rho),
         _ => {
             let j = job - 3;
-            let xs: Vec<f64> = results.iter().map(|r| r.values[j]).collect();
-            scatter(info, &params[j], &xs, &col, rho[j])
+            let pairs = |f: &mut dyn FnMut(f64, f64)| {
+                cols.samples_pass(&[Col::Param(j), Col::Metric(m)], u64::MAX, &mut |_, _, v| f(v[0], v[1]))
+            };
+            scatter(info, &params[j], &pairs, rho[j])
         }
     });
     for (file, svg) in [&h, &e, &t].into_iter().chain(&scatters).zip(charts) {
@@ -616,6 +663,7 @@ fn metric_charts(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::exec::SampleResult;
     use crate::exec::fan::FAN_BINS;
     use clutch::controller::RPM;
     use clutch::launch::LaunchState as S;
@@ -623,8 +671,12 @@ mod tests {
     #[test]
     fn histogram_shows_gate_lines_and_labels() {
         let vals: Vec<f64> = (0..100).map(|i| i as f64 / 10.0).collect();
-        let s =
-            histogram(&clutch::Metrics::TABLE[0], &vals, &[(8.5, "gate: p95 at most 8.5 s".into())]).unwrap();
+        let s = histogram(
+            &clutch::Metrics::TABLE[0],
+            &Pop::of(&vals),
+            &[(8.5, "gate: p95 at most 8.5 s".into())],
+        )
+        .unwrap();
         assert!(
             s.contains("Histogram — slip time") && s.contains("slip time [s]") && s.contains("samples [–]")
         );
@@ -636,9 +688,12 @@ mod tests {
     #[test]
     fn ecdf_has_markers_and_band() {
         let vals: Vec<f64> = (0..200).map(|i| i as f64).collect();
-        let s =
-            ecdf(&clutch::Metrics::TABLE[2], &vals, &[(150.0, "gate: P(above 150 m/s³) at most 1 %".into())])
-                .unwrap();
+        let s = ecdf(
+            &clutch::Metrics::TABLE[2],
+            &Pop::of(&vals),
+            &[(150.0, "gate: P(above 150 m/s³) at most 1 %".into())],
+        )
+        .unwrap();
         assert!(s.contains("p50 = 99.5 m/s³"), "type-7 median of 0..199");
         assert!(s.contains("95 % confidence band (DKW)"));
         // The gate's threshold: a red line from 0 to 1 at x = 150, in the legend.
@@ -716,7 +771,7 @@ mod tests {
         let results: Vec<SampleResult> =
             (0..4).map(|i| SampleResult::failure(i, Box::new([0.00025 * i as f64]), "")).collect();
         let o = Outside { fraction: 0.25, spans: vec![(0.5, 0.62), (1.0, 1.1)] };
-        let note = outside_note(&study, &results, &[(3, o.clone())]);
+        let note = outside_note(&study, &Columns::of(&study.robust, &results), &[(3, o.clone())]);
         for part in [
             "vehicle jerk 25 % of the time (0.50–0.62 s, 1.00–1.10 s)",
             "the one launch with no mismatch between the controller's model and the plant",
@@ -727,7 +782,7 @@ mod tests {
             assert!(note.contains(part), "{part}: {note}");
         }
         study.robust.nominal_follows_plant = true;
-        let note = outside_note(&study, &results, &[(3, o)]);
+        let note = outside_note(&study, &Columns::of(&study.robust, &results), &[(3, o)]);
         assert!(
             note.contains("no launch has a model mismatch") && !note.contains("no mismatch between"),
             "{note}"
@@ -743,9 +798,7 @@ mod tests {
         )
         .unwrap();
         assert!(s.contains("friction coefficient µ") && s.contains("first-contact radius R0"), "{s}");
-        let mut r = SampleResult::failure(0, Box::new([]), "");
-        r.status = Status::Stalled;
-        let s = status_chart(&[r]).unwrap();
+        let s = status_chart(&|s| usize::from(s == Status::Stalled)).unwrap();
         assert!(s.contains("stalled") && s.contains("no-lock-up"));
     }
 }
