@@ -185,8 +185,11 @@ pub fn series(robust: &Robust, cols: &Columns, gates: &[Verdict]) -> Vec<Series>
     if robust.sobol_indices {
         let names = robust.parameter_names();
         for m in 0..robust.metrics.len() {
-            let at: Vec<(u64, Option<sobol::Indices>)> =
-                pre.iter().map(|&n| (n, sobol::indices(cols, m, n, &names, robust.replicates))).collect();
+            let at: Vec<(u64, Option<sobol::Indices>)> = pre
+                .iter()
+                .copied()
+                .zip(sobol::indices_at(cols, m, &pre, &names, robust.replicates))
+                .collect();
             let metric = robust.metrics[m].name;
             for (kind, label) in [("first", "S"), ("total", "S_T")] {
                 for p in &names {

@@ -180,16 +180,19 @@ impl Summary {
             });
             let summary = metric_summary(&defined, &method);
             let ranked = Ranks::new(&defined, scratch, &format!("ranks-{m}")).map_err(io)?;
-            let mut sensitivity = BTreeMap::new();
-            for (j, p) in names.iter().enumerate() {
-                let x = Pop::new(|f| {
+            // Parameter j's values on the samples where the metric is defined.
+            let param = |j: usize| {
+                Pop::new(move |f| {
                     cols.samples_pass(&[Col::Metric(m), Col::Param(j)], u64::MAX, &mut |s, _, v| {
                         if v[0].is_finite() {
                             f(s, v[1])
                         }
                     })
-                });
-                let rx = Ranks::new(&x, scratch, &format!("ranks-{m}-{j}")).map_err(io)?;
+                })
+            };
+            let mut sensitivity = BTreeMap::new();
+            for (j, p) in names.iter().enumerate() {
+                let rx = Ranks::new(&param(j), scratch, &format!("ranks-{m}-{j}")).map_err(io)?;
                 sensitivity.insert(p.clone(), rx.spearman(&ranked).map_err(io)?);
             }
             let read: Vec<Col> = std::iter::once(Col::Metric(m)).chain((0..d).map(Col::Param)).collect();
@@ -204,7 +207,8 @@ impl Summary {
                 })
             };
             let mut src = BTreeMap::new();
-            if let Some((coef, r2)) = stats::src(&rows, d) {
+            let column = |j: usize| if j < d { param(j) } else { Pop::new(|f| defined.each(f)) };
+            if let Some((coef, r2)) = stats::src(&rows, d, &column) {
                 src.extend(names.iter().cloned().zip(coef));
                 src.insert("r2".into(), r2);
             }

@@ -133,10 +133,7 @@ fn blocks(cols: &Columns, d: usize, m: usize, n: u64, f: &mut dyn FnMut(u64, Opt
     let k = d + 2;
     let mut row = Vec::with_capacity(k);
     let mut ok = true;
-    cols.runs_pass(&[Col::Metric(m)], &mut |i, st, v| {
-        if i / k as u64 >= n {
-            return;
-        }
+    cols.pass(&[Col::Metric(m)], n.saturating_mul(k as u64), &mut |i, st, v| {
         row.push(v[0]);
         ok &= !st.failed() && v[0].is_finite();
         if row.len() == k {
@@ -150,48 +147,73 @@ fn blocks(cols: &Columns, d: usize, m: usize, n: u64, f: &mut dyn FnMut(u64, Opt
 /// Sobol' indices of metric m from the first `n` blocks of the run (with their replicates'
 /// intervals); None without enough valid blocks or variance.
 pub fn indices(cols: &Columns, m: usize, n: u64, names: &[String], replicates: u64) -> Option<Indices> {
+    indices_at(cols, m, &[n], names, replicates).pop().flatten()
+}
+
+/// [`indices`] from the first n blocks for each n of `prefixes`, all from the same three passes.
+pub fn indices_at(
+    cols: &Columns,
+    m: usize,
+    prefixes: &[u64],
+    names: &[String],
+    replicates: u64,
+) -> Vec<Option<Indices>> {
     let d = names.len();
+    let reps = 1 + replicates as usize;
     let empty = Group { n: 0, max: 0.0, f0: -0.0, v: -0.0, vi: vec![-0.0; d], vti: vec![-0.0; d] };
-    // Group 0: every valid block; group 1 + r: replicate r's.
-    let mut groups = vec![empty; 1 + replicates as usize];
-    let (mut used, mut all) = (0usize, 0u64);
-    blocks(cols, d, m, n, &mut |_, rows| {
-        all += 1;
-        used += usize::from(rows.is_some());
+    // Group p·(1 + R): every valid block of prefix p; p·(1 + R) + 1 + r: replicate r's.
+    let mut groups = vec![empty; prefixes.len() * reps];
+    let last = prefixes.iter().copied().max().unwrap_or(0);
+    let (mut used, mut all) = (vec![0usize; prefixes.len()], vec![0usize; prefixes.len()]);
+    blocks(cols, d, m, last, &mut |b, rows| {
+        for (p, &n) in prefixes.iter().enumerate() {
+            if b < n {
+                all[p] += 1;
+                used[p] += usize::from(rows.is_some());
+            }
+        }
     });
     let pass = |f: &mut dyn FnMut(usize, &[f64])| {
-        blocks(cols, d, m, n, &mut |b, rows| {
+        blocks(cols, d, m, last, &mut |b, rows| {
             if let Some(r) = rows {
-                f(0, r);
-                f(1 + (b % replicates) as usize, r);
+                for (p, &n) in prefixes.iter().enumerate() {
+                    if b < n {
+                        f(p * reps, r);
+                        f(p * reps + 1 + (b % replicates) as usize, r);
+                    }
+                }
             }
         })
     };
     let pts = points(&mut groups, d, &pass);
-    let (first, total, inter, v) = pts[0].clone()?;
-    let reps = &pts[1..];
     let joint = 1.0 - 0.05 / (2 * d) as f64;
-    let interval = |pooled: f64, conf: f64, pick: &dyn Fn(&Point) -> f64| {
-        let est: Vec<f64> = reps.iter().map(|p| p.as_ref().map_or(f64::NAN, pick)).collect();
-        Estimate { estimate: pooled, ci95: replicate_interval(pooled, &est, conf) }
-    };
-    Some(Indices {
-        blocks: used,
-        confidence: joint,
-        dropped: all as usize - used,
-        variance: v,
-        first: names
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (p.clone(), interval(first[i], joint, &|q| q.0[i])))
-            .collect(),
-        total: names
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (p.clone(), interval(total[i], joint, &|q| q.1[i])))
-            .collect(),
-        interaction: interval(inter, 0.95, &|q| q.2),
-    })
+    (0..prefixes.len())
+        .map(|p| {
+            let (first, total, inter, v) = pts[p * reps].clone()?;
+            let reps = &pts[p * reps + 1..(p + 1) * reps];
+            let interval = |pooled: f64, conf: f64, pick: &dyn Fn(&Point) -> f64| {
+                let est: Vec<f64> = reps.iter().map(|q| q.as_ref().map_or(f64::NAN, pick)).collect();
+                Estimate { estimate: pooled, ci95: replicate_interval(pooled, &est, conf) }
+            };
+            Some(Indices {
+                blocks: used[p],
+                confidence: joint,
+                dropped: all[p] - used[p],
+                variance: v,
+                first: names
+                    .iter()
+                    .enumerate()
+                    .map(|(i, q)| (q.clone(), interval(first[i], joint, &|x| x.0[i])))
+                    .collect(),
+                total: names
+                    .iter()
+                    .enumerate()
+                    .map(|(i, q)| (q.clone(), interval(total[i], joint, &|x| x.1[i])))
+                    .collect(),
+                interaction: interval(inter, 0.95, &|x| x.2),
+            })
+        })
+        .collect()
 }
 
 #[cfg(test)]

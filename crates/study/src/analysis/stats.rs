@@ -504,16 +504,10 @@ pub type Rows<'a> = &'a (dyn Fn(&mut dyn FnMut(&[f64])) + Sync);
 /// `None` when a column or `y` is constant, `n <= columns`,
 /// there are no columns, or the columns are (numerically) collinear
 /// (condition number of `XᵀX` above 1e12).
-pub fn src(rows: Rows<'_>, p: usize) -> Option<(Vec<f64>, f64)> {
-    let col = |j: usize| {
-        Pop::new(move |f| {
-            let mut s = 0;
-            rows(&mut |r| {
-                f(s, r[j]);
-                s += 1;
-            })
-        })
-    };
+/// `column(j)` is column j of the rows alone (j = p: y), which the means and standard deviations
+/// read (a pass over one column is cheaper than over the rows).
+pub fn src<'a>(rows: Rows<'_>, p: usize, column: &dyn Fn(usize) -> Pop<'a>) -> Option<(Vec<f64>, f64)> {
+    let col = column;
     let y = col(p);
     let n = y.n as usize;
     if p == 0 || n <= p {
@@ -600,7 +594,8 @@ mod tests {
                 f(&r)
             }
         };
-        crate::analysis::stats::src(&rows, xs.len())
+        let column = |j: usize| if j < xs.len() { Pop::of(&xs[j]) } else { Pop::of(y) };
+        crate::analysis::stats::src(&rows, xs.len(), &column)
     }
 
     fn normals(n: usize, seed: u64) -> Vec<f64> {

@@ -200,8 +200,8 @@ impl Columns {
         self.pass(cols, self.runs, f)
     }
 
-    /// [`Columns::runs_pass`] over the first `limit` runs.
-    fn pass(&self, cols: &[Col], limit: u64, f: &mut dyn FnMut(u64, Status, &[f64])) {
+    /// [`Columns::runs_pass`] over the first `limit` runs (reading no further).
+    pub fn pass(&self, cols: &[Col], limit: u64, f: &mut dyn FnMut(u64, Status, &[f64])) {
         let limit = limit.min(self.runs);
         let mut row = vec![0.0; cols.len()];
         match &self.store {
