@@ -14,8 +14,8 @@ use std::sync::Mutex;
 
 use clutch::Status;
 
-use super::SampleResult;
-use super::results::parse_record;
+use super::results::SampleResult;
+use super::results::parse_cells;
 use crate::{Error, Result, refuse};
 
 /// Rows read from a column file at once.
@@ -106,8 +106,6 @@ impl Columns {
         block: u64,
         dir: &Path,
     ) -> Result<Columns> {
-        std::fs::remove_dir_all(dir).ok();
-        std::fs::create_dir_all(dir).map_err(Error::io(dir, "cannot create"))?;
         let file = std::fs::File::open(csv).map_err(Error::io(csv, "cannot read"))?;
         let mut rdr =
             csv::ReaderBuilder::new().flexible(true).from_reader(BufReader::with_capacity(1 << 20, file));
@@ -115,58 +113,22 @@ impl Columns {
         if h != header {
             refuse!("{}: unexpected header", csv.display());
         }
-        let open = |name: &str| -> Result<BufWriter<std::fs::File>> {
-            let p = dir.join(name);
-            let f = std::fs::OpenOptions::new()
-                .write(true)
-                .create_new(true)
-                .open(&p)
-                .map_err(Error::io(&p, "cannot create"))?;
-            Ok(BufWriter::with_capacity(1 << 16, f))
-        };
-        let mut cols: Vec<BufWriter<std::fs::File>> =
-            (0..params + metrics).map(|k| open(&format!("c{k}.f64"))).collect::<Result<_>>()?;
-        let mut status = open("status.u8")?;
-        let mut first_failed = None;
-        let mut runs = 0u64;
-        let write_err = |e: std::io::Error| Error::io(dir, "cannot write")(e);
-        let mut rec = csv::StringRecord::new();
+        let mut w = Writer::create(dir, params, metrics, block)?;
+        let (mut rec, mut cells) = (csv::StringRecord::new(), Vec::with_capacity(params + metrics));
         while rdr.read_record(&mut rec)? {
-            let line = runs + 2;
-            let Some(r) = parse_record(&rec, params, metrics) else {
+            let (runs, line) = (w.runs, w.runs + 2);
+            let Some((index, status)) = parse_cells(&rec, params, metrics, &mut cells) else {
                 refuse!("{}: line {line} is not a result row of this study", csv.display());
             };
-            if r.index != runs {
+            if index != runs {
                 refuse!(
-                    "{}: line {line} holds run {} where run {runs} belongs: some runs are missing or repeated",
-                    csv.display(),
-                    r.index
+                    "{}: line {line} holds run {index} where run {runs} belongs: some runs are missing or repeated",
+                    csv.display()
                 );
             }
-            for (j, v) in r.values.iter().enumerate() {
-                cols[j].write_all(&v.to_le_bytes()).map_err(write_err)?;
-            }
-            for m in 0..metrics {
-                cols[params + m].write_all(&r.metrics[m].to_le_bytes()).map_err(write_err)?;
-            }
-            status.write_all(&[status_byte(r.status)]).map_err(write_err)?;
-            if first_failed.is_none() && r.failed() && r.index % block == 0 {
-                first_failed = Some((r.index, r.status, r.reason.to_string()));
-            }
-            runs += 1;
+            w.push(status, &cells, &rec[rec.len() - 1])?;
         }
-        for mut w in cols.into_iter().chain([status]) {
-            w.flush().map_err(write_err)?;
-        }
-        Ok(Columns {
-            store: Store::Files(dir.to_path_buf()),
-            runs,
-            params,
-            metrics,
-            block,
-            first_failed,
-            error: Mutex::new(None),
-        })
+        w.finish()
     }
 
     /// The distribution's samples: runs with index % block == 0.
@@ -202,75 +164,93 @@ impl Columns {
 
     /// [`Columns::runs_pass`] over the first `limit` runs (reading no further).
     pub fn pass(&self, cols: &[Col], limit: u64, f: &mut dyn FnMut(u64, Status, &[f64])) {
-        let limit = limit.min(self.runs);
-        let mut row = vec![0.0; cols.len()];
         match &self.store {
             Store::Memory(data, status) => {
-                for (i, s) in status.iter().enumerate().take(limit as usize) {
+                let mut row = vec![0.0; cols.len()];
+                for (i, s) in status.iter().enumerate().take(limit.min(self.runs) as usize) {
                     for (k, c) in cols.iter().enumerate() {
                         row[k] = data[self.index(*c)][i];
                     }
                     f(i as u64, Status::ALL[*s as usize], &row);
                 }
             }
-            Store::Files(dir) => {
-                let open = |name: String| -> Result<BufReader<std::fs::File>> {
-                    let p = dir.join(name);
-                    let file = std::fs::File::open(&p).map_err(Error::io(&p, "cannot read"))?;
-                    Ok(BufReader::with_capacity(BLOCK * 8, file))
-                };
-                let readers: Result<Vec<_>> =
-                    cols.iter().map(|c| open(format!("c{}.f64", self.index(*c)))).collect();
-                let (mut readers, mut status) = match readers.and_then(|r| Ok((r, open("status.u8".into())?)))
-                {
-                    Ok(r) => r,
-                    Err(e) => return self.fail(e),
-                };
-                let mut bytes = vec![0u8; BLOCK * 8];
-                let mut block: Vec<Vec<f64>> = vec![Vec::with_capacity(BLOCK); cols.len()];
-                let mut st = vec![0u8; BLOCK];
-                let mut at = 0u64;
-                while at < limit {
-                    let len = (limit - at).min(BLOCK as u64) as usize;
-                    let read = |r: &mut BufReader<std::fs::File>, buf: &mut [u8]| {
-                        r.read_exact(buf).map_err(Error::io(dir, "cannot read the result columns"))
-                    };
-                    if let Err(e) = read(&mut status, &mut st[..len]) {
-                        return self.fail(e);
-                    }
-                    for (r, b) in readers.iter_mut().zip(&mut block) {
-                        if let Err(e) = read(r, &mut bytes[..len * 8]) {
-                            return self.fail(e);
-                        }
-                        b.clear();
-                        b.extend(
-                            bytes[..len * 8]
-                                .chunks_exact(8)
-                                .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))),
-                        );
-                    }
-                    for i in 0..len {
-                        for (k, b) in block.iter().enumerate() {
-                            row[k] = b[i];
-                        }
-                        let s = Status::ALL.get(st[i] as usize).copied().unwrap_or(Status::Failed);
-                        f(at + i as u64, s, &row);
-                    }
-                    at += len as u64;
-                }
-            }
+            Store::Files(dir) => self.read(dir, "c", "status.u8", self.runs, cols, limit, f),
         }
     }
 
     /// Calls `f(sample, status, values of cols)` on the first `limit` of the distribution's
-    /// samples in order, `sample` their number (run index / block).
+    /// samples in order, `sample` their number (run index / block). With Sobol' indices their
+    /// rows have files of their own (a pass over the samples reads no other runs).
     pub fn samples_pass(&self, cols: &[Col], limit: u64, f: &mut dyn FnMut(u64, Status, &[f64])) {
         let k = self.block;
-        self.pass(cols, limit.saturating_mul(k), &mut |i, s, v| {
-            if i % k == 0 {
-                f(i / k, s, v)
+        match &self.store {
+            Store::Files(dir) if k > 1 => self.read(dir, "s", "sstatus.u8", self.samples(), cols, limit, f),
+            _ => self.pass(cols, limit.saturating_mul(k), &mut |i, s, v| {
+                if i % k == 0 {
+                    f(i / k, s, v)
+                }
+            }),
+        }
+    }
+
+    /// A pass over the first `limit` of the `rows` rows of the files `<prefix><k>.f64` (the
+    /// columns `cols`) and `status`.
+    #[allow(clippy::too_many_arguments)]
+    fn read(
+        &self,
+        dir: &Path,
+        prefix: &str,
+        status: &str,
+        rows: u64,
+        cols: &[Col],
+        limit: u64,
+        f: &mut dyn FnMut(u64, Status, &[f64]),
+    ) {
+        let limit = limit.min(rows);
+        let mut row = vec![0.0; cols.len()];
+        let open = |name: String| -> Result<BufReader<std::fs::File>> {
+            let p = dir.join(name);
+            let file = std::fs::File::open(&p).map_err(Error::io(&p, "cannot read"))?;
+            Ok(BufReader::with_capacity(BLOCK * 8, file))
+        };
+        let readers: Result<Vec<_>> =
+            cols.iter().map(|c| open(format!("{prefix}{}.f64", self.index(*c)))).collect();
+        let (mut readers, mut status) = match readers.and_then(|r| Ok((r, open(status.into())?))) {
+            Ok(r) => r,
+            Err(e) => return self.fail(e),
+        };
+        let mut bytes = vec![0u8; BLOCK * 8];
+        let mut block: Vec<Vec<f64>> = vec![Vec::with_capacity(BLOCK); cols.len()];
+        let mut st = vec![0u8; BLOCK];
+        let mut at = 0u64;
+        while at < limit {
+            let len = (limit - at).min(BLOCK as u64) as usize;
+            let read = |r: &mut BufReader<std::fs::File>, buf: &mut [u8]| {
+                r.read_exact(buf).map_err(Error::io(dir, "cannot read the result columns"))
+            };
+            if let Err(e) = read(&mut status, &mut st[..len]) {
+                return self.fail(e);
             }
-        });
+            for (r, b) in readers.iter_mut().zip(&mut block) {
+                if let Err(e) = read(r, &mut bytes[..len * 8]) {
+                    return self.fail(e);
+                }
+                b.clear();
+                b.extend(
+                    bytes[..len * 8]
+                        .chunks_exact(8)
+                        .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))),
+                );
+            }
+            for i in 0..len {
+                for (k, b) in block.iter().enumerate() {
+                    row[k] = b[i];
+                }
+                let s = Status::ALL.get(st[i] as usize).copied().unwrap_or(Status::Failed);
+                f(at + i as u64, s, &row);
+            }
+            at += len as u64;
+        }
     }
 
     /// Run `index`'s values of `cols` (for the report's table of worst samples): one pass.
@@ -282,6 +262,96 @@ impl Columns {
             }
         });
         out
+    }
+}
+
+/// Writes the columns of a run's rows, given in index order 0, 1, … (a run appends its rows as
+/// its journal does; [`Columns::from_csv`] parses them from samples.csv).
+pub struct Writer {
+    dir: PathBuf,
+    /// The parameters' and metrics' files, then the statuses'; with blocks of runs (Sobol'
+    /// indices) the same again for the distribution's samples alone (`s…`).
+    files: Vec<(PathBuf, BufWriter<std::fs::File>)>,
+    params: usize,
+    metrics: usize,
+    block: u64,
+    /// Rows written.
+    pub runs: u64,
+    first_failed: Option<(u64, Status, String)>,
+}
+
+impl Writer {
+    /// Column files of `params` parameters and `metrics` metrics in the folder `dir` (made,
+    /// emptied first).
+    pub fn create(dir: &Path, params: usize, metrics: usize, block: u64) -> Result<Writer> {
+        std::fs::remove_dir_all(dir).ok();
+        std::fs::create_dir_all(dir).map_err(Error::io(dir, "cannot create"))?;
+        let k = params + metrics;
+        let mut names: Vec<String> =
+            (0..k).map(|c| format!("c{c}.f64")).chain(["status.u8".into()]).collect();
+        if block > 1 {
+            names.extend((0..k).map(|c| format!("s{c}.f64")).chain(["sstatus.u8".into()]));
+        }
+        let files = names
+            .iter()
+            .map(|name| {
+                let p = dir.join(name);
+                let f = std::fs::OpenOptions::new()
+                    .write(true)
+                    .create_new(true)
+                    .open(&p)
+                    .map_err(Error::io(&p, "cannot create"))?;
+                Ok((p, BufWriter::with_capacity(1 << 16, f)))
+            })
+            .collect::<Result<_>>()?;
+        Ok(Writer { dir: dir.to_path_buf(), files, params, metrics, block, runs: 0, first_failed: None })
+    }
+
+    /// Appends the next row: its status, its numbers (the parameters, then the metrics) and the
+    /// reason of its status.
+    pub fn push(&mut self, status: Status, cells: &[f64], reason: &str) -> Result<()> {
+        let (k, index) = (self.params + self.metrics, self.runs);
+        let sample = index % self.block == 0;
+        let copies: &[usize] = if self.block > 1 && sample { &[0, k + 1] } else { &[0] };
+        for &at in copies {
+            for (c, v) in cells.iter().enumerate() {
+                let (p, w) = &mut self.files[at + c];
+                w.write_all(&v.to_le_bytes()).map_err(Error::io(p.as_path(), "cannot write"))?;
+            }
+            let (p, w) = &mut self.files[at + k];
+            w.write_all(&[status_byte(status)]).map_err(Error::io(p.as_path(), "cannot write"))?;
+        }
+        if self.first_failed.is_none() && status.failed() && sample {
+            self.first_failed = Some((index, status, reason.to_string()));
+        }
+        self.runs += 1;
+        Ok(())
+    }
+
+    /// Appends a result (the next row).
+    pub fn push_result(&mut self, r: &SampleResult) -> Result<()> {
+        if r.index != self.runs {
+            refuse!("the result columns got run {} where run {} belongs", r.index, self.runs);
+        }
+        let cells: Vec<f64> =
+            r.values.iter().copied().chain(r.metrics[..self.metrics].iter().copied()).collect();
+        self.push(r.status, &cells, &r.reason)
+    }
+
+    /// The columns written.
+    pub fn finish(self) -> Result<Columns> {
+        for (p, mut w) in self.files {
+            w.flush().map_err(Error::io(p, "cannot write"))?;
+        }
+        Ok(Columns {
+            store: Store::Files(self.dir),
+            runs: self.runs,
+            params: self.params,
+            metrics: self.metrics,
+            block: self.block,
+            first_failed: self.first_failed,
+            error: Mutex::new(None),
+        })
     }
 }
 

@@ -157,6 +157,9 @@ pub fn block_start(n: u64, k: u64, m: u64) -> u64 {
 /// What a run computed besides its samples.csv (the results, in index order): their fan counts
 /// and the run's identity.
 pub struct Run {
+    /// The result columns, when the run wrote them as it went (an unsharded run whose journal is
+    /// its samples.csv); else None (read samples.csv, [`columns::Columns::from_csv`]).
+    pub columns: Option<columns::Columns>,
     /// Fan-chart counts of every result.
     pub fan: Fan,
     /// The run's identity.
@@ -535,6 +538,24 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     // Then the results need not be held: samples.csv is the journal, and the statistics read it
     // (kinds::robustness). Otherwise (a resume whose kept rows interleave with the rows to
     // compute) they are held to be written in index order.
+    // An unsharded run whose journal is samples.csv writes the result columns as it appends
+    // (the statistics read them, [`columns`]); otherwise they are read from samples.csv after.
+    let mut columns = match (journal_is_csv, opts.shard) {
+        (true, None) => {
+            let r = &study.robust;
+            let mut w = columns::Writer::create(
+                &out.scratch("columns")?,
+                r.uncertain.len(),
+                r.metrics.len(),
+                r.block_runs(),
+            )?;
+            for kept in &done {
+                w.push_result(kept)?;
+            }
+            Some(w)
+        }
+        _ => None,
+    };
     if journal_is_csv {
         done = Vec::new();
     }
@@ -567,6 +588,11 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
                 appender.append(&bytes)?;
                 bar.inc(rows.len() as u64);
                 rows_done += rows.len();
+                if let Some(w) = columns.as_mut() {
+                    for (r, _, _) in &rows {
+                        w.push_result(r)?;
+                    }
+                }
                 if !journal_is_csv {
                     done.extend(rows.into_iter().map(|(r, _, _)| r));
                 }
@@ -629,5 +655,6 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
         out.write("fan.bin", fan_bytes)?;
         out.write("shard.json", shard_meta.to_json()? + "\n")?;
     }
-    Ok(Run { fan, meta })
+    let columns = columns.map(columns::Writer::finish).transpose()?;
+    Ok(Run { fan, meta, columns })
 }

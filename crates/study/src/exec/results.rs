@@ -125,18 +125,38 @@ pub fn parse_rows(text: &str, params: usize, m: usize) -> (Vec<String>, Vec<Samp
 
 /// One result row of `params` parameters and `m` metrics; None if it does not parse.
 pub fn parse_record(rec: &csv::StringRecord, params: usize, m: usize) -> Option<SampleResult> {
+    let mut cells = Vec::with_capacity(params + m);
+    let (index, status) = parse_cells(rec, params, m, &mut cells)?;
+    let mut metrics = [f64::NAN; MAX_METRICS];
+    metrics[..m].copy_from_slice(&cells[params..]);
+    Some(SampleResult {
+        index,
+        values: cells[..params].into(),
+        status,
+        reason: rec[rec.len() - 1].into(),
+        metrics,
+    })
+}
+
+/// The index and status of a result row of `params` parameters and `m` metrics, its numbers
+/// (parameters, then metrics; an empty cell is NaN) into `cells`; None if it does not parse.
+pub fn parse_cells(
+    rec: &csv::StringRecord,
+    params: usize,
+    m: usize,
+    cells: &mut Vec<f64>,
+) -> Option<(u64, Status)> {
     let want = 1 + params + m + 2;
     if rec.len() != want {
         return None;
     }
-    let f = |s: &str| if s.is_empty() { Some(f64::NAN) } else { s.parse::<f64>().ok() };
     let index = rec[0].parse::<u64>().ok()?;
-    let values: Vec<f64> = (1..1 + params).map(|i| f(&rec[i])).collect::<Option<_>>()?;
-    let read: Vec<f64> = (1 + params..1 + params + m).map(|i| f(&rec[i])).collect::<Option<_>>()?;
-    let mut metrics = [f64::NAN; MAX_METRICS];
-    metrics[..m].copy_from_slice(&read);
-    let status = Status::from_name(&rec[want - 2])?;
-    Some(SampleResult { index, values: values.into(), status, reason: rec[want - 1].into(), metrics })
+    cells.clear();
+    for i in 1..1 + params + m {
+        let s = &rec[i];
+        cells.push(if s.is_empty() { f64::NAN } else { s.parse::<f64>().ok()? });
+    }
+    Some((index, Status::from_name(&rec[want - 2])?))
 }
 
 #[cfg(test)]

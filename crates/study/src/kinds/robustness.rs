@@ -85,7 +85,13 @@ pub fn run(study: &Study, study_path: &Path, out: &OutDir, opts: &RunOptions) ->
     let subset = exec::subset::run_gates(&plan, out, opts, &run.meta)?;
     let passed = match opts.shard {
         Some(_) => true,
-        None => finish(study, study_path, &columns(study, out)?, &run.fan, &subset, out)?,
+        None => {
+            let cols = match run.columns {
+                Some(c) => c,
+                None => columns(study, out)?,
+            };
+            finish(study, study_path, &cols, &run.fan, &subset, out)?
+        }
     };
     Ok(passed)
 }
