@@ -253,10 +253,11 @@ impl Columns {
         }
     }
 
-    /// Run `index`'s values of `cols` (for the report's table of worst samples): one pass.
+    /// Run `index`'s values of `cols` (for the report's table of worst samples): a pass that
+    /// stops there.
     pub fn row(&self, index: u64, cols: &[Col]) -> Vec<f64> {
         let mut out = vec![f64::NAN; cols.len()];
-        self.runs_pass(cols, &mut |i, _, v| {
+        self.pass(cols, index.saturating_add(1), &mut |i, _, v| {
             if i == index {
                 out.copy_from_slice(v)
             }
