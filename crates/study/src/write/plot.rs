@@ -133,9 +133,19 @@ pub fn axis(lo: f64, hi: f64, frac: f64) -> (f64, f64) {
 
 /// The extremes of the drawable values (±∞ when there is none).
 pub fn extremes(vals: impl IntoIterator<Item = f64>) -> (f64, f64) {
-    vals.into_iter()
-        .filter(|v| drawable(*v))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+    vals.into_iter().fold((f64::INFINITY, f64::NEG_INFINITY), widen)
+}
+
+/// [`extremes`] of the values a pass yields (a population read from the result columns).
+pub fn pass_extremes(vals: &dyn Fn(&mut dyn FnMut(f64))) -> (f64, f64) {
+    let mut e = (f64::INFINITY, f64::NEG_INFINITY);
+    vals(&mut |v| e = widen(e, v));
+    e
+}
+
+/// The extremes `(lo, hi)` with `v` taken in if it is drawable.
+pub fn widen((lo, hi): (f64, f64), v: f64) -> (f64, f64) {
+    if drawable(v) { (lo.min(v), hi.max(v)) } else { (lo, hi) }
 }
 
 /// Bins of a histogram chart.

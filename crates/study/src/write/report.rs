@@ -18,7 +18,9 @@ use rayon::prelude::*;
 
 use clutch::{MetricInfo, Sample, Status};
 
-use super::plot::{Axis, Frame, Glyph, Palette, axis, draw, drawable, extremes, histogram_bars};
+use super::plot::{
+    Axis, Frame, Glyph, Palette, axis, draw, drawable, extremes, histogram_bars, pass_extremes, widen,
+};
 use super::{escape as esc, number};
 use crate::Result;
 use crate::analysis::stats::Pop;
@@ -37,14 +39,8 @@ fn range(vals: &[f64], extra: &[f64]) -> (f64, f64) {
 
 /// [`range`] of a population's values and `extra`.
 fn pop_range(vals: &Pop<'_>, extra: &[f64]) -> (f64, f64) {
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    vals.each(&mut |_, v| {
-        if drawable(v) {
-            (lo, hi) = (lo.min(v), hi.max(v));
-        }
-    });
-    let (elo, ehi) = extremes(extra.iter().copied());
-    axis(lo.min(elo), hi.max(ehi), 0.05)
+    let (lo, hi) = extra.iter().copied().fold(pass_extremes(&|f| vals.each(&mut |_, v| f(v))), widen);
+    axis(lo, hi, 0.05)
 }
 
 /// Gate limits drawn on a metric's axis: (value, legend label in the metric's unit, e.g.
@@ -480,12 +476,8 @@ fn header_html(study: &Study, study_path: &str, cols: &Columns, summary: &Summar
     body.push_str(&worst_html(study, study_path, cols));
     body.push_str("<h2>Uncertain parameters</h2>\n<table><tr><th>parameter</th><th>path</th><th>also sets</th><th>distribution (as in the file, in the file's unit)</th><th>sampled from</th><th>to</th></tr>\n");
     for (j, u) in study.robust.uncertain.iter().enumerate() {
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        cols.samples_pass(&[Col::Param(j)], u64::MAX, &mut |_, _, x| {
-            let v = shown(&u.path, x[0]);
-            if drawable(v) {
-                (lo, hi) = (lo.min(v), hi.max(v));
-            }
+        let (lo, hi) = pass_extremes(&|f| {
+            cols.samples_pass(&[Col::Param(j)], u64::MAX, &mut |_, _, x| f(shown(&u.path, x[0])))
         });
         body.push_str(&format!(
             "<tr><td>{}</td><td><code>{}</code></td><td>{}</td><td>{}</td>{}{}</tr>\n",
