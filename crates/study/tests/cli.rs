@@ -1283,6 +1283,40 @@ fn a_journal_row_edited_after_the_kill_is_refused_on_resume() {
     assert!(!out.join("summary.json").exists());
 }
 
+/// A journal whose rows were reordered, with its SHA-256 recomputed to match, is refused: a run
+/// appends its runs in order, and a resume reads the rows as a stream that must be the block's
+/// first runs (so it holds none of them).
+#[test]
+fn a_journal_whose_rows_are_out_of_order_is_refused_on_resume() {
+    use sha2::Digest;
+    let t = TempDir::new("reordered_journal");
+    let f = t.write("tiny.toml", &slow(tiny_study("tiny", "sobol", 600, 21, 100.0)));
+    let out = t.join("out");
+    let rows = run_and_kill(t.path(), &f, &out, &[]);
+    assert!(rows > 1, "{rows} rows");
+    let journal = out.join("samples.journal.csv");
+    let text = read(&journal);
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines.swap(1, 2);
+    let edited = lines.join("\n") + "\n";
+    assert_eq!(edited.len(), text.len());
+    fs::write(&journal, &edited).unwrap();
+    let sum: String = sha2::Sha256::digest(edited.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
+    fs::write(out.join("samples.journal.sha256"), format!("{} {sum}\n", edited.len())).unwrap();
+    let resume = [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&out), OsStr::new("--resume")];
+    let o = study(t.path(), resume);
+    expect_code(&o, 2);
+    assert_eq!(
+        first_line(&stderr(&o)),
+        format!(
+            "error: {}: line 2 holds run 1 where run 0 belongs (a run appends its runs in order): run without --resume",
+            journal.display()
+        )
+    );
+    assert_eq!(read(&journal), edited, "a refused resume changed the journal");
+    assert!(!out.join("summary.json").exists());
+}
+
 #[cfg(unix)]
 #[test]
 fn links_planted_in_the_output_folder_are_never_followed() {
@@ -1337,10 +1371,6 @@ fn a_run_refused_by_its_command_line_leaves_no_folder() {
     for (args, says) in [
         (vec!["--threads", "100000"], "--threads 100000: must lie in [0, 256]"),
         (vec!["--samples", "300000000"], "--samples 300000000: must lie in [1, 100000000]"),
-        (
-            vec!["--samples", "20000000"],
-            "at most 10000000 of them (a resume reads its journal back into memory); split it with --shard K/N (N ≥ 2)",
-        ),
         (vec!["--samples", "99999999", "--shard", "0/20"], "design supports at most"),
         (vec!["--shard", "a/2"], "--shard a/2: K and N must be whole numbers"),
     ] {
@@ -1456,10 +1486,17 @@ fn shards_whose_meta_data_was_edited_are_refused_by_recomputation() {
 #[test]
 fn bench_refuses_what_run_refuses_and_text_direction_marks_are_refused() {
     let t = TempDir::new("bench_limits");
-    let f = t.write("big.toml", &tiny_study("big", "monte-carlo", 100_000_000, 1, 100.0));
-    let o = study(t.path(), [OsStr::new("bench"), p(&f)]);
-    expect_code(&o, 2);
-    assert!(first_line(&stderr(&o)).contains("at most 10000000 of them"), "{}", stderr(&o));
+    // A Latin hypercube of 3 × 10^8 entries is more than the design holds: refused by both.
+    let f = t.write("big.toml", &tiny_study("big", "latin-hypercube", 100_000_000, 1, 100.0));
+    for verb in ["bench", "run"] {
+        let o = study(t.path(), [OsStr::new(verb), p(&f)]);
+        expect_code(&o, 2);
+        assert!(
+            first_line(&stderr(&o)).contains("design supports at most 89478485 samples"),
+            "{}",
+            stderr(&o)
+        );
+    }
     // U+061C ARABIC LETTER MARK (a bidi control) in a gate name.
     let g = t.write(
         "mark.toml",

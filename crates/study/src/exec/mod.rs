@@ -15,7 +15,7 @@
 //! from the same study file (and input table), seed and sample count, are unchanged since, and
 //! cover every index once, and writes exactly the unsharded outputs.
 
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::Path;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -30,7 +30,7 @@ pub mod subset;
 
 pub use fan::Fan;
 pub use out::OutDir;
-pub use results::{MAX_IN_MEMORY, SampleResult};
+pub use results::SampleResult;
 pub use shard::RunMeta;
 
 use sha2::{Digest, Sha256};
@@ -38,7 +38,7 @@ use sha2::{Digest, Sha256};
 use crate::plan::Plan;
 use crate::{Error, Result, refuse};
 use fan::Signals;
-use results::{MAX_METRICS, header, parse_rows, record, to_csv, write_csv};
+use results::{MAX_METRICS, header, parse_rows, record, to_csv};
 use shard::{Hashing, hex};
 
 /// Time spent per phase \[ns\] and right-hand-side evaluations, summed over a process (for
@@ -320,17 +320,30 @@ impl<'a> Journal<'a> {
         Ok(())
     }
 
-    /// The rows of the journal up to its last recorded SHA-256, with their header.
+    /// The rows of the journal up to its last recorded SHA-256, with their header, in memory
+    /// (the subset-simulation gates' journal, bounded by their own rules).
     fn trusted_rows(&self, plan: &Plan) -> Result<(Vec<String>, Vec<SampleResult>)> {
-        let bytes = std::fs::read(&self.rows).map_err(Error::io(&self.rows, "cannot read"))?;
-        let trusted = self.verified_length(&bytes)?;
-        let text = String::from_utf8_lossy(&bytes[..trusted]);
+        let (trusted, _) = self.verified_prefix()?;
+        let mut bytes = Vec::new();
+        self.open_rows()?
+            .take(trusted)
+            .read_to_end(&mut bytes)
+            .map_err(Error::io(&self.rows, "cannot read"))?;
+        let text = String::from_utf8_lossy(&bytes);
         Ok(parse_rows(&text, plan.study.robust.uncertain.len(), plan.study.robust.metrics.len()))
     }
 
-    /// The complete rows of an interrupted run of the same study, samples, seed and shard, with
-    /// the fan counts of all of them (the rows after the last saved counts re-simulated for the
-    /// fan only: deterministic, so the counts are those of an uninterrupted run).
+    fn open_rows(&self) -> Result<std::fs::File> {
+        std::fs::File::open(&self.rows).map_err(Error::io(&self.rows, "cannot read"))
+    }
+
+    /// Resumes an interrupted run of the same study, samples, seed and shard from its journal,
+    /// read as a stream (memory does not grow with its rows): the rows whose SHA-256 the journal
+    /// recorded are kept, which must be the block's first runs in order (as a run appends them),
+    /// each also into `columns`; the journal is cut back to them and appending goes on from
+    /// there. The fan counts are those saved with the first rows, the rows after them
+    /// re-simulated for the fan only (deterministic, so the counts are those of an uninterrupted
+    /// run). Returns the number of rows kept and the journal's appender.
     fn resume(
         &self,
         plan: &Plan,
@@ -338,59 +351,108 @@ impl<'a> Journal<'a> {
         header: &[String],
         (lo, hi): (u64, u64),
         fan: &mut Fan,
-    ) -> Result<Vec<SampleResult>> {
+        mut columns: Option<&mut columns::Writer>,
+    ) -> Result<(u64, Appender)> {
         self.check_meta(meta)?;
-        let (h, rows) = self.trusted_rows(plan)?;
+        let (trusted, hasher) = self.verified_prefix()?;
+        let what = self.rows.display().to_string();
+        let reader = std::io::BufReader::with_capacity(1 << 20, self.open_rows()?.take(trusted));
+        let mut rdr = csv::ReaderBuilder::new().flexible(true).from_reader(reader);
+        let h: Vec<String> = rdr.headers().map(|h| h.iter().map(String::from).collect()).unwrap_or_default();
         if h != header {
-            refuse!("{}: unexpected header: run without --resume", self.rows.display());
+            refuse!("{what}: unexpected header: run without --resume");
         }
-        // Every verified row is kept. The fan counts were saved with the first n rows (every
-        // FAN_SAVE); the rows after those are re-simulated for the fan.
+        let (params, metrics) = (plan.study.robust.uncertain.len(), plan.study.robust.metrics.len());
+        let (mut rec, mut last) = (csv::StringRecord::new(), csv::StringRecord::new());
+        let (mut kept, mut first) = (0u64, None);
+        while rdr.read_record(&mut rec).map_err(|e| Error::Context {
+            what: format!("{what}: cannot read the journal"),
+            source: Box::new(e),
+        })? {
+            // The line of the row in the file (the header is line 1).
+            let line = kept + 2;
+            let Some(row) = results::parse_record(&rec, params, metrics) else {
+                refuse!("{what}: line {line} is not a result row of this study: run without --resume");
+            };
+            if row.index != lo + kept || row.index >= hi {
+                refuse!(
+                    "{what}: line {line} holds run {} where run {} belongs (a run appends its runs in order): run without --resume",
+                    row.index,
+                    lo + kept
+                );
+            }
+            if let Some(w) = columns.as_deref_mut() {
+                w.push_result(&row)?;
+            }
+            first.get_or_insert(row);
+            std::mem::swap(&mut rec, &mut last);
+            kept += 1;
+        }
+        // The fan counts were saved with the first n rows (every FAN_SAVE); the rows after those
+        // are re-simulated for the fan, a chunk at a time. Only the distribution's samples (with
+        // Sobol' indices the A rows) enter the fan.
         let saved = std::fs::read(self.out.file(JOURNAL_FAN)).ok().and_then(|b| {
             let (body, sum) = b.split_at(b.len().checked_sub(32)?);
             (Sha256::digest(body).as_slice() == sum).then(|| Fan::from_bytes(body, fan.points)).flatten()
         });
         let counted = match saved {
-            Some((n_rows, f)) if n_rows as usize <= rows.len() => {
+            Some((n_rows, f)) if n_rows <= kept => {
                 *fan = f;
-                n_rows as usize
+                n_rows
             }
             _ => 0,
         };
-        // Only the distribution's samples (with Sobol' indices the A rows) enter the fan.
         let k = plan.study.robust.block_runs();
-        let extra: Vec<Vec<Signals>> = rows[counted..]
-            .par_iter()
-            .filter(|r| r.index % k == 0)
-            .map(|r| run_sample(plan, r.index, fan.points).1)
-            .collect();
-        for grid in &extra {
-            fan.add_values(grid);
+        let mut at = lo + counted;
+        while at < lo + kept {
+            let end = (at + CHUNK * k).min(lo + kept);
+            let todo: Vec<u64> = (at..end).filter(|i| i % k == 0).collect();
+            let grids: Vec<Vec<Signals>> =
+                todo.par_iter().map(|&i| run_sample(plan, i, fan.points).1).collect();
+            for grid in &grids {
+                fan.add_values(grid);
+            }
+            at = end;
         }
-        let mut done: Vec<SampleResult> =
-            rows.into_iter().filter(|r| r.index >= lo && r.index < hi).collect();
-        done.sort_by_key(|r| r.index);
-        done.dedup_by_key(|r| r.index);
         // The first and last rows kept are recomputed: a journal of another run (its meta data
         // edited) or edited rows with recomputed hashes do not resume.
-        let ends: Vec<u64> = done.first().into_iter().chain(done.last()).map(|r| r.index).collect();
-        verify_rows(plan, &done, &ends, &self.rows.display().to_string())?;
-        Ok(done)
+        if let Some(first) = first {
+            let last = if kept > 1 { results::parse_record(&last, params, metrics) } else { None };
+            let ends: Vec<SampleResult> = std::iter::once(first).chain(last).collect();
+            let indices: Vec<u64> = ends.iter().map(|r| r.index).collect();
+            verify_rows(plan, &ends, &indices, &what)?;
+        }
+        Ok((kept, Appender::resume(self.out, meta, trusted, hasher)?))
     }
 
-    /// The length of the rows file up to which its recorded hashes match; refuses a mismatch.
-    fn verified_length(&self, bytes: &[u8]) -> Result<usize> {
+    /// The length of the rows file up to which its recorded hashes match, and the hash of the
+    /// rows up to there; refuses a mismatch. The file is read as a stream.
+    fn verified_prefix(&self) -> Result<(u64, Sha256)> {
+        use std::io::BufRead;
         let sums = self.out.file(self.sums);
         let text = std::fs::read_to_string(&sums).unwrap_or_default();
-        let (mut hasher, mut at, mut trusted) = (Sha256::new(), 0usize, None);
+        let file = self.open_rows()?;
+        let size = file.metadata().map_err(Error::io(&self.rows, "cannot read"))?.len();
+        let mut reader = std::io::BufReader::with_capacity(1 << 20, file);
+        let (mut hasher, mut at, mut trusted) = (Sha256::new(), 0u64, None);
         for line in text.lines() {
             // A line torn by the kill does not parse and ends the list.
             let Some((len, sum)) = line.split_once(' ') else { break };
-            let (Ok(len), true) = (len.parse::<usize>(), sum.len() == 64) else { break };
-            if len > bytes.len() || len < at {
+            let (Ok(len), true) = (len.parse::<u64>(), sum.len() == 64) else { break };
+            if len > size || len < at {
                 break;
             }
-            hasher.update(&bytes[at..len]);
+            let mut left = len - at;
+            while left > 0 {
+                let buf = reader.fill_buf().map_err(Error::io(&self.rows, "cannot read"))?;
+                if buf.is_empty() {
+                    refuse!("{}: the journal shrank while it was read", self.rows.display());
+                }
+                let n = buf.len().min(usize::try_from(left).unwrap_or(usize::MAX));
+                hasher.update(&buf[..n]);
+                reader.consume(n);
+                left -= n as u64;
+            }
             at = len;
             if hex(&hasher.clone().finalize()) != sum {
                 refuse!(
@@ -402,7 +464,7 @@ impl<'a> Journal<'a> {
             trusted = Some(len);
         }
         match trusted {
-            Some(n) => Ok(n),
+            Some(n) => Ok((n, hasher)),
             None => refuse!(
                 "{}: no recorded SHA-256 to check the journal against: run without --resume",
                 sums.display()
@@ -411,8 +473,8 @@ impl<'a> Journal<'a> {
     }
 
     /// Saves the fan counts of the first `rows` rows atomically, with their SHA-256.
-    fn save_fan(&self, fan: &Fan, rows: usize) -> Result<()> {
-        let mut bytes = fan.to_bytes(rows as u64);
+    fn save_fan(&self, fan: &Fan, rows: u64) -> Result<()> {
+        let mut bytes = fan.to_bytes(rows);
         let sum = Sha256::digest(&bytes);
         bytes.extend_from_slice(&sum);
         self.out.write_now(JOURNAL_FAN, bytes)
@@ -424,7 +486,7 @@ struct Appender {
     rows: std::fs::File,
     sums: std::fs::File,
     hasher: Sha256,
-    len: usize,
+    len: u64,
     path: std::path::PathBuf,
 }
 
@@ -433,6 +495,16 @@ impl Appender {
     fn start(out: &OutDir, meta: &RunMeta, bytes: &[u8]) -> Result<Appender> {
         out.write_now(JOURNAL_META, meta.to_json()?)?;
         Appender::open(out, JOURNAL, JOURNAL_SHA, bytes)
+    }
+
+    /// Goes on with the journal of a resumed run: its rows file cut back to the first `len`
+    /// bytes (the verified rows, whose hash is `hasher`), its hash file rewritten with that one
+    /// length.
+    fn resume(out: &OutDir, meta: &RunMeta, len: u64, hasher: Sha256) -> Result<Appender> {
+        out.write_now(JOURNAL_META, meta.to_json()?)?;
+        let rows = out.truncate_now(JOURNAL, len)?;
+        out.write_now(JOURNAL_SHA, format!("{len} {}\n", hex(&hasher.clone().finalize())))?;
+        Ok(Appender { rows, sums: out.append(JOURNAL_SHA)?, hasher, len, path: out.file(JOURNAL) })
     }
 
     /// Starts the rows file `rows` and its hash file `sums` with `bytes`.
@@ -444,7 +516,7 @@ impl Appender {
             rows: out.append(rows)?,
             sums: out.append(sums)?,
             hasher,
-            len: bytes.len(),
+            len: bytes.len() as u64,
             path: out.file(rows),
         })
     }
@@ -467,7 +539,7 @@ impl Appender {
         let io = |e| Error::io(&self.path, "cannot append")(e);
         self.rows.write_all(bytes).and_then(|()| self.rows.flush()).map_err(io)?;
         self.hasher.update(bytes);
-        self.len += bytes.len();
+        self.len += bytes.len() as u64;
         let line = format!("{} {}\n", self.len, hex(&self.hasher.clone().finalize()));
         self.sums.write_all(line.as_bytes()).and_then(|()| self.sums.flush()).map_err(io)
     }
@@ -504,68 +576,48 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     let journal = Journal::of(out);
     let mut fan = Fan::of(study);
 
-    let mut done = if opts.resume && journal.rows.exists() {
-        journal.resume(plan, &meta, &header, (lo, hi), &mut fan)?
+    // An unsharded run writes the result columns as it appends its journal (the statistics read
+    // them, [`columns`]); a shard's are read from samples.csv by the merge.
+    let r = &study.robust;
+    let mut columns = match opts.shard {
+        None => Some(columns::Writer::create(
+            &out.scratch("columns")?,
+            r.uncertain.len(),
+            r.metrics.len(),
+            r.block_runs(),
+        )?),
+        Some(_) => None,
+    };
+    // The journal's rows are the block's first runs in order: samples.csv is a copy of it at
+    // the end, and no result is held.
+    let (kept, mut appender) = if opts.resume && journal.rows.exists() {
+        journal.resume(plan, &meta, &header, (lo, hi), &mut fan, columns.as_mut())?
     } else {
         // A fresh run: an earlier run's subset-simulation journal must not be resumed later.
         out.remove(SUBSET_JOURNAL);
         out.remove(SUBSET_JOURNAL_SHA);
-        Vec::new()
+        (0, Appender::start(out, &meta, &to_csv(&header, &[])?)?)
     };
-    // Rewrite the journal with exactly the complete rows, then append.
-    let mut appender = Appender::start(out, &meta, &to_csv(&header, &done)?)?;
-
-    let have: std::collections::HashSet<u64> = done.iter().map(|r| r.index).collect();
-    let todo: Vec<u64> = (lo..hi).filter(|i| !have.contains(i)).collect();
-    drop(have);
     // Rows in the journal.
-    let mut rows_done = done.len();
-    let bar = progress(opts.quiet, hi - lo, done.len() as u64);
+    let mut rows_done = kept;
+    let bar = progress(opts.quiet, hi - lo, kept);
     // The counts of the rows kept (none on a fresh run: then an earlier run's file must go, or
     // a later resume would read it).
-    if done.is_empty() {
+    if kept == 0 {
         out.remove(JOURNAL_FAN);
     } else {
-        journal.save_fan(&fan, done.len())?;
+        journal.save_fan(&fan, kept)?;
     }
     let mut last_fan_save = std::time::Instant::now();
-    // The journal's rows are samples.csv's, bytes and order, when the rows kept all come before
-    // the rows to compute (always on a fresh run): then samples.csv is a copy of the journal.
-    let journal_is_csv = match (done.last(), todo.first()) {
-        (Some(kept), Some(first)) => kept.index < *first,
-        _ => true,
-    };
-    // Then the results need not be held: samples.csv is the journal, and the statistics read it
-    // (kinds::robustness). Otherwise (a resume whose kept rows interleave with the rows to
-    // compute) they are held to be written in index order.
-    // An unsharded run whose journal is samples.csv writes the result columns as it appends
-    // (the statistics read them, [`columns`]); otherwise they are read from samples.csv after.
-    let mut columns = match (journal_is_csv, opts.shard) {
-        (true, None) => {
-            let r = &study.robust;
-            let mut w = columns::Writer::create(
-                &out.scratch("columns")?,
-                r.uncertain.len(),
-                r.metrics.len(),
-                r.block_runs(),
-            )?;
-            for kept in &done {
-                w.push_result(kept)?;
-            }
-            Some(w)
-        }
-        _ => None,
-    };
-    if journal_is_csv {
-        done = Vec::new();
-    }
     // The journal work of a chunk (its fan counts, the append of its rows and the flush) runs
     // beside the simulation of the next chunk (rayon::join; first, so that one thread appends
     // before it simulates), so no core waits on it; a kill loses at most the two chunks in
     // flight. Each row's CSV bytes are formatted with its simulation, on the worker threads.
     let points = fan.points;
     let metrics = study.robust.metrics.len();
-    let mut chunks = todo.chunks(CHUNK as usize);
+    // The runs to compute, lo + kept..hi, a chunk at a time.
+    let mut chunks =
+        (lo + kept..hi).step_by(CHUNK as usize).map(|at| (at..(at + CHUNK).min(hi)).collect::<Vec<u64>>());
     let mut pending: Vec<(SampleResult, Vec<Signals>, Result<Vec<u8>>)> = Vec::new();
     loop {
         let next = chunks.next();
@@ -587,14 +639,11 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
                 }
                 appender.append(&bytes)?;
                 bar.inc(rows.len() as u64);
-                rows_done += rows.len();
+                rows_done += rows.len() as u64;
                 if let Some(w) = columns.as_mut() {
                     for (r, _, _) in &rows {
                         w.push_result(r)?;
                     }
-                }
-                if !journal_is_csv {
-                    done.extend(rows.into_iter().map(|(r, _, _)| r));
                 }
                 phase::add(&phase::JOURNAL, t0);
                 Ok(())
@@ -632,23 +681,17 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
         }
     }
     bar.finish_and_clear();
-    done.sort_by_key(|r| r.index);
 
     let mut csv_sum = Sha256::new();
     out.write_with("samples.csv", |w| {
         let mut w = Hashing { inner: w, hasher: &mut csv_sum };
-        if journal_is_csv {
-            let mut rows =
-                std::fs::File::open(&journal.rows).map_err(Error::io(&journal.rows, "cannot read"))?;
-            std::io::copy(&mut rows, &mut w).map_err(Error::io(&journal.rows, "cannot copy"))?;
-            Ok(())
-        } else {
-            write_csv(w, &header, &done)
-        }
+        let mut rows = journal.open_rows()?;
+        std::io::copy(&mut rows, &mut w).map_err(Error::io(&journal.rows, "cannot copy"))?;
+        Ok(())
     })?;
     if opts.shard.is_some() {
         // The shard's data files with their SHA-256, which a merge checks.
-        let fan_bytes = fan.to_bytes(rows_done as u64);
+        let fan_bytes = fan.to_bytes(rows_done);
         let mut shard_meta = meta.clone();
         shard_meta.sha256.insert("samples.csv".into(), hex(&csv_sum.finalize()));
         shard_meta.sha256.insert("fan.bin".into(), hex(&Sha256::digest(&fan_bytes)));

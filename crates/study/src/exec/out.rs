@@ -306,6 +306,15 @@ impl OutDir {
         Ok(())
     }
 
+    /// Cuts the journal file `name` (an interrupted run's) back to its first `len` bytes and
+    /// opens it for appending, never through a link. It stays if this run fails.
+    pub fn truncate_now(&self, name: &str, len: u64) -> Result<File> {
+        let f = self.append(name)?;
+        f.set_len(len).map_err(Error::io(self.file(name), "cannot truncate"))?;
+        locked(&self.in_place).entry(name.to_string()).or_insert(false);
+        Ok(f)
+    }
+
     /// Opens the journal file `name` (written with [`OutDir::write_now`]) for appending, never
     /// through a link.
     pub fn append(&self, name: &str) -> Result<File> {

@@ -5,8 +5,6 @@
 
 use clutch::{Metrics, Status};
 
-pub use crate::spec::robust::MAX_IN_MEMORY;
-
 /// Room for a sample's metrics: the launch's [`Metrics::COUNT`]; a study's metric table
 /// (`Robust::metrics`) says how many are used (a function study: one) and what they are.
 pub const MAX_METRICS: usize = Metrics::COUNT;

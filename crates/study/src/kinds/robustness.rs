@@ -63,15 +63,6 @@ pub fn check_run(study: &Study, opts: &RunOptions) -> Result<()> {
     {
         refuse!("--shard {k}/{n}: N must be at most the number of runs, {runs}");
     }
-    let (lo, hi) = opts.block(runs);
-    if hi - lo > exec::MAX_IN_MEMORY {
-        refuse!(
-            "--samples {}: one run computes at most {} of them (a resume reads its journal back into memory); split it with --shard K/N (N ≥ {}) and merge the shards",
-            opts.samples,
-            exec::MAX_IN_MEMORY,
-            runs.div_ceil(exec::MAX_IN_MEMORY)
-        );
-    }
     r.design
         .check_replicated(r.design_dims(), opts.samples, r.replicates)
         .map_err(|e| crate::Error::Refused(e.to_string()))

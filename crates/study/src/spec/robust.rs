@@ -440,9 +440,6 @@ pub struct Robust {
     pub subset: Subset,
 }
 
-/// Most results one process holds (a run's block, a merge's whole run): 10^7, about 2 GB.
-pub const MAX_IN_MEMORY: u64 = 10_000_000;
-
 /// Largest sample count accepted (runs of the model: with Sobol' indices N(d + 2)).
 pub const MAX_SAMPLES: u64 = 100_000_000;
 
