@@ -275,6 +275,9 @@ impl Clutch {
     }
 
     /// Slipping torque Tf(x, z) with the dynamic µ and the clutch's friction model \[N m\].
+    /// Always inlined, [`Clutch::torque_with`] staying a call: the fewest instructions a launch
+    /// of the choices measured (inlining `torque_with` too costs 3 % more; BENCHMARKS.md).
+    #[inline(always)]
     pub fn torque(&self, x: f64, z: f64) -> f64 {
         self.torque_with(self.params.model, self.params.mu, x, z)
     }

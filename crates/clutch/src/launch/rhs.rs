@@ -175,6 +175,9 @@ impl Rhs<'_> {
 }
 
 impl<const M: usize> System<M> for Rhs<'_> {
+    /// Always inlined: the integrator's six stages each get the right-hand side in place (no
+    /// call frame, and the launch's constants loaded once per try rather than once per stage).
+    #[inline(always)]
     fn rhs(&self, t: f64, y: &SVector<f64, M>, dy: &mut SVector<f64, M>) {
         self.eval(t, y, dy);
     }
