@@ -212,6 +212,19 @@ pub struct Nominal<'a> {
     pub clutch: &'a Clutch,
     /// The nominal driveline (Je, Jv, βe, TL, ratios of the feed-forward).
     pub driveline: &'a Driveline,
+    /// Its reduced inertia Jv ([`Driveline::jv`]) \[kg m²\].
+    jv: f64,
+    /// Its road load at the clutch TL/(ig id) \[N m\].
+    load: f64,
+}
+
+impl<'a> Nominal<'a> {
+    /// The nominal model of characteristic `clutch` and driveline `driveline`, with the
+    /// driveline's Jv and TL/(ig id) computed once (the feed-forward reads them at every
+    /// right-hand side).
+    pub fn new(clutch: &'a Clutch, driveline: &'a Driveline) -> Nominal<'a> {
+        Nominal { clutch, driveline, jv: driveline.jv(), load: driveline.tl / driveline.ratio() }
+    }
 }
 
 /// What a controller commands at one instant, and its integrators' rates.
@@ -253,8 +266,8 @@ pub trait Controller {
 /// The post-lock engine feed-forward `(Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe` \[N m\] (nominal
 /// model `nd`, reference slope `dwe_ref` \[rad/s²\], engine speed `we` \[rad/s\]).
 #[inline]
-fn post_lock_feedforward(nd: &Driveline, dwe_ref: f64, we: f64) -> f64 {
-    (nd.je + nd.jv()) * dwe_ref + nd.tl / nd.ratio() + nd.beta_e * we
+fn post_lock_feedforward(n: Nominal<'_>, dwe_ref: f64, we: f64) -> f64 {
+    (n.driveline.je + n.jv) * dwe_ref + n.load + n.driveline.beta_e * we
 }
 
 impl Controller for Decoupling {
@@ -274,7 +287,7 @@ impl Controller for Decoupling {
         let (x_ref, te_ref_raw, d_ic) = match phase {
             Phase::Slip => {
                 let ec = wc_ref - u.wc;
-                let uc = nd.jv() * dwc_ref + nd.tl / nd.ratio() + c.clutch_kp * ec + u.states.ic;
+                let uc = nominal.jv * dwc_ref + nominal.load + c.clutch_kp * ec + u.states.ic;
                 let zh = u.states.z_hat;
                 // The torque command saturates at [0, T̂f(x_min)], the range of the clipped nominal
                 // inverse; T̂f is decreasing in x, so the upper bound is only needed (and only
@@ -289,7 +302,7 @@ impl Controller for Decoupling {
                 (x_ref, nominal.clutch.torque(u.x, zh) + delta, d_ic)
             }
             Phase::PostLock => {
-                (c.x_min, post_lock_feedforward(nd, dwe_ref, u.we) + c.engine_kp * ee + u.states.ie, 0.0)
+                (c.x_min, post_lock_feedforward(nominal, dwe_ref, u.we) + c.engine_kp * ee + u.states.ie, 0.0)
             }
         };
         let te_ref = te_ref_raw.clamp(c.te_min, c.te_max);
@@ -308,8 +321,7 @@ impl Controller for Decoupling {
     /// lock-up: `Ie = Te_ref − ((Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe) − kp,e (ωe_ref − ωe)`.
     fn lock_up(&self, u: &Inputs, slip: &Command, nominal: Nominal<'_>) -> States {
         let ee = u.refs[0] - u.we;
-        let ie =
-            slip.te_ref - post_lock_feedforward(nominal.driveline, u.refs[1], u.we) - self.engine_kp * ee;
+        let ie = slip.te_ref - post_lock_feedforward(nominal, u.refs[1], u.we) - self.engine_kp * ee;
         States { ie, ..u.states }
     }
 }
@@ -435,15 +447,42 @@ impl Manoeuvre {
     /// rad/s and rad/s².
     #[inline]
     pub fn references(&self, t: f64) -> [f64; 4] {
+        self.smoothstep().at(t)
+    }
+
+    /// The references' curves with their start and span speeds computed once
+    /// ([`Smoothstep::at`] is [`Manoeuvre::references`]).
+    #[inline]
+    pub fn smoothstep(&self) -> Smoothstep {
+        let (we0, wc0, wf) = (self.engine_start_rpm * RPM, self.clutch_start_rpm * RPM, self.final_rpm * RPM);
+        let wcf = wf + self.lock_margin_rpm * RPM;
+        Smoothstep { duration: self.duration, we0, dwe: wf - we0, wc0, dwc: wcf - wc0 }
+    }
+}
+
+/// The manoeuvre's smoothstep references ωe0 + (ωf − ωe0) S(t/T) and ωc0 + (ωf + δ − ωc0) S(t/T)
+/// with their start speeds and spans \[rad/s\] and T \[s\] ([`Manoeuvre::smoothstep`]): a launch
+/// reads them at every right-hand side.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Smoothstep {
+    duration: f64,
+    we0: f64,
+    dwe: f64,
+    wc0: f64,
+    dwc: f64,
+}
+
+impl Smoothstep {
+    /// (ωe_ref, ω̇e_ref, ωc_ref, ω̇c_ref) at t \[rad/s, rad/s²\].
+    #[inline]
+    pub fn at(&self, t: f64) -> [f64; 4] {
         let u = (t / self.duration).clamp(0.0, 1.0);
         let (s, ds) = if t <= 0.0 || t >= self.duration {
             (if t <= 0.0 { 0.0 } else { 1.0 }, 0.0)
         } else {
             (u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u) / self.duration)
         };
-        let (we0, wc0, wf) = (self.engine_start_rpm * RPM, self.clutch_start_rpm * RPM, self.final_rpm * RPM);
-        let wcf = wf + self.lock_margin_rpm * RPM;
-        [we0 + (wf - we0) * s, (wf - we0) * ds, wc0 + (wcf - wc0) * s, (wcf - wc0) * ds]
+        [self.we0 + self.dwe * s, self.dwe * ds, self.wc0 + self.dwc * s, self.dwc * ds]
     }
 }
 

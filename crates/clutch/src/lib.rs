@@ -53,7 +53,9 @@ pub mod ode;
 
 pub use belleville::{Bearing, Diaphragm, Hysteresis, Interp, Spring, SpringModel, Table, Wear};
 pub use characteristic::{Clutch, ClutchParams};
-pub use controller::{ControlLaw, Controller, Conventional, Decoupling, LawKind, Manoeuvre, Sampled};
+pub use controller::{
+    ControlLaw, Controller, Conventional, Decoupling, LawKind, Manoeuvre, Sampled, Smoothstep,
+};
 pub use driveline::{Driveline, DrivelineModel};
 pub use error::{ParamError, sig};
 pub use friction::{ContactEvolution, FrictionModel, Pad, PressureModel};

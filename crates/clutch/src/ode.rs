@@ -111,21 +111,40 @@ pub enum OdeError {
     },
 }
 
-/// The dense output of the last step at one time ([`Dopri5::dense_at`]).
+/// The dense output of the last step at one time ([`Dopri5::dense_at`]), with the powers of θ
+/// that every component shares computed once.
 pub struct DenseAt<'a, const N: usize> {
     s: &'a Dopri5<N>,
+    /// Whether the dense output is the constant state (before the first step, after a reset).
+    constant: bool,
     th: f64,
+    /// 1 − θ, 1 − 2θ and θ (1 − θ).
+    th1: f64,
+    d: f64,
+    th_th1: f64,
 }
 
 impl<const N: usize> DenseAt<'_, N> {
-    /// Component i of the state.
+    /// Component i of the state: r1 + (r2 + (r3 + (r4 + r5 θ1) θ) θ1) θ, θ1 = 1 − θ.
     pub fn value(&self, i: usize) -> f64 {
-        self.s.dense_value(self.th, i)
+        let [r1, r2, r3, r4, r5] = &self.s.dense;
+        if self.constant {
+            return r1[i];
+        }
+        let (th, th1) = (self.th, self.th1);
+        r1[i] + (r2[i] + (r3[i] + (r4[i] + r5[i] * th1) * th) * th1) * th
     }
 
-    /// Component i of the state's derivative.
+    /// Component i of the state's derivative: (r2 + q d + (r4 + r5 d) θ θ1) / h with
+    /// q = r3 + (r4 + r5 θ1) θ, d = 1 − 2θ. It equals f exactly at both ends of the step (the
+    /// interpolant is C¹ across steps).
     pub fn derivative(&self, i: usize) -> f64 {
-        self.s.dense_derivative(self.th, i)
+        if self.constant {
+            return self.s.k[0][i];
+        }
+        let [_, r2, r3, r4, r5] = &self.s.dense;
+        let q = r3[i] + (r4[i] + r5[i] * self.th1) * self.th;
+        (r2[i] + q * self.d + (r4[i] + r5[i] * self.d) * self.th_th1) / self.s.h_dense
     }
 }
 
@@ -310,42 +329,23 @@ impl<const N: usize> Dopri5<N> {
     /// on [t_prev, t]; it extrapolates outside. Before the first step or right after a reset it
     /// returns the current state.
     pub fn interpolate(&self, t: f64) -> SVector<f64, N> {
-        let th = (t - self.t_prev) / self.h_dense;
-        SVector::from_fn(|i, _| self.dense_value(th, i))
+        let at = self.dense_at(t);
+        SVector::from_fn(|i, _| at.value(i))
     }
 
     /// The dense output at t, to read a few components and derivatives there (probes): the
     /// values of [`Dopri5::interpolate`] and [`Dopri5::interpolate_derivative`], bit for bit.
     pub fn dense_at(&self, t: f64) -> DenseAt<'_, N> {
-        DenseAt { s: self, th: (t - self.t_prev) / self.h_dense }
-    }
-
-    /// r1 + (r2 + (r3 + (r4 + r5 θ1) θ) θ1) θ at θ = (t − t_prev)/h for component i.
-    fn dense_value(&self, th: f64, i: usize) -> f64 {
-        let [r1, r2, r3, r4, r5] = &self.dense;
-        if self.h_dense == 0.0 {
-            return r1[i];
-        }
+        let th = (t - self.t_prev) / self.h_dense;
         let th1 = 1.0 - th;
-        r1[i] + (r2[i] + (r3[i] + (r4[i] + r5[i] * th1) * th) * th1) * th
+        DenseAt { s: self, constant: self.h_dense == 0.0, th, th1, d: 1.0 - 2.0 * th, th_th1: th * th1 }
     }
 
     /// Derivative of the dense output at t in [t_prev, t] (needed for jerk = d(accel)/dt etc.).
     /// It equals f exactly at both ends of the step (the interpolant is C¹ across steps).
     pub fn interpolate_derivative(&self, t: f64) -> SVector<f64, N> {
-        let th = (t - self.t_prev) / self.h_dense;
-        SVector::from_fn(|i, _| self.dense_derivative(th, i))
-    }
-
-    /// (r2 + q d + (r4 + r5 d) θ θ1) / h with q = r3 + (r4 + r5 θ1) θ, d = 1 − 2θ, component i.
-    fn dense_derivative(&self, th: f64, i: usize) -> f64 {
-        let [_, r2, r3, r4, r5] = &self.dense;
-        if self.h_dense == 0.0 {
-            return self.k[0][i];
-        }
-        let (th1, d) = (1.0 - th, 1.0 - 2.0 * th);
-        let q = r3[i] + (r4[i] + r5[i] * th1) * th;
-        (r2[i] + q * d + (r4[i] + r5[i] * d) * (th * th1)) / self.h_dense
+        let at = self.dense_at(t);
+        SVector::from_fn(|i, _| at.derivative(i))
     }
 
     /// Locate the FIRST root of g(t, y(t)) on the last step [t_prev, t] using the dense output:

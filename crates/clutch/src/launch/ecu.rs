@@ -85,7 +85,7 @@ impl Ecu {
         l: &Launch,
         warm: &WarmStart,
     ) -> bool {
-        let nominal = Nominal { clutch: &l.nominal, driveline: &l.nominal_driveline };
+        let nominal = Nominal::new(&l.nominal, &l.nominal_driveline);
         let mut changed = false;
         loop {
             if let Some(p) = self.pending.front().copied()
@@ -148,7 +148,7 @@ mod tests {
         assert_eq!(ecu.held.x_ref, y0[S::X]);
         assert_eq!(ecu.held.te_ref, y0[S::TE]);
         // The reference: the same tasks run by hand on the expected readings.
-        let nominal = Nominal { clutch: &l.nominal, driveline: &l.nominal_driveline };
+        let nominal = Nominal::new(&l.nominal, &l.nominal_driveline);
         let mut d = Discrete::new(y0[S::Z_HAT], y0[S::X]);
         let cold = std::cell::Cell::new(None);
         let mut expected = Vec::new();
@@ -182,7 +182,7 @@ mod tests {
     fn the_first_locked_reading_is_a_bumpless_transfer() {
         let law = Sampled::default();
         let l = Launch::paper(DrivelineModel::Full);
-        let nominal = Nominal { clutch: &l.nominal, driveline: &l.nominal_driveline };
+        let nominal = Nominal::new(&l.nominal, &l.nominal_driveline);
         let cold = std::cell::Cell::new(None);
         let mut d = Discrete::new(-1.0, 1e-3);
         d.states.ie = 7.0;

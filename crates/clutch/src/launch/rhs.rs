@@ -6,13 +6,19 @@ use nalgebra::SVector;
 use super::Launch;
 use super::state::{LaunchState as S, Mode, N, controller_states, shafts};
 use crate::characteristic::WarmStart;
-use crate::controller::{Command, ControlLaw, Controller, Decoupling, Inputs, Nominal, Phase, Sampled};
+use crate::controller::{
+    Command, ControlLaw, Controller, Decoupling, Inputs, Nominal, Phase, Sampled, Smoothstep,
+};
 use crate::driveline::ClutchSide;
 use crate::ode::System;
 
 /// The right-hand side in one mode and phase.
 pub(super) struct Rhs<'a> {
     pub(super) l: &'a Launch,
+    /// The controller's nominal model of `l` ([`Nominal::new`]).
+    pub(super) nominal: Nominal<'a>,
+    /// The manoeuvre's references ([`Manoeuvre::smoothstep`](crate::Manoeuvre::smoothstep)).
+    pub(super) smooth: Smoothstep,
     pub(super) mode: Mode,
     pub(super) phase: Phase,
     /// Warm start of the controller's inverse characteristic (where the last inverse ended).
@@ -35,22 +41,31 @@ pub(super) struct Aux {
     pub(super) wc_ref: f64,
 }
 
-impl Rhs<'_> {
+impl<'a> Rhs<'a> {
     /// The controller's nominal model.
-    pub(super) fn nominal(&self) -> Nominal<'_> {
-        Nominal { clutch: &self.l.nominal, driveline: &self.l.nominal_driveline }
+    pub(super) fn nominal(&self) -> Nominal<'a> {
+        self.nominal
+    }
+
+    /// The controller's references at t ([`ControlLaw::references`]).
+    #[inline]
+    pub(super) fn references(&self, t: f64) -> [f64; 4] {
+        match &self.l.controller {
+            ControlLaw::Conventional(c) => c.references(&self.l.manoeuvre, t),
+            ControlLaw::Decoupling(_) | ControlLaw::Sampled(_) => self.smooth.at(t),
+        }
     }
 
     /// What the controller reads at (t, y).
     #[inline]
     pub(super) fn inputs<const M: usize>(&self, t: f64, y: &SVector<f64, M>) -> Inputs {
-        let refs = self.l.controller.references(&self.l.manoeuvre, t);
+        let refs = self.references(t);
         Inputs { t, we: y[S::WE], wc: y[S::WC], x: y[S::X], refs, states: controller_states(y) }
     }
 
     /// Torque the clutch transmits in the current mode \[N m\]: ±Tf(x, z) while slipping, the
     /// holding torque while locked.
-    #[inline]
+    #[inline(always)]
     pub(super) fn transmitted<const M: usize>(&self, y: &SVector<f64, M>) -> f64 {
         let tf = || self.l.plant.torque(y[S::X], y[S::Z]);
         match self.mode {
@@ -78,7 +93,7 @@ impl Rhs<'_> {
         let l = self.l;
         let (d, m) = (&l.driveline, &l.manoeuvre);
         let (we, wc, x, z, te) = (y[S::WE], y[S::WC], y[S::X], y[S::Z], y[S::TE]);
-        let inputs = Inputs { t, we, wc, x, refs: m.references(t), states: controller_states(y) };
+        let inputs = Inputs { t, we, wc, x, refs: self.smooth.at(t), states: controller_states(y) };
 
         // Controller: one match over the kinds (static dispatch). The default kind's law is
         // inlined here, the other kinds and the open loop are a call away ([`Rhs::other_law`]),
@@ -189,8 +204,18 @@ impl Launch {
     pub fn derivative(&self, t: f64, y: &SVector<f64, N>) -> SVector<f64, N> {
         let cold = std::cell::Cell::new(None);
         let mut dy = SVector::<f64, N>::zeros();
-        Rhs { l: self, mode: Mode::SlipForward, phase: Phase::Slip, warm: &cold, held: None }
-            .eval(t, y, &mut dy);
+        let nominal = Nominal::new(&self.nominal, &self.nominal_driveline);
+        let smooth = self.manoeuvre.smoothstep();
+        Rhs {
+            l: self,
+            nominal,
+            smooth,
+            mode: Mode::SlipForward,
+            phase: Phase::Slip,
+            warm: &cold,
+            held: None,
+        }
+        .eval(t, y, &mut dy);
         dy
     }
 }

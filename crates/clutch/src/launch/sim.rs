@@ -11,7 +11,7 @@ use super::rhs::Rhs;
 use super::state::{LaunchState as S, Mode, N, N_METRICS, STATE_SCALE, Sample, set_controller_states};
 use super::{Launch, Outcome};
 use crate::characteristic::WarmStart;
-use crate::controller::{ControlLaw, Phase};
+use crate::controller::{ControlLaw, Nominal, Phase, Smoothstep};
 use crate::ode::{Dopri5, Options};
 
 /// Largest step after lock-up \[s\] (10 ms before). The event scan then samples the break-away
@@ -49,6 +49,10 @@ pub(super) struct Sim<'a, const M: usize> {
     /// Why the launch cannot run (a sampled-data controller whose period or delays break their
     /// rules would never leave its first instant): it ends `failed` at once.
     refused: Option<String>,
+    /// The controller's nominal model ([`Nominal::new`]).
+    nominal: Nominal<'a>,
+    /// The manoeuvre's references ([`Manoeuvre::smoothstep`](crate::Manoeuvre::smoothstep)).
+    smooth: Smoothstep,
 }
 
 /// The full state of a state of M ≤ [`N`] components: the work integrals it leaves out are NaN.
@@ -75,6 +79,8 @@ impl<'a, const M: usize> Sim<'a, M> {
             }
         }
         let held = ecu.as_ref().map(|e| e.held);
+        let nominal = Nominal::new(&l.nominal, &l.nominal_driveline);
+        let smooth = l.manoeuvre.smoothstep();
         let opts = Options {
             rtol: l.solver.rtol,
             atol: l.solver.atol,
@@ -87,9 +93,12 @@ impl<'a, const M: usize> Sim<'a, M> {
         } else if y0[S::WE] < y0[S::WC] {
             Mode::SlipBackward
         } else {
-            lockup::stick_or_slip(&Rhs { l, mode: Mode::Locked, phase: Phase::Slip, warm, held }, &y0)
+            lockup::stick_or_slip(
+                &Rhs { l, nominal, smooth, mode: Mode::Locked, phase: Phase::Slip, warm, held },
+                &y0,
+            )
         };
-        let rhs = Rhs { l, mode, phase: Phase::Slip, warm, held };
+        let rhs = Rhs { l, nominal, smooth, mode, phase: Phase::Slip, warm, held };
         Sim {
             l,
             warm,
@@ -111,12 +120,22 @@ impl<'a, const M: usize> Sim<'a, M> {
             signals_only,
             ecu,
             refused,
+            nominal,
+            smooth,
         }
     }
 
     fn rhs(&self) -> Rhs<'a> {
         let held = self.ecu.as_ref().map(|e| e.held);
-        Rhs { l: self.l, mode: self.mode, phase: self.phase, warm: self.warm, held }
+        Rhs {
+            l: self.l,
+            nominal: self.nominal,
+            smooth: self.smooth,
+            mode: self.mode,
+            phase: self.phase,
+            warm: self.warm,
+            held,
+        }
     }
 
     /// The sampled-data controller's instants due at the current time: readings, tasks and the
@@ -311,7 +330,7 @@ impl<'a, const M: usize> Sim<'a, M> {
         let at = self.ode.dense_at(t);
         let (accel, jerk) = r.accel_jerk(|i| y[i], |i| at.derivative(i));
         let tf = r.transmitted(y);
-        let [we_ref, _, wc_ref, _] = self.l.controller.references(&self.l.manoeuvre, t);
+        let [we_ref, _, wc_ref, _] = r.references(t);
         let nan = f64::NAN;
         Sample { t, y: widen(y), mode: self.mode, tf, te_ref: nan, x_ref: nan, we_ref, wc_ref, accel, jerk }
     }
@@ -320,16 +339,17 @@ impl<'a, const M: usize> Sim<'a, M> {
     /// most [`PROBE_DT`] apart, and on the output grid.
     fn sample_step(&mut self, t0: f64, t1: f64, grid: Option<f64>, observe: &mut impl FnMut(&Sample)) {
         let n = (((t1 - t0) / PROBE_DT).ceil() as usize).max(3);
+        let r = self.rhs();
         for k in 1..=n {
             let t = t0 + (t1 - t0) * k as f64 / n as f64;
             // Inside a step the dense output gives the state and its derivative: no evaluation,
             // and only the components the metrics read.
             let at = self.ode.dense_at(t);
             let y = |i| at.value(i);
-            let (_, jerk) = self.rhs().accel_jerk(y, |i| at.derivative(i));
+            let (_, jerk) = r.accel_jerk(y, |i| at.derivative(i));
             let (we, wc) = (y(S::WE), y(S::WC));
             let m = &self.l.manoeuvre;
-            self.metrics.update(m, self.phase, we, wc, jerk, self.l.controller.references(m, t)[0]);
+            self.metrics.update(m, self.phase, we, wc, jerk, r.references(t)[0]);
         }
         if let Some(dt) = grid {
             while self.next_grid <= t1 {
