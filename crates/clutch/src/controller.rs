@@ -264,7 +264,7 @@ pub trait Controller {
 }
 
 /// The post-lock engine feed-forward `(Je + Jv) ω̇e_ref + TL/(ig id) + βe ωe` \[N m\] (nominal
-/// model `nd`, reference slope `dwe_ref` \[rad/s²\], engine speed `we` \[rad/s\]).
+/// model `n`, reference slope `dwe_ref` \[rad/s²\], engine speed `we` \[rad/s\]).
 #[inline]
 fn post_lock_feedforward(n: Nominal<'_>, dwe_ref: f64, we: f64) -> f64 {
     (n.driveline.je + n.jv) * dwe_ref + n.load + n.driveline.beta_e * we

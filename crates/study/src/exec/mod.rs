@@ -370,7 +370,7 @@ impl<'a> Journal<'a> {
             source: Box::new(e),
         })? {
             // The line of the row in the file (the header is line 1).
-            let line = kept + 2;
+            let line = rec.position().map_or(kept + 2, |p| p.line());
             let Some(row) = results::parse_record(&rec, params, metrics) else {
                 refuse!("{what}: line {line} is not a result row of this study: run without --resume");
             };
