@@ -1317,6 +1317,45 @@ fn a_journal_whose_rows_are_out_of_order_is_refused_on_resume() {
     assert!(!out.join("summary.json").exists());
 }
 
+/// A journal whose rows parse to the same results but are not the bytes a run writes (its last
+/// recorded length a byte short of the row's end, or a field quoted), with the SHA-256 recomputed,
+/// is refused: samples.csv is a copy of the journal's rows, which must be exactly the
+/// uninterrupted run's.
+#[test]
+fn a_journal_whose_bytes_are_not_a_runs_is_refused_on_resume() {
+    use sha2::Digest;
+    let t = TempDir::new("respelled_journal");
+    let f = t.write("tiny.toml", &slow(tiny_study("tiny", "sobol", 600, 21, 100.0)));
+    let out = t.join("out");
+    assert!(run_and_kill(t.path(), &f, &out, &[]) > 1);
+    let journal = out.join("samples.journal.csv");
+    let text = read(&journal);
+    let sha = |b: &[u8]| -> String { sha2::Sha256::digest(b).iter().map(|x| format!("{x:02x}")).collect() };
+    let first_row_end =
+        text.find('\n').unwrap() + 1 + text[text.find('\n').unwrap() + 1..].find('\n').unwrap() + 1;
+    let quoted = text.replacen(",locked,", ",\"locked\",", 1);
+    assert_ne!(quoted, text, "the study's rows end with a locked status");
+    for (case, bytes) in [
+        ("cut a byte short of the first row's end", text.as_bytes()[..first_row_end - 1].to_vec()),
+        ("a status quoted", quoted.into_bytes()),
+    ] {
+        fs::write(&journal, &bytes).unwrap();
+        fs::write(out.join("samples.journal.sha256"), format!("{} {}\n", bytes.len(), sha(&bytes))).unwrap();
+        let resume = [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&out), OsStr::new("--resume")];
+        let o = study(t.path(), resume);
+        expect_code(&o, 2);
+        assert_eq!(
+            first_line(&stderr(&o)),
+            format!(
+                "error: {}: its rows are not as a run writes them (edited, and the SHA-256 recomputed): run without --resume",
+                journal.display()
+            ),
+            "{case}"
+        );
+        assert_eq!(read_bytes(&journal), bytes, "{case}: a refused resume changed the journal");
+    }
+}
+
 #[cfg(unix)]
 #[test]
 fn links_planted_in_the_output_folder_are_never_followed() {

@@ -363,6 +363,13 @@ impl<'a> Journal<'a> {
             refuse!("{what}: unexpected header: run without --resume");
         }
         let (params, metrics) = (plan.study.robust.uncertain.len(), plan.study.robust.metrics.len());
+        // The rows kept are copied into samples.csv as they are: they must be the bytes this run
+        // writes (its header, then each row as `results::row_bytes` formats it), which the SHA-256
+        // of their canonical form, fed as they are read, checks against the journal's.
+        let mut canonical = Sha256::new_with_prefix(to_csv(header, &[])?);
+        let mut canon = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_writer(Hashing { inner: std::io::sink(), hasher: &mut canonical });
         let (mut rec, mut last) = (csv::StringRecord::new(), csv::StringRecord::new());
         let (mut kept, mut first) = (0u64, None);
         while rdr.read_record(&mut rec).map_err(|e| Error::Context {
@@ -374,19 +381,34 @@ impl<'a> Journal<'a> {
             let Some(row) = results::parse_record(&rec, params, metrics) else {
                 refuse!("{what}: line {line} is not a result row of this study: run without --resume");
             };
-            if row.index != lo + kept || row.index >= hi {
+            if lo + kept >= hi {
+                refuse!(
+                    "{what}: line {line} holds run {}, past the last run {} of this run's block: run without --resume",
+                    row.index,
+                    hi - 1
+                );
+            }
+            if row.index != lo + kept {
                 refuse!(
                     "{what}: line {line} holds run {} where run {} belongs (a run appends its runs in order): run without --resume",
                     row.index,
                     lo + kept
                 );
             }
+            canon.write_record(record(&row, metrics))?;
             if let Some(w) = columns.as_deref_mut() {
                 w.push_result(&row)?;
             }
             first.get_or_insert(row);
             std::mem::swap(&mut rec, &mut last);
             kept += 1;
+        }
+        canon.flush().map_err(Error::io(&self.rows, "cannot read"))?;
+        drop(canon);
+        if canonical.finalize() != hasher.clone().finalize() {
+            refuse!(
+                "{what}: its rows are not as a run writes them (edited, and the SHA-256 recomputed): run without --resume"
+            );
         }
         // The fan counts were saved with the first n rows (every FAN_SAVE); the rows after those
         // are re-simulated for the fan, a chunk at a time. Only the distribution's samples (with
@@ -430,12 +452,16 @@ impl<'a> Journal<'a> {
     fn verified_prefix(&self) -> Result<(u64, Sha256)> {
         use std::io::BufRead;
         let sums = self.out.file(self.sums);
-        let text = std::fs::read_to_string(&sums).unwrap_or_default();
+        // Read as a stream too; a missing file has no lines (refused below).
+        let lines = std::fs::File::open(&sums)
+            .map(|f| std::io::BufReader::new(f).lines().map_while(std::result::Result::ok))
+            .into_iter()
+            .flatten();
         let file = self.open_rows()?;
         let size = file.metadata().map_err(Error::io(&self.rows, "cannot read"))?.len();
         let mut reader = std::io::BufReader::with_capacity(1 << 20, file);
         let (mut hasher, mut at, mut trusted) = (Sha256::new(), 0u64, None);
-        for line in text.lines() {
+        for line in lines {
             // A line torn by the kill does not parse and ends the list.
             let Some((len, sum)) = line.split_once(' ') else { break };
             let (Ok(len), true) = (len.parse::<u64>(), sum.len() == 64) else { break };
