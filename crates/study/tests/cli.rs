@@ -1283,12 +1283,27 @@ fn a_journal_row_edited_after_the_kill_is_refused_on_resume() {
     assert!(!out.join("summary.json").exists());
 }
 
+/// Writes `bytes` as the killed run's journal in `out` with its SHA-256 recomputed to match (as a
+/// forger would), resumes, and returns the refusal's first line: exit 2, the journal untouched,
+/// no outputs.
+fn resume_of_rehashed_journal(t: &TempDir, f: &Path, out: &Path, bytes: &[u8]) -> String {
+    use sha2::Digest;
+    let journal = out.join("samples.journal.csv");
+    fs::write(&journal, bytes).unwrap();
+    let sum: String = sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect();
+    fs::write(out.join("samples.journal.sha256"), format!("{} {sum}\n", bytes.len())).unwrap();
+    let o = study(t.path(), [OsStr::new("run"), p(f), OsStr::new("--out"), p(out), OsStr::new("--resume")]);
+    expect_code(&o, 2);
+    assert_eq!(read_bytes(&journal), bytes, "a refused resume changed the journal");
+    assert!(!out.join("summary.json").exists());
+    first_line(&stderr(&o)).to_string()
+}
+
 /// A journal whose rows were reordered, with its SHA-256 recomputed to match, is refused: a run
 /// appends its runs in order, and a resume reads the rows as a stream that must be the block's
 /// first runs (so it holds none of them).
 #[test]
 fn a_journal_whose_rows_are_out_of_order_is_refused_on_resume() {
-    use sha2::Digest;
     let t = TempDir::new("reordered_journal");
     let f = t.write("tiny.toml", &slow(tiny_study("tiny", "sobol", 600, 21, 100.0)));
     let out = t.join("out");
@@ -1300,21 +1315,13 @@ fn a_journal_whose_rows_are_out_of_order_is_refused_on_resume() {
     lines.swap(1, 2);
     let edited = lines.join("\n") + "\n";
     assert_eq!(edited.len(), text.len());
-    fs::write(&journal, &edited).unwrap();
-    let sum: String = sha2::Sha256::digest(edited.as_bytes()).iter().map(|b| format!("{b:02x}")).collect();
-    fs::write(out.join("samples.journal.sha256"), format!("{} {sum}\n", edited.len())).unwrap();
-    let resume = [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&out), OsStr::new("--resume")];
-    let o = study(t.path(), resume);
-    expect_code(&o, 2);
     assert_eq!(
-        first_line(&stderr(&o)),
+        resume_of_rehashed_journal(&t, &f, &out, edited.as_bytes()),
         format!(
             "error: {}: line 2 holds run 1 where run 0 belongs (a run appends its runs in order): run without --resume",
             journal.display()
         )
     );
-    assert_eq!(read(&journal), edited, "a refused resume changed the journal");
-    assert!(!out.join("summary.json").exists());
 }
 
 /// A journal whose rows parse to the same results but are not the bytes a run writes (its last
@@ -1323,36 +1330,28 @@ fn a_journal_whose_rows_are_out_of_order_is_refused_on_resume() {
 /// uninterrupted run's.
 #[test]
 fn a_journal_whose_bytes_are_not_a_runs_is_refused_on_resume() {
-    use sha2::Digest;
     let t = TempDir::new("respelled_journal");
     let f = t.write("tiny.toml", &slow(tiny_study("tiny", "sobol", 600, 21, 100.0)));
     let out = t.join("out");
     assert!(run_and_kill(t.path(), &f, &out, &[]) > 1);
     let journal = out.join("samples.journal.csv");
     let text = read(&journal);
-    let sha = |b: &[u8]| -> String { sha2::Sha256::digest(b).iter().map(|x| format!("{x:02x}")).collect() };
-    let first_row_end =
-        text.find('\n').unwrap() + 1 + text[text.find('\n').unwrap() + 1..].find('\n').unwrap() + 1;
+    // The end of the first row: the second line end.
+    let first_row_end = text.match_indices('\n').nth(1).unwrap().0 + 1;
     let quoted = text.replacen(",locked,", ",\"locked\",", 1);
     assert_ne!(quoted, text, "the study's rows end with a locked status");
     for (case, bytes) in [
         ("cut a byte short of the first row's end", text.as_bytes()[..first_row_end - 1].to_vec()),
         ("a status quoted", quoted.into_bytes()),
     ] {
-        fs::write(&journal, &bytes).unwrap();
-        fs::write(out.join("samples.journal.sha256"), format!("{} {}\n", bytes.len(), sha(&bytes))).unwrap();
-        let resume = [OsStr::new("run"), p(&f), OsStr::new("--out"), p(&out), OsStr::new("--resume")];
-        let o = study(t.path(), resume);
-        expect_code(&o, 2);
         assert_eq!(
-            first_line(&stderr(&o)),
+            resume_of_rehashed_journal(&t, &f, &out, &bytes),
             format!(
                 "error: {}: its rows are not as a run writes them (edited, and the SHA-256 recomputed): run without --resume",
                 journal.display()
             ),
             "{case}"
         );
-        assert_eq!(read_bytes(&journal), bytes, "{case}: a refused resume changed the journal");
     }
 }
 
