@@ -430,7 +430,7 @@ impl<'a> Journal<'a> {
             let end = (at + CHUNK * k).min(lo + kept);
             let todo: Vec<u64> = (at..end).filter(|i| i % k == 0).collect();
             let grids: Vec<Vec<Signals>> =
-                todo.par_iter().map(|&i| run_sample(plan, i, fan.points).1).collect();
+                todo.par_iter().with_max_len(1).map(|&i| run_sample(plan, i, fan.points).1).collect();
             for grid in &grids {
                 fan.add_values(grid);
             }
@@ -677,8 +677,12 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
             || {
                 // The fan counts the distribution's samples: with Sobol' indices the A rows.
                 let k = study.robust.block_runs();
+                // One launch a task: rayon's adaptive split leaves runs of several launches
+                // unsplit, and a chunk's end waited on the last of them (a 2-thread run lost
+                // about 4 % of its wall time to it).
                 next.map(|c| {
                     c.par_iter()
+                        .with_max_len(1)
                         .map(|&i| {
                             let t0 = std::time::Instant::now();
                             let (r, grid) = run_sample(plan, i, if i % k == 0 { points } else { 0 });
