@@ -14,7 +14,7 @@
 //!   follows from the steps the others need, as `errconQ = false` in SUNDIALS CVODES).
 //! * **Controller**: Hairer's PI controller, `h_new = h · clamp(0.9 · err^-(0.2-0.75β) ·
 //!   err_prev^β, 0.2, 10)` with β = 0.04 (evaluated as one `exp` of logarithms, `err_prev` kept
-//!   as its `ln`), growth capped at 5 right after a rejection. A rejected
+//!   as its `ln`), and no growth right after a rejection (as `dopri5.f`). A rejected
 //!   try shrinks by `max(0.2, 0.9·err^-(0.2-0.75β))`; a non-finite state or error counts as a
 //!   rejection with factor 0.2, so a NaN ends in [`OdeError::StepSizeTooSmall`], never in a loop.
 //!   The automatic initial step is Hairer's `hinit` (one extra rhs call).
@@ -178,7 +178,10 @@ const D: [f64; 7] = [
 const SAFETY: f64 = 0.9;
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 10.0;
-const FAC_MAX_AFTER_REJECT: f64 = 5.0;
+/// No growth right after a rejection: the step that follows an accepted retry is at most that
+/// retry's (`dopri5.f`: `IF (REJECT) HNEW = MIN(ABS(HNEW), ABS(H))`). Near a kink a retry that
+/// lands just short of it has a tiny error, and a larger growth steps straight back across it.
+const FAC_MAX_AFTER_REJECT: f64 = 1.0;
 const BETA: f64 = 0.04;
 const EXPO1: f64 = 0.2 - 0.75 * BETA;
 /// ln 1e-4: the PI controller's memory of an error never goes below 1e-4 (`dopri5.f`'s `facold`).
@@ -438,12 +441,6 @@ impl<const N: usize> Dopri5<N> {
         self.t = te;
         self.fsal_valid = false;
         self.counters.events += 1;
-    }
-
-    /// Changes the largest step from here on (e.g. for a later, smoother phase of a hybrid run).
-    pub fn set_h_max(&mut self, h_max: f64) {
-        self.opts.h_max = h_max;
-        self.h = self.h.min(h_max);
     }
 
     /// Replace the state (after a discrete mode switch / jump) and restart the FSAL stage: one rhs

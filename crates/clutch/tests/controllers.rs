@@ -21,8 +21,10 @@ fn paper_launch(model: DrivelineModel, mu: f64) -> Outcome {
 /// control by one `exp` of logarithms, the first step chosen with the per-component
 /// tolerances), which moves the integration path at the tolerance's level (rtol 1e-6 here):
 /// measured 6e-7 on the slip time and up to 4.8e-4 on the peak jerk and the lurch (their
-/// probes move with the steps), 419 steps instead of 423. The metrics must stay within 2e-3 of
-/// those values, the steps and evaluations within 10 %.
+/// probes move with the steps), 419 steps instead of 423. Issue 19 then lifted the largest step
+/// before lock-up from 10 to 20 ms and stopped the growth right after a rejection: the reduced
+/// model's launches take 12–18 % fewer steps. The metrics must stay within 2e-3 of those values,
+/// the steps and evaluations at most 10 % above them.
 #[test]
 fn the_default_controller_is_the_decoupling_controller_of_before() {
     #[rustfmt::skip]
@@ -42,7 +44,7 @@ fn the_default_controller_is_the_decoupling_controller_of_before() {
         let c = o.counters;
         let _ = rejected; // part of the evaluations; alone it jumps (21 → 26 for one case)
         for (now, then) in [(c.steps, steps), (c.rhs_evals, rhs_evals)] {
-            assert!(now.abs_diff(then) as f64 <= 0.1 * then as f64, "{model:?} µ = {mu}: {c:?}");
+            assert!(now as f64 <= 1.1 * then as f64, "{model:?} µ = {mu}: {c:?}");
         }
         assert_eq!(c.events, events);
     }
@@ -50,15 +52,19 @@ fn the_default_controller_is_the_decoupling_controller_of_before() {
 
 /// The same four launches pinned bit for bit as issue 19 left them (printed with Debug, which
 /// round-trips): any change of their metrics or work, however small, must be deliberate (then
-/// say why and re-pin); the test above bounds how far they may have moved from before.
+/// say why and re-pin); the test above bounds how far they may have moved from before. Re-pinned
+/// when the largest step became 20 ms for the whole launch and the step after a rejection stopped
+/// growing (docs/model.md §6.2): the metrics moved by at most 2.9e-4 relative (the engine dip and
+/// overshoot, maxima over probes), the work by −2 to −3 % (full) and −10 to −20 % (reduced)
+/// right-hand sides.
 #[test]
 fn the_paper_launches_are_pinned_bit_for_bit() {
     #[rustfmt::skip]
     let pinned: [(DrivelineModel, f64, [f64; 9], [u64; 4]); 4] = [
-        (DrivelineModel::Full, 0.28, [1.861378227115534, 1.9121580129631648, 5.447471803195192, 0.34483080405401395, 3.520804199276093, 12.716574269813728, 1005.3547557445135, 7.968398086598022, 13872.924826168159], [419, 77, 2980, 2]),
-        (DrivelineModel::Full, 0.32, [1.9044506260623748, 1.9552304095511923, 5.472730554316001, 0.11060837699854585, 4.47426133533832, 337.3849368457406, 838.9138639606043, 4.662844669332392, 11572.871941505397], [409, 64, 2842, 2]),
-        (DrivelineModel::Reduced, 0.28, [1.8619331013319858, 1.912712872479202, 10.998512920928697, 0.05394326774141144, 22.460731392709, 32.263248530500725, 996.5377027994915, 1.5474545225238607, 14307.621499624598], [278, 9, 1726, 2]),
-        (DrivelineModel::Reduced, 0.24, [1.8326557098343284, 1.8834354909534448, 9.427238675788738, 0.06833982889424833, 25.15326303823456, 25.239182772230055, 997.7607714876252, 1.9848907432473861, 14307.317484451547], [279, 26, 1834, 2]),
+        (DrivelineModel::Full, 0.28, [1.8613790251238258, 1.9121588161903122, 5.447488202870104, 0.34480949111878056, 3.5213262037387536, 12.71465288944581, 1005.3547871481221, 7.968370466621474, 13872.949081959376], [420, 67, 2926, 2]),
+        (DrivelineModel::Full, 0.32, [1.9044612336392668, 1.95524101625038, 5.472700068733335, 0.1105999978564385, 4.4752408299653545, 337.3869166368276, 838.9114785611176, 4.6625077408293985, 11572.88752602], [411, 48, 2758, 2]),
+        (DrivelineModel::Reduced, 0.28, [1.8619324608291696, 1.9127122615697731, 10.998298095333512, 0.05394445830935549, 22.46558209030061, 32.25797508983599, 996.5376000201646, 1.5475077654753164, 14307.621029680493], [244, 13, 1546, 2]),
+        (DrivelineModel::Reduced, 0.24, [1.8326566084313043, 1.8834364090554527, 9.42716166566747, 0.06833797180968683, 25.153897126359787, 25.246459620676756, 997.76054684221, 1.9848977541769854, 14307.321598907252], [228, 16, 1468, 2]),
     ];
     for (model, mu, metrics, counters) in pinned {
         let o = paper_launch(model, mu);

@@ -14,14 +14,19 @@ use crate::characteristic::WarmStart;
 use crate::controller::{ControlLaw, Nominal, Phase, Smoothstep};
 use crate::ode::{Dopri5, Options};
 
-/// Largest step after lock-up \[s\] (10 ms before). The event scan then samples the break-away
-/// guard every 2.5 ms (8 points a step): an excursion of the holding torque past the capacity
-/// shorter than that can be missed (before lock-up the scan resolution stays 1.25 ms).
-const H_MAX_POST_LOCK: f64 = 0.02;
+/// Largest step \[s\], the whole launch. The guards are checked at the ends of each step (and a
+/// step whose ends straddle a root is scanned at 8 points for the first), so an excursion of a
+/// guard through zero and back inside one step — a lock-up with an immediate break-away, a
+/// break-away that re-locks — is missed if it is shorter than the step. 20 ms: the error control
+/// alone asks for steps of 10–20 ms through most of the slip, and every metric stays within a
+/// tenth of a millisecond of slip time and a tenth of a rpm of a rtol 1e-9 run over the
+/// uncertainty box of the bundled studies (10 ms before lock-up cost 11 % more right-hand sides
+/// for no accuracy the metrics need; BENCHMARKS.md).
+const H_MAX: f64 = 0.02;
 
 /// Largest spacing of the metric probes on the dense output \[s\]: peaks (jerk, dip, overshoot)
-/// are maxima over probes, so their resolution is this, whatever the step size. 1/300 s keeps the
-/// probe density of three probes in a 10 ms step.
+/// are maxima over probes, so their resolution is this, whatever the step size: 1/300 s, three
+/// probes in 10 ms.
 const PROBE_DT: f64 = 0.01 / 3.0;
 
 /// How the run ended, or will: `Err` ends it early, with the status and the reason.
@@ -85,7 +90,7 @@ impl<'a, const M: usize> Sim<'a, M> {
             rtol: l.solver.rtol,
             atol: l.solver.atol,
             max_steps: l.solver.max_steps,
-            h_max: 0.01,
+            h_max: H_MAX,
             ..Options::default()
         };
         let mode = if y0[S::WE] > y0[S::WC] {
@@ -271,8 +276,8 @@ impl<'a, const M: usize> Sim<'a, M> {
     }
 
     /// The clutch locks at t: the speeds jump to their momentum-conserving common value, the
-    /// first lock-up turns the controller to its post-lock phase by bumpless transfer (and the
-    /// step limit to [`H_MAX_POST_LOCK`]), and the lurch is the jump of ω̇c.
+    /// first lock-up turns the controller to its post-lock phase by bumpless transfer, and the
+    /// lurch is the jump of ω̇c.
     fn lock_up(&mut self, t: f64, y: &mut SVector<f64, M>) {
         let before = lockup::accel_c(&self.rhs(), t, y);
         lockup::conserve_momentum(&self.l.driveline, y);
@@ -280,7 +285,6 @@ impl<'a, const M: usize> Sim<'a, M> {
             self.t_lock = Some(t);
             lockup::bumpless_transfer(&self.rhs(), t, y);
             self.phase = Phase::PostLock;
-            self.ode.set_h_max(H_MAX_POST_LOCK);
         }
         self.mode = Mode::Locked;
         let after = lockup::accel_c(&self.rhs(), t, y);
