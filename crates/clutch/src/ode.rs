@@ -353,7 +353,8 @@ impl<const N: usize> Dopri5<N> {
 
     /// Locate the FIRST root of g(t, y(t)) on the last step [t_prev, t] using the dense output:
     /// `g_prev` = g at t_prev, `g_now` = g at t. g is sampled at [`ROOT_SCAN`] sub-intervals
-    /// (so a pair of roots inside one step is found too); the first sign change (or exact zero)
+    /// (so of several roots in a step whose ends straddle one, the first is found; a pair with
+    /// ends of the same sign is the caller's to look for); the first sign change (or exact zero)
     /// is refined with the safeguarded Illinois method to a bracket of width <= `tol_t`, whose
     /// end past the root is returned. A zero at t_prev (a previous event) is not reported again:
     /// the left sign is then taken 0.1 % of the step (at least `tol_t`) after t_prev.

@@ -23,8 +23,9 @@ fn paper_launch(model: DrivelineModel, mu: f64) -> Outcome {
 /// measured 6e-7 on the slip time and up to 4.8e-4 on the peak jerk and the lurch (their
 /// probes move with the steps), 419 steps instead of 423. Issue 19 then lifted the largest step
 /// before lock-up from 10 to 20 ms and stopped the growth right after a rejection: the reduced
-/// model's launches take 12–18 % fewer steps. The metrics must stay within 2e-3 of those values,
-/// the steps and evaluations at most 10 % above them.
+/// model's launches take 13–19 % fewer steps than these. The metrics must stay within 2e-3 of
+/// those values, the steps and evaluations at most 10 % above them and at least 70 % of them (a
+/// step limit or error control silently lost would fall below).
 #[test]
 fn the_default_controller_is_the_decoupling_controller_of_before() {
     #[rustfmt::skip]
@@ -44,7 +45,7 @@ fn the_default_controller_is_the_decoupling_controller_of_before() {
         let c = o.counters;
         let _ = rejected; // part of the evaluations; alone it jumps (21 → 26 for one case)
         for (now, then) in [(c.steps, steps), (c.rhs_evals, rhs_evals)] {
-            assert!(now as f64 <= 1.1 * then as f64, "{model:?} µ = {mu}: {c:?}");
+            assert!((0.7 * then as f64..=1.1 * then as f64).contains(&(now as f64)), "{model:?} µ = {mu}: {c:?}");
         }
         assert_eq!(c.events, events);
     }
@@ -54,7 +55,7 @@ fn the_default_controller_is_the_decoupling_controller_of_before() {
 /// round-trips): any change of their metrics or work, however small, must be deliberate (then
 /// say why and re-pin); the test above bounds how far they may have moved from before. Re-pinned
 /// when the largest step became 20 ms for the whole launch and the step after a rejection stopped
-/// growing (docs/model.md §6.2): the metrics moved by at most 2.9e-4 relative (the engine dip and
+/// growing (docs/model.md §6.1): the metrics moved by at most 2.9e-4 relative (the engine dip and
 /// overshoot, maxima over probes), the work by −2 to −3 % (full) and −10 to −20 % (reduced)
 /// right-hand sides.
 #[test]

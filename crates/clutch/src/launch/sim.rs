@@ -16,12 +16,13 @@ use crate::ode::{Dopri5, Options};
 
 /// Largest step \[s\], the whole launch. The guards are checked at the ends of each step (and a
 /// step whose ends straddle a root is scanned at 8 points for the first), so an excursion of a
-/// guard through zero and back inside one step — a lock-up with an immediate break-away, a
-/// break-away that re-locks — is missed if it is shorter than the step. 20 ms: the error control
-/// alone asks for steps of 10–20 ms through most of the slip, and every metric stays within a
-/// tenth of a millisecond of slip time and a tenth of a rpm of a rtol 1e-9 run over the
-/// uncertainty box of the bundled studies (10 ms before lock-up cost 11 % more right-hand sides
-/// for no accuracy the metrics need; BENCHMARKS.md).
+/// guard through zero and back that lies inside one step — a lock-up with an immediate
+/// break-away, a break-away that re-locks, a dip below the stall speed that recovers, a first
+/// contact that lifts off — is not seen (docs/model.md §6.1). 20 ms: the error control alone asks
+/// for steps of 10–20 ms through most of the slip; at the bundled studies' rtol 1e-5 every metric
+/// of launch-robustness stays within 0.14 ms of slip time and 0.08 rpm of engine dip of a rtol
+/// 1e-8 run (10 ms before lock-up cost 11 % more right-hand sides for no accuracy the metrics
+/// need; BENCHMARKS.md).
 const H_MAX: f64 = 0.02;
 
 /// Largest spacing of the metric probes on the dense output \[s\]: peaks (jerk, dip, overshoot)

@@ -105,8 +105,29 @@ pub fn check_out(study: &crate::spec::Study, out: &Path) -> Result<()> {
 /// Wall time between saves of the journal's fan counts.
 const FAN_SAVE: std::time::Duration = std::time::Duration::from_secs(2);
 
-/// Samples per chunk between journal flushes.
+/// Runs in the first chunk between journal flushes; the chunks double from there up to
+/// [`CHUNK_MAX`], so a short run journals early and a long one waits at few chunk ends (each
+/// chunk's end waits on its slowest launch: with 256-run chunks a 2-thread run lost about 2 % of
+/// its wall time there).
 const CHUNK: u64 = 256;
+
+/// Most runs in a chunk: 16 × [`CHUNK`] (a kill loses at most two chunks, about 2 s of launches
+/// on 2 cores).
+const CHUNK_MAX: u64 = 16 * CHUNK;
+
+/// The runs lo..hi in chunks of [`CHUNK`], 2 [`CHUNK`], … up to [`CHUNK_MAX`] runs.
+fn chunks(lo: u64, hi: u64) -> impl Iterator<Item = Vec<u64>> {
+    let mut at = lo;
+    let mut len = CHUNK;
+    std::iter::from_fn(move || {
+        (at < hi).then(|| {
+            let c: Vec<u64> = (at..(at + len).min(hi)).collect();
+            at += len;
+            len = (2 * len).min(CHUNK_MAX);
+            c
+        })
+    })
+}
 
 /// Journal file name.
 pub const JOURNAL: &str = "samples.journal.csv";
@@ -641,9 +662,8 @@ pub fn run(plan: &Plan, study_path: &Path, out: &OutDir, opts: &RunOptions) -> R
     // flight. Each row's CSV bytes are formatted with its simulation, on the worker threads.
     let points = fan.points;
     let metrics = study.robust.metrics.len();
-    // The runs to compute, lo + kept..hi, a chunk at a time.
-    let mut chunks =
-        (lo + kept..hi).step_by(CHUNK as usize).map(|at| (at..(at + CHUNK).min(hi)).collect::<Vec<u64>>());
+    // The runs to compute, lo + kept..hi, a chunk at a time ([`chunks`]).
+    let mut chunks = chunks(lo + kept, hi);
     let mut pending: Vec<(SampleResult, Vec<Signals>, Result<Vec<u8>>)> = Vec::new();
     loop {
         let next = chunks.next();
