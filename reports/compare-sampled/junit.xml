@@ -8,13 +8,13 @@
       <system-out>p95 of engine_dip_rpm: baseline 294.511, candidate 118.528 rpm; change -175.983 rpm, paired bootstrap bounds at 95 %: [-183.291, -167.475]</system-out>
     </testcase>
     <testcase classname="compare-sampled" name="change of P(jerk_peak_m_s3 &gt; 10): at most 0.01 at 95 % confidence">
-      <failure message="value 0.4725 against limit 0.01">P(jerk_peak_m_s3 &gt; 10): baseline 0/2000, candidate 909/2000; 909 samples exceed only in the candidate, 0 only in the baseline; change 0.4545, paired bootstrap bounds at 95 %: [0.436, 0.4725]</failure>
+      <failure message="value 0.47 against limit 0.01">P(jerk_peak_m_s3 &gt; 10): baseline 0/2000, candidate 904/2000; 904 samples exceed only in the candidate, 0 only in the baseline; change 0.452, paired bootstrap bounds at 95 %: [0.4335, 0.47]</failure>
     </testcase>
     <testcase classname="compare-sampled" name="change of p95 of lurch_m_s2: at most 0.5 m/s² at 95 % confidence">
       <failure message="value 17.5212024750667 against limit 0.5">p95 of lurch_m_s2: baseline 0.509831, candidate 17.8821 m/s²; change 17.3723 m/s², paired bootstrap bounds at 95 %: [17.1616, 17.5212]</failure>
     </testcase>
     <testcase classname="compare-sampled" name="change of mean of friction_energy_j: at most 130 J at 95 % confidence">
-      <system-out>mean of friction_energy_j: baseline 13353.7, candidate 12491.3 J; change -862.476 J, paired replicate bounds at 95 %: [-866.291, -858.661]</system-out>
+      <system-out>mean of friction_energy_j: baseline 13353.7, candidate 12491 J; change -862.738 J, paired replicate bounds at 95 %: [-866.66, -858.815]</system-out>
     </testcase>
     <testcase classname="compare-sampled" name="newly failed samples: at most 0">
       <system-out>0 samples fail in the candidate only, 0 in the baseline only</system-out>

@@ -396,6 +396,24 @@ impl<const N: usize> Dopri5<N> {
         None
     }
 
+    /// A root of g(t, y(t)) bracketed in [a, b] inside the last step (g(a) = `ga`, g(b) = `gb`
+    /// of opposite signs, or gb = 0), refined as by [`Dopri5::locate_root`] to a bracket of width
+    /// <= `tol_t`, whose end past the root is returned (a bracket found by sampling g elsewhere,
+    /// e.g. at a caller's probes).
+    pub fn refine_root(
+        &self,
+        g: impl Fn(f64, &SVector<f64, N>) -> f64,
+        (a, ga): (f64, f64),
+        (b, gb): (f64, f64),
+        tol_t: f64,
+    ) -> f64 {
+        if gb == 0.0 {
+            return b;
+        }
+        let tol = tol_t.max(4.0 * f64::EPSILON * a.abs().max(b.abs()));
+        self.illinois(&g, (a, ga), (b, gb), tol)
+    }
+
     /// Illinois iteration on a bracket [a, b] with g(a)·g(b) < 0; returns b once b − a <= tol.
     fn illinois(
         &self,

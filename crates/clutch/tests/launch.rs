@@ -306,3 +306,38 @@ fn signals_only_recording_matches_the_full_recording() {
         assert!(worst_jerk < bound, "{model:?}: {worst_jerk}");
     }
 }
+
+/// A launch whose probes see the engine below the stall speed ends stalled, whatever its steps:
+/// near rare-stall's most probable stall point (its study's tolerances, the engine's full-load
+/// torque swept over ±2 N m in 0.001 N m steps) some launches dip below 400 rpm and recover inside
+/// one integration step, which the guard at the step's ends cannot see. Each of them must stall
+/// (and so end at the stall speed), and no launch that does not stall may have dipped below it.
+#[test]
+fn a_dip_below_the_stall_speed_inside_a_step_stalls() {
+    let mut l = launch(DrivelineModel::Full);
+    (l.solver.rtol, l.solver.atol) = (1e-5, 1e-7);
+    let mut p = l.plant.params().clone();
+    (p.mu, p.mu_s) = (0.3168418945296652, 0.3168418945296652);
+    p.spring.wear.wear = 0.0010590259403108673;
+    p.spring.hysteresis.width = 0.9794414460050616;
+    l.plant = Clutch::new(p).unwrap();
+    (l.driveline.jw, l.driveline.tl) = (166.24704275398338, 242.05609001290674);
+    let stall = l.manoeuvre.stall_rpm;
+    let (mut stalled, mut not) = (0, 0);
+    for k in 0..4000 {
+        let mut l = l.clone();
+        let te_max = 141.7 + 0.001 * k as f64;
+        let ControlLaw::Decoupling(d) = &mut l.controller else { panic!("the paper's controller") };
+        d.te_max = te_max;
+        let o = l.simulate_signals(None, |_| {});
+        let min = o.metrics.min_engine_speed_rpm;
+        if o.status == Status::Stalled {
+            stalled += 1;
+            assert!(min <= stall, "te_max {te_max}: stalled with its minimum {min} rpm above {stall}");
+        } else {
+            not += 1;
+            assert!(min >= stall, "te_max {te_max}: {:?} with its minimum {min} rpm below {stall}", o.status);
+        }
+    }
+    assert!(stalled > 100 && not > 100, "the sweep must straddle the stall: {stalled} stalled, {not} not");
+}

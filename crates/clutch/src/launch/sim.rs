@@ -11,14 +11,14 @@ use super::rhs::Rhs;
 use super::state::{LaunchState as S, Mode, N, N_METRICS, STATE_SCALE, Sample, set_controller_states};
 use super::{Launch, Outcome};
 use crate::characteristic::WarmStart;
-use crate::controller::{ControlLaw, Nominal, Phase, Smoothstep};
+use crate::controller::{ControlLaw, Nominal, Phase, RPM, Smoothstep};
 use crate::ode::{Dopri5, Options};
 
 /// Largest step \[s\], the whole launch. The guards are checked at the ends of each step (and a
 /// step whose ends straddle a root is scanned at 8 points for the first), so an excursion of a
-/// guard through zero and back that lies inside one step — a lock-up with an immediate
-/// break-away, a break-away that re-locks, a dip below the stall speed that recovers, a first
-/// contact that lifts off — is not seen (docs/model.md §6.1). 20 ms: the error control alone asks
+/// guard through zero and back that lies inside one step is not seen there; the stall and the
+/// slip speed are also checked at the probes ([`Sim::sample_step`]), the locked mode's break-away
+/// and the first contact are not (docs/model.md §6.1). 20 ms: the error control alone asks
 /// for steps of 10–20 ms through most of the slip; at the bundled studies' rtol 1e-5 every metric
 /// of launch-robustness stays within 0.14 ms of slip time and 0.08 rpm of engine dip of a rtol
 /// 1e-8 run (10 ms before lock-up cost 11 % more right-hand sides for no accuracy the metrics
@@ -201,9 +201,10 @@ impl<'a, const M: usize> Sim<'a, M> {
             let g1 = Guards::at(&rhs, self.ode.y());
             let event = events::earliest(&self.ode, &rhs, &g_prev, &g1, self.t_first.is_none(), tol);
 
-            // Probe the dense output inside the step (and the grid points up to the event or end).
+            // Probe the dense output inside the step (and the grid points up to the event or end);
+            // an excursion the probes see and the step's ends did not comes first.
             let t_probe_end = event.map_or(t1, |(te, _)| te);
-            self.sample_step(t0, t_probe_end, grid, observe);
+            let event = self.sample_step(t0, t_probe_end, &g_prev, grid, observe).or(event);
 
             g_prev = match event {
                 None => g1,
@@ -342,20 +343,53 @@ impl<'a, const M: usize> Sim<'a, M> {
 
     /// Probes the dense output at n ≥ 3 equally spaced points of the step ending at `t1`, at
     /// most [`PROBE_DT`] apart, and on the output grid.
-    fn sample_step(&mut self, t0: f64, t1: f64, grid: Option<f64>, observe: &mut impl FnMut(&Sample)) {
+    ///
+    /// The guards the probes read for free — the stall (ωe) and, slipping, the slip speed — are
+    /// checked at every probe inside the step: an excursion through zero and back between the
+    /// step's ends (`g0` the guards at `t0`), which the ends cannot show, is located between the
+    /// probes around it, the probes stop there and it is returned (the mode's first, as in
+    /// [`events::earliest`]). So a launch whose probes saw the engine below the stall speed is
+    /// stalled, whatever its steps.
+    fn sample_step(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        g0: &Guards,
+        grid: Option<f64>,
+        observe: &mut impl FnMut(&Sample),
+    ) -> Option<(f64, Event)> {
         let n = (((t1 - t0) / PROBE_DT).ceil() as usize).max(3);
         let r = self.rhs();
+        let stall = self.l.manoeuvre.stall_rpm * RPM;
+        let slip = match self.mode {
+            Mode::SlipForward => Some(1.0),
+            Mode::SlipBackward => Some(-1.0),
+            Mode::Locked => None,
+        };
+        let tol = self.l.solver.event_tol;
+        let (mut t_prev, mut g_prev) = (t0, (g0.mode, g0.stall));
+        let mut event = None;
         for k in 1..=n {
             let t = t0 + (t1 - t0) * k as f64 / n as f64;
             // Inside a step the dense output gives the state and its derivative: no evaluation,
             // and only the components the metrics read.
             let at = self.ode.dense_at(t);
             let y = |i| at.value(i);
-            let (_, jerk) = r.accel_jerk(y, |i| at.derivative(i));
             let (we, wc) = (y(S::WE), y(S::WC));
+            // The last probe is the step's end (or its event), whose guards the caller checked.
+            if k < n {
+                let g = (slip.map_or(f64::INFINITY, |s| s * (we - wc)), we - stall);
+                event = self.excursion(slip, stall, (t_prev, g_prev), (t, g), tol);
+                if event.is_some() {
+                    break;
+                }
+                (t_prev, g_prev) = (t, g);
+            }
+            let (_, jerk) = r.accel_jerk(y, |i| at.derivative(i));
             let m = &self.l.manoeuvre;
             self.metrics.update(m, self.phase, we, wc, jerk, r.references(t)[0]);
         }
+        let t1 = event.map_or(t1, |(te, _)| te);
         if let Some(dt) = grid {
             while self.next_grid <= t1 {
                 let t = self.next_grid;
@@ -367,6 +401,35 @@ impl<'a, const M: usize> Sim<'a, M> {
                 }
                 self.next_grid += dt;
             }
+        }
+        event
+    }
+
+    /// The earlier root, located to `tol`, of a guard (mode, stall) falling through zero between
+    /// the probes at `a` and `b` with guard values `ga` and `gb`, mode first at equal times;
+    /// `slip` the mode's sign while slipping (no mode guard while locked).
+    fn excursion(
+        &self,
+        slip: Option<f64>,
+        stall: f64,
+        (a, ga): (f64, (f64, f64)),
+        (b, gb): (f64, (f64, f64)),
+        tol: f64,
+    ) -> Option<(f64, Event)> {
+        let falls = |x: f64, y: f64| x > 0.0 && y <= 0.0;
+        let mode = match slip {
+            Some(s) if falls(ga.0, gb.0) => Some(
+                self.ode.refine_root(|_, y: &SVector<f64, M>| s * (y[S::WE] - y[S::WC]), (a, ga.0), (b, gb.0), tol),
+            ),
+            _ => None,
+        };
+        let stalled = falls(ga.1, gb.1)
+            .then(|| self.ode.refine_root(|_, y: &SVector<f64, M>| y[S::WE] - stall, (a, ga.1), (b, gb.1), tol));
+        match (mode, stalled) {
+            (Some(tm), Some(ts)) if ts < tm => Some((ts, Event::Stall)),
+            (Some(tm), _) => Some((tm, Event::Mode)),
+            (None, Some(ts)) => Some((ts, Event::Stall)),
+            (None, None) => None,
         }
     }
 
