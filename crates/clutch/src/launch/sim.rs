@@ -375,17 +375,20 @@ impl<'a, const M: usize> Sim<'a, M> {
             // and only the components the metrics read.
             let at = self.ode.dense_at(t);
             let y = |i| at.value(i);
+            let (_, jerk) = r.accel_jerk(y, |i| at.derivative(i));
             let (we, wc) = (y(S::WE), y(S::WC));
             // The last probe is the step's end (or its event), whose guards the caller checked.
             if k < n {
                 let g = (slip.map_or(f64::INFINITY, |s| s * (we - wc)), we - stall);
-                event = self.excursion(slip, stall, (t_prev, g_prev), (t, g), tol);
-                if event.is_some() {
-                    break;
+                // Both guards are positive from t0 (an event's guard nudged past it) to here.
+                if g.0.min(g.1) <= 0.0 {
+                    event = self.excursion(slip, stall, (t_prev, g_prev), (t, g), tol);
+                    if event.is_some() {
+                        break;
+                    }
                 }
                 (t_prev, g_prev) = (t, g);
             }
-            let (_, jerk) = r.accel_jerk(y, |i| at.derivative(i));
             let m = &self.l.manoeuvre;
             self.metrics.update(m, self.phase, we, wc, jerk, r.references(t)[0]);
         }
@@ -408,6 +411,8 @@ impl<'a, const M: usize> Sim<'a, M> {
     /// The earlier root, located to `tol`, of a guard (mode, stall) falling through zero between
     /// the probes at `a` and `b` with guard values `ga` and `gb`, mode first at equal times;
     /// `slip` the mode's sign while slipping (no mode guard while locked).
+    #[cold]
+    #[inline(never)]
     fn excursion(
         &self,
         slip: Option<f64>,
