@@ -344,7 +344,7 @@ impl<'a, const M: usize> Sim<'a, M> {
     /// Probes the dense output at n ≥ 3 equally spaced points of the step ending at `t1`, at
     /// most [`PROBE_DT`] apart, and on the output grid.
     ///
-    /// The guards the probes read for free — the stall (ωe) and, slipping, the slip speed — are
+    /// The guards the probes read anyway — the stall (ωe) and, slipping, the slip speed — are
     /// checked at every probe inside the step: an excursion through zero and back between the
     /// step's ends (`g0` the guards at `t0`), which the ends cannot show, is located between the
     /// probes around it, the probes stop there and it is returned (the mode's first, as in
