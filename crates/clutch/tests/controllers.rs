@@ -45,7 +45,10 @@ fn the_default_controller_is_the_decoupling_controller_of_before() {
         let c = o.counters;
         let _ = rejected; // part of the evaluations; alone it jumps (21 → 26 for one case)
         for (now, then) in [(c.steps, steps), (c.rhs_evals, rhs_evals)] {
-            assert!((0.7 * then as f64..=1.1 * then as f64).contains(&(now as f64)), "{model:?} µ = {mu}: {c:?}");
+            assert!(
+                (0.7 * then as f64..=1.1 * then as f64).contains(&(now as f64)),
+                "{model:?} µ = {mu}: {c:?}"
+            );
         }
         assert_eq!(c.events, events);
     }

@@ -36,13 +36,26 @@ impl Guards {
     #[inline]
     pub(super) fn at<const M: usize>(r: &Rhs<'_>, y: &SVector<f64, M>) -> Guards {
         let p = &r.l.plant;
+        let (slip, stall) = Guards::of_speeds(r.mode, y[S::WE], y[S::WC], r.l.manoeuvre.stall_rpm * RPM);
         let mode = match r.mode {
-            Mode::SlipForward => y[S::WE] - y[S::WC],
-            Mode::SlipBackward => y[S::WC] - y[S::WE],
             Mode::Locked => p.capacity(y[S::X], y[S::Z]) - r.holding(y, y[S::TE]).abs(),
+            _ => slip,
         };
         let first = p.clamp_load_raw(y[S::X], y[S::Z]).min(p.kiss_point() - y[S::X]);
-        Guards { mode, first, stall: y[S::WE] - r.l.manoeuvre.stall_rpm * RPM }
+        Guards { mode, first, stall }
+    }
+
+    /// The guards that read only the engine and clutch speeds `we`, `wc` \[rad/s\] in `mode`: the
+    /// slip speed in the mode's direction (+∞ while locked, where the mode guard is the
+    /// capacity's) and ωe − `stall` \[rad/s\] (what a metric probe checks, `Sim::sample_step`).
+    #[inline]
+    pub(super) fn of_speeds(mode: Mode, we: f64, wc: f64, stall: f64) -> (f64, f64) {
+        let slip = match mode {
+            Mode::SlipForward => we - wc,
+            Mode::SlipBackward => wc - we,
+            Mode::Locked => f64::INFINITY,
+        };
+        (slip, we - stall)
     }
 }
 

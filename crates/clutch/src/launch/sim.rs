@@ -361,11 +361,6 @@ impl<'a, const M: usize> Sim<'a, M> {
         let n = (((t1 - t0) / PROBE_DT).ceil() as usize).max(3);
         let r = self.rhs();
         let stall = self.l.manoeuvre.stall_rpm * RPM;
-        let slip = match self.mode {
-            Mode::SlipForward => Some(1.0),
-            Mode::SlipBackward => Some(-1.0),
-            Mode::Locked => None,
-        };
         let tol = self.l.solver.event_tol;
         let (mut t_prev, mut g_prev) = (t0, (g0.mode, g0.stall));
         let mut event = None;
@@ -379,10 +374,10 @@ impl<'a, const M: usize> Sim<'a, M> {
             let (we, wc) = (y(S::WE), y(S::WC));
             // The last probe is the step's end (or its event), whose guards the caller checked.
             if k < n {
-                let g = (slip.map_or(f64::INFINITY, |s| s * (we - wc)), we - stall);
+                let g = Guards::of_speeds(self.mode, we, wc, stall);
                 // Both guards are positive from t0 (an event's guard nudged past it) to here.
                 if g.0.min(g.1) <= 0.0 {
-                    event = self.excursion(slip, stall, (t_prev, g_prev), (t, g), tol);
+                    event = self.excursion(stall, (t_prev, g_prev), (t, g), tol);
                     if event.is_some() {
                         break;
                     }
@@ -408,29 +403,26 @@ impl<'a, const M: usize> Sim<'a, M> {
         event
     }
 
-    /// The earlier root, located to `tol`, of a guard (mode, stall) falling through zero between
-    /// the probes at `a` and `b` with guard values `ga` and `gb`, mode first at equal times;
-    /// `slip` the mode's sign while slipping (no mode guard while locked).
+    /// The earlier root, located to `tol`, of a speed guard ([`Guards::of_speeds`]: the slip
+    /// speed, the stall) falling through zero between the probes at `a` and `b` with guard values
+    /// `ga` and `gb`, the mode's first at equal times.
     #[cold]
     #[inline(never)]
     fn excursion(
         &self,
-        slip: Option<f64>,
         stall: f64,
         (a, ga): (f64, (f64, f64)),
         (b, gb): (f64, (f64, f64)),
         tol: f64,
     ) -> Option<(f64, Event)> {
-        let falls = |x: f64, y: f64| x > 0.0 && y <= 0.0;
-        let mode = match slip {
-            Some(s) if falls(ga.0, gb.0) => Some(
-                self.ode.refine_root(|_, y: &SVector<f64, M>| s * (y[S::WE] - y[S::WC]), (a, ga.0), (b, gb.0), tol),
-            ),
-            _ => None,
+        let mode = self.mode;
+        let root = |which: fn((f64, f64)) -> f64| {
+            (which(ga) > 0.0 && which(gb) <= 0.0).then(|| {
+                let g = |_, y: &SVector<f64, M>| which(Guards::of_speeds(mode, y[S::WE], y[S::WC], stall));
+                self.ode.refine_root(g, (a, which(ga)), (b, which(gb)), tol)
+            })
         };
-        let stalled = falls(ga.1, gb.1)
-            .then(|| self.ode.refine_root(|_, y: &SVector<f64, M>| y[S::WE] - stall, (a, ga.1), (b, gb.1), tol));
-        match (mode, stalled) {
+        match (root(|g| g.0), root(|g| g.1)) {
             (Some(tm), Some(ts)) if ts < tm => Some((ts, Event::Stall)),
             (Some(tm), _) => Some((tm, Event::Mode)),
             (None, Some(ts)) => Some((ts, Event::Stall)),
