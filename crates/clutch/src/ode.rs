@@ -396,8 +396,8 @@ impl<const N: usize> Dopri5<N> {
         None
     }
 
-    /// A root of g(t, y(t)) bracketed in [a, b] inside the last step (g(a) = `ga`, g(b) = `gb`
-    /// of opposite signs, or gb = 0), refined as by [`Dopri5::locate_root`] to a bracket of width
+    /// A root of g(t, y(t)) bracketed in [a, b] inside the last step (`ga` g at a, or a positive
+    /// stand-in for a guard sitting at its root there; `gb` g at b, of the other sign or 0), refined as by [`Dopri5::locate_root`] to a bracket of width
     /// <= `tol_t`, whose end past the root is returned (a bracket found by sampling g elsewhere,
     /// e.g. at a caller's probes).
     pub fn refine_root(

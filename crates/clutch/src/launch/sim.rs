@@ -376,6 +376,7 @@ impl<'a, const M: usize> Sim<'a, M> {
             if k < n {
                 let g = Guards::of_speeds(self.mode, we, wc, stall);
                 // Both guards are positive from t0 (an event's guard nudged past it) to here.
+                // Locked, g0's mode guard is the capacity's, but the probes' slip guard is +∞.
                 if g.0.min(g.1) <= 0.0 {
                     event = self.excursion(stall, (t_prev, g_prev), (t, g), tol);
                     if event.is_some() {
